@@ -1,0 +1,222 @@
+"""Pydantic models of a scenario file.
+
+Every field carries its unit and default in its attribute docstring; pydantic turns those
+docstrings into field descriptions (``use_attribute_docstrings``), so ``asyncmsn validate``
+and the JSON schema show them too. Unknown keys are errors (``extra="forbid"``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+
+class Strict(BaseModel):
+    """Base of every config section: unknown keys are rejected, docstrings describe fields."""
+
+    model_config = ConfigDict(extra="forbid", use_attribute_docstrings=True, frozen=True)
+
+
+# --- robots -----------------------------------------------------------------------------
+
+
+class UniformPlacement(Strict):
+    """Robots placed independently and uniformly at random in an axis-aligned box."""
+
+    kind: Literal["uniform"] = "uniform"
+    box: tuple[float, float, float, float] = (0.0, 0.0, 100.0, 100.0)
+    """Box ``[xmin, ymin, xmax, ymax]`` in metres. Default ``[0, 0, 100, 100]``."""
+
+    @field_validator("box")
+    @classmethod
+    def _box_is_proper(cls, box: tuple[float, float, float, float]):
+        if not all(math.isfinite(v) for v in box):
+            raise ValueError("box coordinates must be finite")
+        if not (box[2] > box[0] and box[3] > box[1]):
+            raise ValueError("box must satisfy xmax > xmin and ymax > ymin")
+        return box
+
+
+class ExplicitPlacement(Strict):
+    """Robots placed at the listed coordinates, one pair per robot."""
+
+    kind: Literal["explicit"] = "explicit"
+    positions: list[tuple[float, float]]
+    """Coordinates ``[[x, y], ...]`` in metres, one row per robot. No default."""
+
+    @field_validator("positions")
+    @classmethod
+    def _finite(cls, positions: list[tuple[float, float]]):
+        for row, (x, y) in enumerate(positions):
+            if not (math.isfinite(x) and math.isfinite(y)):
+                raise ValueError(f"position {row} is not finite: [{x}, {y}]")
+        return positions
+
+
+Placement = Annotated[UniformPlacement | ExplicitPlacement, Field(discriminator="kind")]
+
+
+class RobotsConfig(Strict):
+    """The robot population."""
+
+    count: int = Field(50, ge=1, le=1_000_000)
+    """Number of robots (dimensionless). Default 50. With explicit placement it must equal
+    the number of positions."""
+    placement: Placement = Field(default_factory=UniformPlacement)
+    """Initial positions: ``kind: uniform`` or ``kind: explicit``. Default uniform."""
+    dynamics: Literal["holonomic"] = "holonomic"
+    """Robot model: ``holonomic`` is the paper's double integrator (eq. 1), unit mass.
+    Default ``holonomic``."""
+
+    @model_validator(mode="after")
+    def _count_matches_positions(self):
+        if isinstance(self.placement, ExplicitPlacement) and len(self.placement.positions) != self.count:
+            raise ValueError(
+                f"count is {self.count} but placement.positions has "
+                f"{len(self.placement.positions)} rows"
+            )
+        return self
+
+
+# --- controller ---------------------------------------------------------------------------
+
+
+class ControllerConfig(Strict):
+    """The virtual-spring deployment law (paper eq. 4)."""
+
+    enabled: bool = True
+    """If false, robots stay put and only the radio runs. Default true."""
+    k: float = Field(0.25, gt=0)
+    """Spring gain k in 1/s² (force per metre of stretch, unit mass). Default 0.25."""
+    c: float = Field(40.0, gt=0)
+    """Natural length c of every spring in metres. Default 40."""
+    kv: float = Field(1.0, ge=0)
+    """Velocity damping k_v in 1/s. Default 1.0."""
+    update: Literal["on_receive", "periodic"] = "on_receive"
+    """When u is recomputed: ``on_receive`` at every packet arrival, ``periodic`` at the robot's
+    own beacon instants. Default ``on_receive``."""
+    hold: Literal["zoh"] = "zoh"
+    """What is held between updates: ``zoh`` holds the whole u, damping included.
+    Default ``zoh``."""
+
+
+# --- neighbourhood ------------------------------------------------------------------------
+
+
+class NeighbourhoodConfig(Strict):
+    """How each robot chooses the neighbours its springs attach to."""
+
+    kind: Literal["dt", "local_dt", "pdt", "pdt_knn"] = "pdt"
+    """``dt``: global Delaunay of true positions (centralised oracle baseline, paper Fig. 11b);
+    ``local_dt``: Delaunay of the robot and the table entries in range; ``pdt``: Gabriel test
+    over the table (paper's partial DT); ``pdt_knn``: Gabriel test over the ``knn`` closest
+    table entries. Default ``pdt``."""
+    knn: int = Field(8, ge=1)
+    """Number of closest table entries ``pdt_knn`` considers (dimensionless). Default 8."""
+
+
+# --- radio --------------------------------------------------------------------------------
+
+
+class ConstantLatency(Strict):
+    """Every copy arrives after the same delay."""
+
+    kind: Literal["constant"] = "constant"
+    value: float = Field(0.0, ge=0)
+    """Delay in seconds. Default 0."""
+
+
+class UniformLatency(Strict):
+    """Delay drawn uniformly in ``[low, high]`` per copy."""
+
+    kind: Literal["uniform"] = "uniform"
+    low: float = Field(0.0, ge=0)
+    """Smallest delay in seconds. Default 0."""
+    high: float = Field(0.01, ge=0)
+    """Largest delay in seconds. Default 0.01."""
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if self.high < self.low:
+            raise ValueError("high must be >= low")
+        return self
+
+
+class ExponentialLatency(Strict):
+    """Delay drawn from an exponential distribution per copy."""
+
+    kind: Literal["exponential"] = "exponential"
+    mean: float = Field(0.01, gt=0)
+    """Mean delay in seconds. Default 0.01."""
+
+
+Latency = Annotated[
+    ConstantLatency | UniformLatency | ExponentialLatency, Field(discriminator="kind")
+]
+
+
+class RadioConfig(Strict):
+    """The broadcast channel: a disc of radius ``range``, i.i.d. loss, random latency."""
+
+    range: float = Field(150.0, gt=0)
+    """Communication range in metres (a copy reaches robots within it at send time).
+    Default 150."""
+    rate: float = Field(5.0, gt=0)
+    """Beacons per second per robot (Hz). Default 5."""
+    jitter: float = Field(0.0, ge=0, lt=1)
+    """0: every robot beacons at exactly t = 0, 1/rate, 2/rate, ...; > 0: a random phase in
+    [0, 1/rate) and each period stretched by a uniform factor in [-jitter/2, jitter/2] of the
+    period (fraction, dimensionless). Default 0."""
+    loss: float = Field(0.0, ge=0, le=1)
+    """Independent drop probability per copy (dimensionless). Default 0."""
+    latency: Latency = Field(default_factory=ConstantLatency)
+    """Delay per copy: a number (constant seconds) or ``{kind: uniform, low, high}`` or
+    ``{kind: exponential, mean}``. Default 0 s."""
+    neighbour_timeout: float = Field(2.0, gt=0)
+    """A table entry whose packet is older than this many seconds is dropped. Default 2."""
+
+    @field_validator("latency", mode="before")
+    @classmethod
+    def _number_is_constant(cls, value):
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            return {"kind": "constant", "value": value}
+        return value
+
+
+# --- logging ------------------------------------------------------------------------------
+
+
+class LoggingConfig(Strict):
+    """What is recorded, and how often."""
+
+    interval: float = Field(0.5, gt=0)
+    """Sampling period of the state and metrics tables in simulated seconds. Default 0.5."""
+    packets: bool = False
+    """Record one row per copy in ``packets.parquet`` (costly for big runs). Default false."""
+    topology: bool = True
+    """Record gained/lost neighbour events in ``topology.parquet``. Default true."""
+
+
+# --- the whole scenario -------------------------------------------------------------------
+
+
+class ScenarioConfig(Strict):
+    """A complete, validated scenario."""
+
+    seed: int = Field(0, ge=0)
+    """Root seed of the ``numpy.random.SeedSequence`` (dimensionless). Default 0."""
+    duration: float = Field(60.0, gt=0)
+    """Simulated time in seconds. Default 60."""
+    robots: RobotsConfig = Field(default_factory=RobotsConfig)
+    """The robot population."""
+    controller: ControllerConfig = Field(default_factory=ControllerConfig)
+    """The spring deployment law."""
+    neighbourhood: NeighbourhoodConfig = Field(default_factory=NeighbourhoodConfig)
+    """Neighbour selection."""
+    radio: RadioConfig = Field(default_factory=RadioConfig)
+    """The broadcast channel."""
+    logging: LoggingConfig = Field(default_factory=LoggingConfig)
+    """Recording options."""
+
