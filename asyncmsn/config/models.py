@@ -10,7 +10,26 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    Tag,
+    field_validator,
+    model_validator,
+)
+
+
+def kind_or(default: str):
+    """Discriminator reading ``kind``, with ``default`` when the mapping leaves it out."""
+
+    def kind(value) -> str:
+        if isinstance(value, dict):
+            return value.get("kind", default)
+        return getattr(value, "kind", default)
+
+    return Discriminator(kind)
 
 
 class Strict(BaseModel):
@@ -55,7 +74,10 @@ class ExplicitPlacement(Strict):
         return positions
 
 
-Placement = Annotated[UniformPlacement | ExplicitPlacement, Field(discriminator="kind")]
+Placement = Annotated[
+    Annotated[UniformPlacement, Tag("uniform")] | Annotated[ExplicitPlacement, Tag("explicit")],
+    kind_or("uniform"),
+]
 
 
 class RobotsConfig(Strict):
@@ -72,7 +94,8 @@ class RobotsConfig(Strict):
 
     @model_validator(mode="after")
     def _count_matches_positions(self):
-        if isinstance(self.placement, ExplicitPlacement) and len(self.placement.positions) != self.count:
+        explicit = isinstance(self.placement, ExplicitPlacement)
+        if explicit and len(self.placement.positions) != self.count:
             raise ValueError(
                 f"count is {self.count} but placement.positions has "
                 f"{len(self.placement.positions)} rows"
@@ -153,7 +176,10 @@ class ExponentialLatency(Strict):
 
 
 Latency = Annotated[
-    ConstantLatency | UniformLatency | ExponentialLatency, Field(discriminator="kind")
+    Annotated[ConstantLatency, Tag("constant")]
+    | Annotated[UniformLatency, Tag("uniform")]
+    | Annotated[ExponentialLatency, Tag("exponential")],
+    kind_or("constant"),
 ]
 
 
@@ -219,4 +245,3 @@ class ScenarioConfig(Strict):
     """The broadcast channel."""
     logging: LoggingConfig = Field(default_factory=LoggingConfig)
     """Recording options."""
-

@@ -1,0 +1,5 @@
+"""Allow ``python -m asyncmsn``."""
+
+from asyncmsn.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,149 @@
+"""Command line: ``asyncmsn validate | run | plot``.
+
+Expected mistakes (a bad scenario, a missing run folder) are reported as one line each on
+stderr with exit status 2, never as a traceback; anything else is a bug and is left to raise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from asyncmsn import __version__
+from asyncmsn.config import ConfigError, load_config
+
+__all__ = ["main"]
+
+EXIT_USER_ERROR = 2
+"""Exit status for a mistake in the user's input (as argparse uses for bad arguments)."""
+
+
+class UserError(Exception):
+    """An expected mistake in the user's input, reported as a single line."""
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line.
+
+    Args:
+        argv: Arguments without the program name; ``None`` reads ``sys.argv``.
+
+    Returns:
+        The exit status: 0 on success, 2 for a mistake in the input.
+    """
+    args = _parser().parse_args(argv)
+    try:
+        return args.handler(args)
+    except ConfigError as exc:
+        for line in exc.lines:
+            print(line, file=sys.stderr)
+    except UserError as exc:
+        print(f"asyncmsn {args.command}: {exc}", file=sys.stderr)
+    return EXIT_USER_ERROR
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="asyncmsn", description="Asynchronous mobile sensor network simulator."
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    validate = commands.add_parser("validate", help="check a scenario file and report problems")
+    validate.add_argument("config", metavar="FILE", help="scenario YAML file")
+    _add_config_options(validate)
+    validate.set_defaults(handler=_validate)
+
+    run = commands.add_parser("run", help="simulate a scenario and record it to a folder")
+    run.add_argument(
+        "config", metavar="CONFIG", nargs="?", help="scenario YAML file (default: embedded)"
+    )
+    run.add_argument(
+        "--out", metavar="DIR", type=Path, help="output folder (default: results/<config stem>)"
+    )
+    _add_config_options(run)
+    run.set_defaults(handler=_run)
+
+    plot = commands.add_parser("plot", help="draw the figures of a recorded run")
+    plot.add_argument("run_dir", metavar="RUN_DIR", type=Path, help="folder written by 'run'")
+    plot.set_defaults(handler=_plot)
+    return parser
+
+
+def _add_config_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--set",
+        metavar="KEY=VALUE",
+        action="append",
+        default=[],
+        dest="overrides",
+        help="override a dotted key with a YAML value, e.g. radio.rate=2 (repeatable)",
+    )
+    parser.add_argument("--seed", type=int, help="root random seed, replacing the file's")
+
+
+def _validate(args: argparse.Namespace) -> int:
+    load_config(args.config, args.overrides, args.seed)
+    print(f"{args.config}: ok")
+    return 0
+
+
+def _run(args: argparse.Namespace) -> int:
+    # Load first: a bad scenario must fail before anything is written.
+    cfg = load_config(args.config, args.overrides, args.seed)
+    out_dir = args.out or Path("results") / (Path(args.config).stem if args.config else "default")
+
+    # Imported here so that 'validate' works without the simulation stack.
+    from asyncmsn.simulation import run_to_folder
+
+    result = run_to_folder(cfg, out_dir)
+    print(f"{args.config or 'default scenario'}: done")
+    for line in _summary_lines(getattr(result, "summary", None) or {}):
+        print(f"  {line}")
+    print(f"results in {out_dir}")
+    return 0
+
+
+def _plot(args: argparse.Namespace) -> int:
+    if not args.run_dir.is_dir():
+        raise UserError(f"{args.run_dir}: no such run folder")
+
+    # Imported here so that the other commands work without matplotlib.
+    from asyncmsn.plots import plot_run
+
+    for path in plot_run(args.run_dir):
+        print(path)
+    return 0
+
+
+def _summary_lines(summary: Mapping[str, Any]) -> list[str]:
+    """Pick the headline entries of a run summary as ``key: value`` lines.
+
+    The whole summary is in the run folder; the terminal gets the verdict, the final energies
+    and the traffic counts, in that order, or every entry if none of those is present.
+    """
+    headline = [k for k in summary if k == "verdict"]
+    headline += [k for k in summary if k.startswith("final_") and "energy" in k]
+    headline += [k for k in summary if k in ("broadcasts", "packets")]
+    lines = []
+    for key in headline or list(summary):
+        line = f"{key}: {_format(summary[key])}"
+        if key == "verdict" and summary.get("verdict_reason"):
+            line += f" ({summary['verdict_reason']})"
+        lines.append(line)
+    return lines
+
+
+def _format(value: Any) -> str:
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    if isinstance(value, Mapping):
+        return ", ".join(f"{k}={_format(v)}" for k, v in value.items())
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_format(v) for v in value) + "]"
+    return str(value)

@@ -1,0 +1,1 @@
+"""Control laws: the virtual-spring deployment law of the paper."""

@@ -1,0 +1,166 @@
+"""Network-level metrics and the stability verdict.
+
+Energy is the paper's eq. 6 with each edge counted once, on the graph the robots are actually
+using (the union of every running robot's current neighbour set):
+
+    V = ½ Σ_edges k (d - c)² + ½ Σ_i |v_i|²
+
+so that, with continuous communication and a fixed graph, ``dV/dt = -k_v Σ |v_i|² ≤ 0``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import networkx as nx
+import numpy as np
+import pandas as pd
+
+from asyncmsn.control.spring import edge_lengths
+
+
+def used_edges(neighbour_sets: list[np.ndarray], alive: np.ndarray) -> np.ndarray:
+    """Undirected edges ``(i, j)``, ``i < j``, that some running robot is using.
+
+    Args:
+        neighbour_sets: Each robot's current neighbour ids.
+        alive: Running robots; edges touching a stopped robot are left out.
+
+    Returns:
+        Unique sorted rows, shape (m, 2), int64.
+    """
+    sizes = np.array([len(ids) for ids in neighbour_sets], dtype=np.intp)
+    if sizes.sum() == 0:
+        return np.zeros((0, 2), dtype=np.int64)
+    src = np.repeat(np.arange(len(neighbour_sets)), sizes)
+    dst = np.concatenate(neighbour_sets).astype(np.int64)
+    keep = alive[src] & alive[dst] & (src != dst)
+    pairs = np.column_stack([np.minimum(src, dst), np.maximum(src, dst)])[keep]
+    return np.unique(pairs, axis=0).astype(np.int64)
+
+
+def network_metrics(
+    t: float,
+    positions: np.ndarray,
+    velocities: np.ndarray,
+    alive: np.ndarray,
+    edges: np.ndarray,
+    degrees: np.ndarray,
+    ages: np.ndarray,
+    k: float,
+    c: float,
+) -> dict[str, float]:
+    """One row of ``metrics.parquet``.
+
+    Args:
+        t: Sample time in seconds.
+        positions: True positions of all robots, (n, 2), metres.
+        velocities: True velocities, (n, 2), m/s.
+        alive: Running robots, (n,).
+        edges: Edges in use (``used_edges``).
+        degrees: Each robot's own neighbour count, (n,).
+        ages: Age in seconds of every fresh table entry of every running robot.
+        k: Spring gain, 1/s².
+        c: Natural length, metres.
+
+    Returns:
+        ``t, potential_energy, kinetic_energy, total_energy, mean_abs_distance_error,
+        n_components, mean_degree, mean_age_of_information, n_edges, n_alive``.
+    """
+    lengths = edge_lengths(positions, edges) if len(edges) else np.zeros(0)
+    potential = float(0.5 * k * np.sum((lengths - c) ** 2))
+    speeds2 = np.einsum("ij,ij->i", velocities[alive], velocities[alive])
+    kinetic = float(0.5 * np.sum(speeds2))
+    graph = nx.Graph()
+    graph.add_nodes_from(np.flatnonzero(alive).tolist())
+    graph.add_edges_from(edges.tolist())
+    n_alive = int(alive.sum())
+    return dict(
+        t=float(t),
+        potential_energy=potential,
+        kinetic_energy=kinetic,
+        total_energy=potential + kinetic,
+        mean_abs_distance_error=float(np.mean(np.abs(lengths - c))) if len(lengths) else math.nan,
+        n_components=nx.number_connected_components(graph) if n_alive else 0,
+        mean_degree=float(np.mean(degrees[alive])) if n_alive else math.nan,
+        mean_age_of_information=float(np.mean(ages)) if len(ages) else math.nan,
+        n_edges=len(edges),
+        n_alive=n_alive,
+        max_speed=float(np.sqrt(speeds2.max())) if len(speeds2) else 0.0,
+    )
+
+
+@dataclass(frozen=True)
+class VerdictRule:
+    """The rule that turns an energy trace into ``converged``, ``unstable`` or ``undecided``.
+
+    Applied in this order:
+
+    1. ``unstable`` if any sample is not finite, or the total energy ever exceeds
+       ``divergence_factor`` times the reference energy (and ``energy_floor``). The reference
+       is the largest energy during the warm-up, the time robots need to hear their
+       neighbours (at t = 0 nobody has heard anyone, so the graph and its energy are empty).
+    2. ``converged`` if, over the final ``window`` fraction of the samples (at least 3), every
+       robot is slower than ``speed_tol`` and the total energy did not grow by more than a
+       relative ``growth_tol`` from the window's first sample to its last. A frustrated local
+       minimum (energy > 0 but at rest) is converged: the verdict is about settling.
+    3. ``undecided`` otherwise (still moving at the end: run longer).
+
+    The decay rate reported with it is ``-slope`` of a least-squares line through
+    ``log(total_energy)`` over the window, in 1/s (positive: decaying).
+
+    Attributes:
+        window: Fraction of the samples at the end that is judged. Default 0.2.
+        speed_tol: Speed in m/s below which a robot counts as at rest. Default 0.05.
+        growth_tol: Relative energy growth tolerated over the window. Default 1e-3.
+        divergence_factor: Energy growth factor that means divergence. Default 100.
+        energy_floor: Absolute energy in m²/s² below which nothing counts as divergence.
+            Default 1e-9.
+    """
+
+    window: float = 0.2
+    speed_tol: float = 0.05
+    growth_tol: float = 1e-3
+    divergence_factor: float = 100.0
+    energy_floor: float = 1e-9
+
+    def judge(self, metrics: pd.DataFrame, warmup: float = 0.0) -> tuple[str, str, float]:
+        """Judge a metrics table.
+
+        Args:
+            metrics: The run's ``metrics`` table.
+            warmup: Seconds from the start over which the reference energy is taken.
+
+        Returns:
+            The verdict, the reason in words, and the decay rate in 1/s.
+        """
+        if len(metrics) == 0:
+            return "undecided", "no samples", math.nan
+        energy = metrics["total_energy"].to_numpy()
+        times = metrics["t"].to_numpy()
+        size = max(3, math.ceil(self.window * len(metrics)))
+        tail = slice(max(0, len(metrics) - size), None)
+        decay = decay_rate(times[tail], energy[tail])
+        if not np.all(np.isfinite(energy)):
+            return "unstable", "non-finite energy", decay
+        reference = energy[: max(1, int(np.searchsorted(times, warmup, side="right")))].max()
+        bound = max(self.divergence_factor * reference, self.energy_floor)
+        if energy.max() > bound:
+            reason = f"energy exceeded {self.divergence_factor:g}x its value after warm-up"
+            return "unstable", reason, decay
+        speeds = metrics["max_speed"].to_numpy()[tail]
+        window_energy = energy[tail]
+        growth_limit = window_energy[0] * (1 + self.growth_tol) + self.energy_floor
+        if speeds.max() <= self.speed_tol and window_energy[-1] <= growth_limit:
+            return "converged", f"at rest (< {self.speed_tol:g} m/s) over the final window", decay
+        return "undecided", "still moving at the end of the run", decay
+
+
+def decay_rate(times: np.ndarray, energy: np.ndarray) -> float:
+    """``-d log(E)/dt`` in 1/s by least squares; NaN when fewer than 2 positive samples."""
+    positive = energy > 0
+    if positive.sum() < 2 or np.ptp(times[positive]) == 0:
+        return math.nan
+    slope = np.polyfit(times[positive], np.log(energy[positive]), 1)[0]
+    return float(-slope)

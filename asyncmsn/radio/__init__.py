@@ -1,0 +1,1 @@
+"""The radio: broadcast channel, range index, loss and delay models."""

@@ -1,0 +1,170 @@
+"""The broadcast channel: range, loss and latency, with every copy accounted for.
+
+A broadcast is offered to every other robot. Each copy ends in exactly one status:
+
+* ``out_of_range``: the receiver was farther than the range from the sender at send time;
+* ``lost``: in range, dropped by the loss model;
+* ``receiver_down``: arrived while the receiver could not listen (failed, or deaf);
+* ``delivered``: handed to the receiver's ``receive`` at ``t_send + delay``;
+* ``in_flight``: still travelling when the run ended.
+
+Copies that share an arrival time are delivered by one engine event; with a constant delay a
+whole broadcast costs one event, whatever the number of receivers.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from enum import IntEnum
+
+import numpy as np
+import simpy
+
+from asyncmsn.radio.delay import DelayModel
+from asyncmsn.radio.index import RangeIndex
+from asyncmsn.radio.loss import LossModel
+from asyncmsn.radio.packet import Packet
+
+
+class CopyStatus(IntEnum):
+    """Fate of one copy of a broadcast; the codes are stored in ``packets.parquet``."""
+
+    DELIVERED = 0
+    LOST = 1
+    OUT_OF_RANGE = 2
+    RECEIVER_DOWN = 3
+    IN_FLIGHT = 4
+
+
+STATUS_NAMES = [status.name.lower() for status in CopyStatus]
+
+
+class PacketLog:
+    """Opt-in per-copy log, appended as arrays per event and built into a table once."""
+
+    def __init__(self):
+        self.chunks: list[tuple[float, np.ndarray, int, np.ndarray, int]] = []
+
+    def add(self, t_send: float, t_recv: np.ndarray, src: int, dst: np.ndarray, status: int):
+        """Record copies from one sender that share a send time and a status."""
+        self.chunks.append((t_send, np.asarray(t_recv, dtype=float), src, dst, status))
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The log as column arrays ``t_send, t_recv, src, dst, status``."""
+        sizes = np.array([len(chunk[3]) for chunk in self.chunks], dtype=np.intp)
+
+        def repeat(field: int, dtype) -> np.ndarray:
+            values = np.array([chunk[field] for chunk in self.chunks], dtype=dtype)
+            return np.repeat(values, sizes)
+
+        if not self.chunks:
+            empty_f, empty_i = np.zeros(0), np.zeros(0, dtype=np.int64)
+            return dict(t_send=empty_f, t_recv=empty_f, src=empty_i, dst=empty_i, status=empty_i)
+        return dict(
+            t_send=repeat(0, float),
+            t_recv=np.concatenate([chunk[1] for chunk in self.chunks]),
+            src=repeat(2, np.int64),
+            dst=np.concatenate([chunk[3] for chunk in self.chunks]).astype(np.int64),
+            status=repeat(4, np.int64),
+        )
+
+
+class Channel:
+    """A shared broadcast medium over a ``RangeIndex``.
+
+    Args:
+        env: The SimPy environment; every delivery is an engine event.
+        index: Range queries on true positions at send time.
+        loss: Loss model, ``delivery_probability(a, b)``.
+        delay: Delay model, ``delay(a, b, rng)`` in seconds.
+        loss_rng: Stream for loss draws.
+        delay_rng: Stream for delay draws.
+        log: Optional per-copy log; ``None`` keeps only the counts.
+    """
+
+    def __init__(
+        self,
+        env: simpy.Environment,
+        index: RangeIndex,
+        loss: LossModel,
+        delay: DelayModel,
+        loss_rng: np.random.Generator,
+        delay_rng: np.random.Generator,
+        log: PacketLog | None = None,
+    ):
+        self.env = env
+        self.index = index
+        self.loss = loss
+        self.delay = delay
+        self.loss_rng = loss_rng
+        self.delay_rng = delay_rng
+        self.log = log
+        n = len(index.kin)
+        self.n = n
+        self.listening = np.ones(n, dtype=bool)
+        """Receivers that can take a copy now; failures and deaf faults clear entries."""
+        self.handlers: list[Callable[[Packet], None] | None] = [None] * n
+        self.counts = np.zeros(len(CopyStatus), dtype=np.int64)
+        self.broadcasts = 0
+
+    def attach(self, robot_id: int, handler: Callable[[Packet], None]) -> None:
+        """Register the function that receives robot ``robot_id``'s copies."""
+        self.handlers[robot_id] = handler
+
+    def broadcast(self, packet: Packet) -> None:
+        """Offer ``packet`` to every other robot at the current time."""
+        self.broadcasts += 1
+        src = packet.src
+        receivers, there = self.index.within_range(src, self.env.now)
+        counts = self.counts
+        counts[CopyStatus.OUT_OF_RANGE] += self.n - 1 - len(receivers)
+        if len(receivers) == 0:
+            return
+        here = np.array([packet.x, packet.y])
+        kept = self.loss_rng.random(len(receivers)) < self.loss.delivery_probability(here, there)
+        n_lost = len(receivers) - int(np.count_nonzero(kept))
+        if n_lost:
+            counts[CopyStatus.LOST] += n_lost
+            if self.log is not None:
+                lost = receivers[~kept]
+                self.log.add(packet.t_send, np.full(len(lost), np.nan), src, lost, CopyStatus.LOST)
+            receivers, there = receivers[kept], there[kept]
+            if len(receivers) == 0:
+                return
+        delays = self.delay.delay(here, there, self.delay_rng)
+        counts[CopyStatus.IN_FLIGHT] += len(receivers)
+        if self.delay.constant or len(receivers) == 1:
+            self._schedule(float(delays[0]), packet, receivers)
+            return
+        order = np.argsort(delays, kind="stable")
+        delays, receivers = delays[order], receivers[order]
+        starts = np.flatnonzero(np.r_[True, delays[1:] != delays[:-1]])
+        for start, stop in zip(starts, np.r_[starts[1:], len(delays)], strict=True):
+            self._schedule(float(delays[start]), packet, receivers[start:stop])
+
+    def _schedule(self, delay: float, packet: Packet, receivers: np.ndarray) -> None:
+        event = self.env.timeout(delay)
+        event.callbacks.append(lambda _event: self._deliver(packet, receivers))
+
+    def _deliver(self, packet: Packet, receivers: np.ndarray) -> None:
+        counts = self.counts
+        counts[CopyStatus.IN_FLIGHT] -= len(receivers)
+        listening = self.listening[receivers]
+        if not listening.all():
+            down = receivers[~listening]
+            counts[CopyStatus.RECEIVER_DOWN] += len(down)
+            if self.log is not None:
+                times = np.full(len(down), self.env.now)
+                self.log.add(packet.t_send, times, packet.src, down, CopyStatus.RECEIVER_DOWN)
+            receivers = receivers[listening]
+        counts[CopyStatus.DELIVERED] += len(receivers)
+        if self.log is not None and len(receivers):
+            times = np.full(len(receivers), self.env.now)
+            self.log.add(packet.t_send, times, packet.src, receivers, CopyStatus.DELIVERED)
+        handlers = self.handlers
+        for dst in receivers.tolist():
+            handlers[dst](packet)
+
+    def status_counts(self) -> dict[str, int]:
+        """Copies by status so far; they add up to ``broadcasts × (n − 1)``."""
+        return {name: int(count) for name, count in zip(STATUS_NAMES, self.counts, strict=True)}

@@ -1,0 +1,106 @@
+"""Range queries for broadcasts: a k-d tree snapshot with a provable displacement margin.
+
+Rebuilding a spatial index on every broadcast costs O(n log n); scanning every robot costs
+O(n). Instead, a snapshot of all positions is taken at ``t_ref`` and every pair closer than
+``range + 2·margin`` is stored once as a CSR candidate list. As long as no robot has moved
+more than ``margin`` since the snapshot, every pair within ``range`` now is among the
+candidates, so a broadcast only filters its own candidates by their exact current distance.
+
+The displacement of every robot is bounded without looking at it: robot j, last changed at
+``t_j`` with displacement ``d_j`` from its snapshot, speed ``s_j`` and held acceleration
+``a_j``, is within ``d_j + s_j (t - t_j) + a_j (t - t_j)² / 2`` of its snapshot. Taking the
+maxima D, S, A over the snapshot and all later changes gives the global bound
+``D + S τ + A τ² / 2`` with ``τ = t - t_ref``. When it exceeds the margin, the snapshot is
+retaken. Static robots never trigger a rebuild.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from asyncmsn.robot.state import Kinematics
+
+
+class RangeIndex:
+    """Who is within ``range`` of whom, kept exact under motion.
+
+    Args:
+        kinematics: The robots' state arrays (read, never written).
+        radio_range: Communication range in metres.
+        margin: Displacement slack in metres before the snapshot is retaken.
+            Default: 10 % of the range.
+    """
+
+    def __init__(self, kinematics: Kinematics, radio_range: float, margin: float | None = None):
+        self.kin = kinematics
+        self.range = float(radio_range)
+        self.range2 = self.range * self.range
+        self.margin = 0.1 * self.range if margin is None else float(margin)
+        self.rebuilds = 0
+        self._rebuild(float(kinematics.t.max()) if len(kinematics) else 0.0)
+
+    def _rebuild(self, t: float) -> None:
+        n = len(self.kin)
+        self.t_ref = t
+        self.snapshot = self.kin.positions_at(t)
+        pairs = cKDTree(self.snapshot).query_pairs(
+            self.range + 2.0 * self.margin, output_type="ndarray"
+        )
+        src = np.concatenate([pairs[:, 0], pairs[:, 1]])
+        dst = np.concatenate([pairs[:, 1], pairs[:, 0]])
+        order = np.lexsort((dst, src))
+        self.indices = dst[order].astype(np.intp)
+        self.indptr = np.searchsorted(src[order], np.arange(n + 1))
+        speeds = np.hypot(*self.kin.velocities_at(t).T) if n else np.zeros(0)
+        accels = np.hypot(*self.kin.u.T) if n else np.zeros(0)
+        self.max_disp = 0.0
+        self.max_speed = float(speeds.max(initial=0.0))
+        self.max_accel = float(accels.max(initial=0.0))
+        self.rebuilds += 1
+
+    def displacement_bound(self, t: float) -> float:
+        """Upper bound in metres on any robot's distance from its snapshot position at ``t``."""
+        tau = t - self.t_ref
+        return self.max_disp + tau * (self.max_speed + 0.5 * tau * self.max_accel)
+
+    def note_change(self, i: int, t: float) -> None:
+        """Account for robot ``i`` having just taken a new input at time ``t``.
+
+        Must be called after ``kinematics.advance(i, t)`` and the new ``u`` is set.
+        """
+        kin = self.kin
+        px, py = kin.p[i]
+        sx, sy = self.snapshot[i]
+        vx, vy = kin.v[i]
+        ux, uy = kin.u[i]
+        disp = math.hypot(px - sx, py - sy)
+        speed = math.hypot(vx, vy)
+        accel = math.hypot(ux, uy)
+        if disp > self.max_disp:
+            self.max_disp = disp
+        if speed > self.max_speed:
+            self.max_speed = speed
+        if accel > self.max_accel:
+            self.max_accel = accel
+
+    def within_range(self, i: int, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """The robots within ``range`` of robot ``i`` at time ``t`` (``i`` excluded).
+
+        Args:
+            i: Sender id.
+            t: Time of the query in seconds (not earlier than the last call's).
+
+        Returns:
+            Sorted receiver ids (exact for true positions at ``t``) and their positions
+            at ``t``, shape (m, 2).
+        """
+        if self.displacement_bound(t) > self.margin:
+            self._rebuild(t)
+        candidates = self.indices[self.indptr[i] : self.indptr[i + 1]]
+        there = self.kin.positions_at(t, candidates)
+        offsets = there - self.kin.positions_at(t, [i])[0]
+        inside = np.einsum("ij,ij->i", offsets, offsets) <= self.range2
+        return candidates[inside], there[inside]

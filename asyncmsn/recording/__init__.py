@@ -1,0 +1,1 @@
+"""Data collection and results folders."""

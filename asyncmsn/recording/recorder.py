@@ -1,0 +1,118 @@
+"""Data collection: rows are appended as arrays during the run, tables built once at the end.
+
+The recorder is passed to whoever produces data; nothing here is global. Each table is a
+flat, typed record set that becomes a DataFrame in one call.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from asyncmsn.radio.channel import STATUS_NAMES, PacketLog
+
+TOPOLOGY_EVENTS = ["gained", "lost"]
+
+
+class Recorder:
+    """Collects the state samples, metrics, topological events and (opt-in) packets.
+
+    Args:
+        log_topology: Keep one row per neighbour gained or lost. Default true.
+        log_packets: Keep one row per copy of every broadcast. Default false.
+    """
+
+    def __init__(self, log_topology: bool = True, log_packets: bool = False):
+        self.log_topology = log_topology
+        self.packets = PacketLog() if log_packets else None
+        self._states: list[dict[str, np.ndarray]] = []
+        self._metrics: list[dict[str, float]] = []
+        self._topology: list[tuple[float, int, np.ndarray, int]] = []
+        self.topology_events = 0
+
+    def sample_states(
+        self,
+        t: float,
+        positions: np.ndarray,
+        velocities: np.ndarray,
+        inputs: np.ndarray,
+        degree: np.ndarray,
+        alive: np.ndarray,
+    ) -> None:
+        """Append the state of every robot at time ``t`` (arrays of length n)."""
+        self._states.append(
+            dict(
+                t=np.full(len(positions), t),
+                robot=np.arange(len(positions), dtype=np.int64),
+                x=positions[:, 0].copy(),
+                y=positions[:, 1].copy(),
+                vx=velocities[:, 0].copy(),
+                vy=velocities[:, 1].copy(),
+                ux=inputs[:, 0].copy(),
+                uy=inputs[:, 1].copy(),
+                degree=np.asarray(degree, dtype=np.int64),
+                alive=np.asarray(alive, dtype=bool).copy(),
+            )
+        )
+
+    def add_metrics(self, row: dict[str, float]) -> None:
+        """Append one row of network-level metrics."""
+        self._metrics.append(row)
+
+    def topology_change(self, t: float, robot: int, old: np.ndarray, new: np.ndarray) -> None:
+        """Record the neighbours ``robot`` gained and lost when its set went ``old → new``."""
+        gained = np.setdiff1d(new, old, assume_unique=True)
+        lost = np.setdiff1d(old, new, assume_unique=True)
+        self.topology_events += len(gained) + len(lost)
+        if self.log_topology:
+            if len(gained):
+                self._topology.append((t, robot, gained, 0))
+            if len(lost):
+                self._topology.append((t, robot, lost, 1))
+
+    # --- tables ---------------------------------------------------------------------------
+
+    def states_table(self) -> pd.DataFrame:
+        """``t, robot, x, y, vx, vy, ux, uy, degree, alive``, one row per robot per sample."""
+        columns = ["t", "robot", "x", "y", "vx", "vy", "ux", "uy", "degree", "alive"]
+        if not self._states:
+            return pd.DataFrame({name: [] for name in columns})
+        return pd.DataFrame(
+            {name: np.concatenate([chunk[name] for chunk in self._states]) for name in columns}
+        )
+
+    def metrics_table(self) -> pd.DataFrame:
+        """One row per sample of network-level metrics."""
+        return pd.DataFrame.from_records(self._metrics)
+
+    def topology_table(self) -> pd.DataFrame:
+        """``t, robot, neighbour, event`` with event ``gained`` or ``lost``."""
+        if not self._topology:
+            data = dict(t=np.zeros(0), robot=np.zeros(0, np.int64), neighbour=np.zeros(0, np.int64))
+            frame = pd.DataFrame(data)
+            frame["event"] = pd.Categorical([], categories=TOPOLOGY_EVENTS)
+            return frame
+        sizes = np.array([len(row[2]) for row in self._topology])
+        frame = pd.DataFrame(
+            dict(
+                t=np.repeat([row[0] for row in self._topology], sizes),
+                robot=np.repeat(np.array([row[1] for row in self._topology], np.int64), sizes),
+                neighbour=np.concatenate([row[2] for row in self._topology]).astype(np.int64),
+            )
+        )
+        codes = np.repeat([row[3] for row in self._topology], sizes)
+        frame["event"] = pd.Categorical.from_codes(codes, categories=TOPOLOGY_EVENTS)
+        return frame
+
+    def packets_table(self) -> pd.DataFrame | None:
+        """``t_send, t_recv, src, dst, status`` per copy, or ``None`` when not logged."""
+        if self.packets is None:
+            return None
+        columns = self.packets.columns()
+        codes = columns.pop("status")
+        frame = pd.DataFrame(columns)
+        frame["status"] = pd.Categorical.from_codes(codes, categories=STATUS_NAMES)
+        order = np.lexsort(
+            (frame["dst"].to_numpy(), frame["src"].to_numpy(), frame["t_send"].to_numpy())
+        )
+        return frame.iloc[order].reset_index(drop=True)

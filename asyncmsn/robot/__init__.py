@@ -1,0 +1,1 @@
+"""Robots: state arrays, the SimPy process, neighbour selection."""

@@ -1,0 +1,135 @@
+"""Neighbour selection: which robots a robot's springs attach to.
+
+Local strategies see only what the robot has heard (its table, already filtered to fresh
+entries within range) plus its own position. The ``dt`` strategy is the centralised oracle
+of the paper's Fig. 11(b): it triangulates the true positions of every running robot.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+from asyncmsn.geometry import delaunay_edges, gabriel_mask, local_delaunay_mask
+from asyncmsn.robot.state import Kinematics
+
+
+class Neighbourhood(Protocol):
+    """Interface of a neighbour-selection strategy."""
+
+    oracle: bool
+    """True when the strategy ignores the table and uses true positions."""
+
+    def select(
+        self, robot_id: int, t: float, own: np.ndarray, ids: np.ndarray, pos: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Neighbour ids and the positions the springs use, from candidates ``ids, pos``."""
+        ...
+
+
+class PartialDelaunay:
+    """The paper's PDT: keep j iff no other known robot is inside the circle on diameter ij.
+
+    This is the Gabriel test the paper takes from its ref. [28]; it needs one-hop information
+    only and keeps a subset of the Delaunay edges.
+    """
+
+    oracle = False
+
+    def select(self, robot_id, t, own, ids, pos):
+        """Gabriel-test the candidates against each other and the robot itself."""
+        if len(ids) <= 1:
+            return ids, pos
+        keep = gabriel_mask(own, pos)
+        return ids[keep], pos[keep]
+
+
+class PartialDelaunayKNN:
+    """PDT over only the ``knn`` closest candidates (the paper's adjustable visibility).
+
+    Args:
+        knn: How many closest table entries take part (dimensionless). Default 8.
+    """
+
+    oracle = False
+
+    def __init__(self, knn: int = 8):
+        self.knn = int(knn)
+
+    def select(self, robot_id, t, own, ids, pos):
+        """Gabriel test restricted to the ``knn`` nearest candidates (ties by id)."""
+        if len(ids) > self.knn:
+            offsets = pos - own
+            dist2 = np.einsum("ij,ij->i", offsets, offsets)
+            nearest = np.lexsort((ids, dist2))[: self.knn]
+            nearest.sort()
+            ids, pos = ids[nearest], pos[nearest]
+        if len(ids) <= 1:
+            return ids, pos
+        keep = gabriel_mask(own, pos)
+        return ids[keep], pos[keep]
+
+
+class LocalDelaunay:
+    """Delaunay triangulation of the robot and its candidates; its incident edges."""
+
+    oracle = False
+
+    def select(self, robot_id, t, own, ids, pos):
+        """Neighbours of the robot in the local triangulation."""
+        if len(ids) <= 1:
+            return ids, pos
+        keep = local_delaunay_mask(own, pos)
+        return ids[keep], pos[keep]
+
+
+class GlobalDelaunayOracle:
+    """Centralised baseline: global DT of the true positions of all running robots.
+
+    The triangulation is cached per instant, so robots updating at the same time (e.g.
+    synchronous beacons) share one triangulation.
+
+    Args:
+        kinematics: The true robot state.
+    """
+
+    oracle = True
+
+    def __init__(self, kinematics: Kinematics):
+        self.kin = kinematics
+        self._cached_t: float | None = None
+
+    def _graph(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if self._cached_t != t:
+            alive = np.flatnonzero(self.kin.alive)
+            positions = self.kin.positions_at(t, alive)
+            local = delaunay_edges(positions)
+            edges = alive[local]
+            both = np.concatenate([edges, edges[:, ::-1]])
+            order = np.lexsort((both[:, 1], both[:, 0]))
+            both = both[order]
+            self._indptr = np.searchsorted(both[:, 0], np.arange(len(self.kin) + 1))
+            self._nbrs = both[:, 1]
+            self._positions = self.kin.positions_at(t)
+            self._cached_t = t
+        return self._indptr, self._nbrs, self._positions
+
+    def select(self, robot_id, t, own, ids, pos):
+        """DT neighbours of ``robot_id`` and their true positions at ``t``."""
+        indptr, nbrs, positions = self._graph(t)
+        chosen = nbrs[indptr[robot_id] : indptr[robot_id + 1]]
+        return chosen, positions[chosen]
+
+
+def make_neighbourhood(kind: str, knn: int, kinematics: Kinematics) -> Neighbourhood:
+    """Build the strategy a ``neighbourhood.kind`` names."""
+    if kind == "pdt":
+        return PartialDelaunay()
+    if kind == "pdt_knn":
+        return PartialDelaunayKNN(knn)
+    if kind == "local_dt":
+        return LocalDelaunay()
+    if kind == "dt":
+        return GlobalDelaunayOracle(kinematics)
+    raise ValueError(f"unknown neighbourhood kind {kind!r}")

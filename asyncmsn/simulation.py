@@ -1,0 +1,257 @@
+"""The model: builds a scenario from its config, runs it on the SimPy engine, returns tables.
+
+Model (this module), agents (``robot``), space (``radio.index``) and data collection
+(``recording``) are kept apart; the recorder is passed in.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Generator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import simpy
+
+from asyncmsn.config.models import (
+    ConstantLatency,
+    ExplicitPlacement,
+    ExponentialLatency,
+    ScenarioConfig,
+    UniformLatency,
+)
+from asyncmsn.control.spring import SpringLaw
+from asyncmsn.geometry import as_points
+from asyncmsn.metrics import VerdictRule, network_metrics, used_edges
+from asyncmsn.radio.channel import Channel
+from asyncmsn.radio.delay import ConstantDelay, DelayModel, ExponentialDelay, UniformDelay
+from asyncmsn.radio.index import RangeIndex
+from asyncmsn.radio.loss import IndependentLoss
+from asyncmsn.recording.recorder import Recorder
+from asyncmsn.robot.neighbourhood import make_neighbourhood
+from asyncmsn.robot.process import Robot, RobotSettings
+from asyncmsn.robot.state import Kinematics
+from asyncmsn.streams import Component, Streams
+
+
+def initial_positions(cfg: ScenarioConfig, streams: Streams) -> np.ndarray:
+    """Initial positions (n, 2) in metres, drawn from the placement stream if random."""
+    placement = cfg.robots.placement
+    if isinstance(placement, ExplicitPlacement):
+        return as_points(placement.positions)
+    xmin, ymin, xmax, ymax = placement.box
+    rng = streams.generator(Component.PLACEMENT)
+    return rng.uniform((xmin, ymin), (xmax, ymax), size=(cfg.robots.count, 2))
+
+
+def delay_model(latency: ConstantLatency | UniformLatency | ExponentialLatency) -> DelayModel:
+    """The delay model a ``radio.latency`` setting describes."""
+    if isinstance(latency, ConstantLatency):
+        return ConstantDelay(latency.value)
+    if isinstance(latency, UniformLatency):
+        return UniformDelay(latency.low, latency.high)
+    return ExponentialDelay(latency.mean)
+
+
+@dataclass
+class Result:
+    """What a run produces: its tables as DataFrames and a JSON-ready summary.
+
+    Attributes:
+        config: The validated scenario that ran.
+        tables: ``states``, ``metrics``, ``topology`` and, when logged, ``packets``.
+        summary: Counts, final energies and the verdict.
+        final_positions: True positions at the end, (n, 2).
+        final_edges: The graph in use at the end, (m, 2).
+    """
+
+    config: ScenarioConfig
+    tables: dict[str, pd.DataFrame]
+    summary: dict
+    final_positions: np.ndarray
+    final_edges: np.ndarray
+    initial_positions: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+
+
+class Simulation:
+    """A scenario ready to run.
+
+    Args:
+        cfg: The validated scenario.
+        recorder: Where data go; a default ``Recorder`` following ``cfg.logging`` if omitted.
+        verdict_rule: How the run is judged. Default ``VerdictRule()``.
+    """
+
+    def __init__(
+        self,
+        cfg: ScenarioConfig,
+        recorder: Recorder | None = None,
+        verdict_rule: VerdictRule | None = None,
+    ):
+        self.cfg = cfg
+        self.recorder = recorder or Recorder(
+            log_topology=cfg.logging.topology, log_packets=cfg.logging.packets
+        )
+        self.verdict_rule = verdict_rule or VerdictRule()
+        self.env = simpy.Environment()
+        streams = Streams(cfg.seed)
+        self.initial_positions = initial_positions(cfg, streams)
+        self.kin = Kinematics(self.initial_positions)
+        radio = cfg.radio
+        self.index = RangeIndex(self.kin, radio.range)
+        self.channel = Channel(
+            self.env,
+            self.index,
+            IndependentLoss(radio.loss),
+            delay_model(radio.latency),
+            loss_rng=streams.generator(Component.CHANNEL_LOSS),
+            delay_rng=streams.generator(Component.CHANNEL_DELAY),
+            log=self.recorder.packets,
+        )
+        ctl = cfg.controller
+        self.law = SpringLaw(ctl.k, ctl.c, ctl.kv)
+        self.neighbourhood = make_neighbourhood(
+            cfg.neighbourhood.kind, cfg.neighbourhood.knn, self.kin
+        )
+        settings = RobotSettings(
+            period=1.0 / radio.rate,
+            jitter=radio.jitter,
+            radio_range=radio.range,
+            timeout=radio.neighbour_timeout,
+            controller_on=ctl.enabled,
+            update_on_receive=ctl.update == "on_receive",
+        )
+        # The sampler is created first so that at any instant it observes the state before
+        # the robots act (t = 0 is the initial configuration).
+        self.env.process(self._sampler(cfg.logging.interval))
+        self.robots = [
+            Robot(
+                i,
+                self.env,
+                self.kin,
+                self.channel,
+                self.neighbourhood,
+                self.law,
+                settings,
+                streams.generator(Component.ROBOT, i),
+                self.recorder,
+            )
+            for i in range(len(self.kin))
+        ]
+
+    # --- observation ----------------------------------------------------------------------
+
+    def edges_in_use(self) -> np.ndarray:
+        """Undirected edges some running robot uses now, shape (m, 2)."""
+        return used_edges([robot.neighbours for robot in self.robots], self.kin.alive)
+
+    def table_ages(self, t: float) -> np.ndarray:
+        """Ages in seconds of every fresh table entry of every running robot."""
+        timeout = self.cfg.radio.neighbour_timeout
+        sends = [
+            packet.t_send
+            for robot in self.robots
+            if self.kin.alive[robot.id]
+            for packet in robot.table.values()
+        ]
+        ages = t - np.array(sends, dtype=float)
+        return ages[ages <= timeout]
+
+    def sample(self) -> None:
+        """Record the state and metrics tables at the current time."""
+        t = self.env.now
+        kin = self.kin
+        positions, velocities = kin.positions_at(t), kin.velocities_at(t)
+        degrees = np.array([len(robot.neighbours) for robot in self.robots], dtype=np.int64)
+        self.recorder.sample_states(t, positions, velocities, kin.u, degrees, kin.alive)
+        edges = self.edges_in_use()
+        ctl = self.cfg.controller
+        self.recorder.add_metrics(
+            network_metrics(
+                t,
+                positions,
+                velocities,
+                kin.alive,
+                edges,
+                degrees,
+                self.table_ages(t),
+                ctl.k,
+                ctl.c,
+            )
+        )
+
+    def _sampler(self, interval: float) -> Generator[simpy.Event, object, None]:
+        # Sample times are computed as multiples of the interval, never accumulated, so
+        # that they do not drift.
+        step = 0
+        while True:
+            self.sample()
+            step += 1
+            yield self.env.timeout(step * interval - self.env.now)
+
+    # --- running --------------------------------------------------------------------------
+
+    def run(self) -> Result:
+        """Run to ``duration``, take a final sample, and build the tables and summary."""
+        duration = self.cfg.duration
+        self.env.run(until=duration)
+        self.kin.advance_all(duration)
+        metrics = self.recorder.metrics_table()
+        if len(metrics) == 0 or metrics["t"].iloc[-1] < duration:
+            self.sample()
+        tables = {
+            "states": self.recorder.states_table(),
+            "metrics": self.recorder.metrics_table(),
+            "topology": self.recorder.topology_table(),
+        }
+        packets = self.recorder.packets_table()
+        if packets is not None:
+            tables["packets"] = packets
+        return Result(
+            config=self.cfg,
+            tables=tables,
+            summary=self.summary(tables["metrics"]),
+            final_positions=self.kin.positions_at(duration),
+            final_edges=self.edges_in_use(),
+            initial_positions=self.initial_positions,
+        )
+
+    def summary(self, metrics: pd.DataFrame) -> dict:
+        """Counts, final values and the verdict of a finished run (JSON-ready)."""
+        warmup = self.cfg.radio.neighbour_timeout + 1.0 / self.cfg.radio.rate
+        verdict, reason, decay = self.verdict_rule.judge(metrics, warmup)
+        last = metrics.iloc[-1]
+        return dict(
+            robots=len(self.kin),
+            duration=self.cfg.duration,
+            seed=self.cfg.seed,
+            broadcasts=int(self.channel.broadcasts),
+            packets=self.channel.status_counts(),
+            control_updates=int(sum(robot.updates for robot in self.robots)),
+            topology_events=int(self.recorder.topology_events),
+            final_potential_energy=float(last["potential_energy"]),
+            final_kinetic_energy=float(last["kinetic_energy"]),
+            final_total_energy=float(last["total_energy"]),
+            final_mean_abs_distance_error=float(last["mean_abs_distance_error"]),
+            final_n_components=int(last["n_components"]),
+            max_speed=float(metrics["max_speed"].max()),
+            verdict=verdict,
+            verdict_reason=reason,
+            decay_rate=decay,
+            index_rebuilds=int(self.index.rebuilds),
+        )
+
+
+def run(cfg: ScenarioConfig, recorder: Recorder | None = None) -> Result:
+    """Build and run a scenario; the one-call entry point for notebooks and tests."""
+    return Simulation(cfg, recorder).run()
+
+
+def run_to_folder(cfg: ScenarioConfig, out_dir: str | Path) -> Result:
+    """Run a scenario and write its results folder (tables, summary, manifest, picture)."""
+    from asyncmsn.recording.writer import write_run
+
+    result = run(cfg)
+    write_run(result, Path(out_dir))
+    return result

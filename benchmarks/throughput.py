@@ -1,0 +1,157 @@
+"""Throughput and memory of asyncmsn on the standard beacon workload.
+
+Workload: n robots uniform in a square sized so that each has about 12 others within the
+100 m range, 10 Hz beacons with random phases. Two cases:
+
+* ``radio``: controller off (static robots), 1 ms constant latency, no loss:
+  deliveries per second of wall time.
+* ``mobile``: the spring law with ``pdt``, ``on_receive``, 10 % loss, latency uniform in
+  [0.5, 1.5] ms: control updates per second and simulated seconds per wall second.
+
+Each (case, n) runs in its own subprocess so that peak memory (``ru_maxrss``) is its own.
+
+    python benchmarks/throughput.py                      # all cases, n = 100, 1000, 10000
+    python benchmarks/throughput.py --n 100 1000 --case radio --duration 5
+    python benchmarks/throughput.py --one radio 1000 10  # one case, prints one JSON line
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import resource
+import subprocess
+import sys
+import time
+
+RANGE = 100.0
+DEGREE = 12.0
+
+
+def square_side(n: int, radio_range: float = RANGE, degree: float = DEGREE) -> float:
+    """Side of the square giving ``degree`` expected neighbours, boundary effect included.
+
+    For two uniform points in a unit square, P(distance < r) = π r² − 8/3 r³ + r⁴/2 (r ≤ 1).
+    """
+    target = degree / max(n - 1, 1)
+    prob = lambda r: math.pi * r * r - 8.0 / 3.0 * r**3 + 0.5 * r**4  # noqa: E731
+    if target >= prob(1.0):
+        return radio_range
+    low, high = 1e-9, 1.0
+    for _ in range(100):
+        mid = 0.5 * (low + high)
+        low, high = (mid, high) if prob(mid) < target else (low, mid)
+    return radio_range / (0.5 * (low + high))
+
+
+def scenario(case: str, n: int, duration: float, seed: int = 1):
+    """The validated config of one benchmark case."""
+    from asyncmsn.config.models import ScenarioConfig
+
+    side = square_side(n)
+    radio = dict(range=RANGE, rate=10.0, jitter=0.01, neighbour_timeout=0.5)
+    if case == "radio":
+        radio.update(loss=0.0, latency=0.001)
+        controller = dict(enabled=False)
+    else:
+        radio.update(loss=0.1, latency=dict(kind="uniform", low=0.0005, high=0.0015))
+        controller = dict(enabled=True, k=0.25, c=40.0, kv=1.0, update="on_receive")
+    return ScenarioConfig.model_validate(
+        dict(
+            seed=seed,
+            duration=duration,
+            robots=dict(count=n, placement=dict(kind="uniform", box=[0, 0, side, side])),
+            controller=controller,
+            neighbourhood=dict(kind="pdt"),
+            radio=radio,
+            logging=dict(interval=1.0),
+        )
+    )
+
+
+def measure(case: str, n: int, duration: float) -> dict:
+    """Run one case in this process and return its figures."""
+    from asyncmsn.simulation import Simulation
+
+    cfg = scenario(case, n, duration)
+    start = time.perf_counter()
+    sim = Simulation(cfg)
+    setup = time.perf_counter() - start
+    start = time.perf_counter()
+    result = sim.run()
+    wall = time.perf_counter() - start
+    summary = result.summary
+    peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return dict(
+        case=case,
+        n=n,
+        sim_seconds=duration,
+        setup_s=round(setup, 3),
+        wall_s=round(wall, 3),
+        deliveries=summary["packets"]["delivered"],
+        deliveries_per_s=round(summary["packets"]["delivered"] / wall),
+        broadcasts_per_s=round(summary["broadcasts"] / wall),
+        control_updates_per_s=round(summary["control_updates"] / wall),
+        sim_s_per_wall_s=round(duration / wall, 4),
+        peak_rss_mib=round(peak_mib, 1),
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawTextHelpFormatter
+    )
+    parser.add_argument("--n", type=int, nargs="+", default=[100, 1000, 10000])
+    parser.add_argument("--case", choices=["radio", "mobile", "both"], default="both")
+    parser.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        help="simulated seconds (default: 10 for radio, shorter for big mobile)",
+    )
+    parser.add_argument(
+        "--one",
+        nargs=3,
+        metavar=("CASE", "N", "DURATION"),
+        help="run one case here and print its JSON line",
+    )
+    args = parser.parse_args(argv)
+    if args.one:
+        case, n, duration = args.one
+        print(json.dumps(measure(case, int(n), float(duration))))
+        return 0
+    cases = ["radio", "mobile"] if args.case == "both" else [args.case]
+    rows = []
+    for case in cases:
+        for n in args.n:
+            duration = args.duration or (10.0 if case == "radio" else max(0.5, min(10.0, 2000 / n)))
+            out = subprocess.run(
+                [sys.executable, __file__, "--one", case, str(n), str(duration)],
+                capture_output=True,
+                text=True,
+                check=True,
+            )
+            row = json.loads(out.stdout.strip().splitlines()[-1])
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    header = [
+        "case",
+        "n",
+        "sim_seconds",
+        "setup_s",
+        "wall_s",
+        "deliveries_per_s",
+        "control_updates_per_s",
+        "sim_s_per_wall_s",
+        "peak_rss_mib",
+    ]
+    print("\n| " + " | ".join(header) + " |")
+    print("|" + "---|" * len(header))
+    for row in rows:
+        print("| " + " | ".join(str(row[key]) for key in header) + " |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
