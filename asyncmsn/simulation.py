@@ -149,13 +149,8 @@ class Simulation:
     def table_ages(self, t: float) -> np.ndarray:
         """Ages in seconds of every fresh table entry of every running robot."""
         timeout = self.cfg.radio.neighbour_timeout
-        sends = [
-            packet.t_send
-            for robot in self.robots
-            if self.kin.alive[robot.id]
-            for packet in robot.table.values()
-        ]
-        ages = t - np.array(sends, dtype=float)
+        sends = [robot.table.data[:, 0] for robot in self.robots if self.kin.alive[robot.id]]
+        ages = t - np.concatenate(sends) if sends else np.zeros(0)
         return ages[ages <= timeout]
 
     def sample(self) -> None:

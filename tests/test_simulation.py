@@ -82,9 +82,9 @@ def test_stale_entries_are_dropped_and_topology_recorded():
     sim = Simulation(cfg)
     result = sim.run()
     for robot in sim.robots:
-        ages = [sim.env.now - p.t_send for p in robot.table.values()]
+        ages = sim.env.now - robot.table.data[:, 0]
         # Entries are pruned at updates; none can be older than timeout plus one update gap.
-        assert max(ages, default=0.0) < 0.5 + 1.0
+        assert (ages < 0.5 + 1.0).all()
     topology = result.tables["topology"]
     assert set(topology["event"].unique()) <= {"gained", "lost"}
     assert (topology["event"] == "gained").sum() >= 8

@@ -17,9 +17,10 @@ import math
 
 import numpy as np
 
+from asyncmsn import kernels
+from asyncmsn.kernels import COINCIDENT
+
 _GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
-COINCIDENT = 1e-9
-"""Distance in metres below which two robots count as coincident."""
 
 
 def tie_break_directions(own_id: int, other_ids: np.ndarray) -> np.ndarray:
@@ -37,7 +38,7 @@ def tie_break_directions(own_id: int, other_ids: np.ndarray) -> np.ndarray:
 
 
 class SpringLaw:
-    """Eq. 4: springs to the neighbours plus velocity damping.
+    """Eq. 4: springs to the neighbours plus velocity damping (compiled per-robot kernel).
 
     Args:
         k: Spring gain in 1/s² (unit mass). Default 0.25.
@@ -52,19 +53,8 @@ class SpringLaw:
         self, own_id: int, own: np.ndarray, nbr_ids: np.ndarray, nbr_pos: np.ndarray
     ) -> np.ndarray:
         """``F_i`` of eq. 5: ``Σ_j k (d - c) ê_ij`` over the given neighbours, shape (2,)."""
-        if len(nbr_ids) == 0:
-            return np.zeros(2)
-        offsets = own - nbr_pos
-        dist = np.sqrt(np.einsum("ij,ij->i", offsets, offsets))
-        close = dist < COINCIDENT
-        if close.any():
-            units = np.empty_like(offsets)
-            far = ~close
-            units[far] = offsets[far] / dist[far, None]
-            units[close] = tie_break_directions(own_id, nbr_ids[close])
-        else:
-            units = offsets / dist[:, None]
-        return (self.k * (dist - self.c)) @ units
+        fx, fy = kernels.spring_force(own_id, own[0], own[1], nbr_ids, nbr_pos, self.k, self.c)
+        return np.array([fx, fy])
 
     def control(
         self,

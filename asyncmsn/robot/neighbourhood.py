@@ -11,7 +11,8 @@ from typing import Protocol
 
 import numpy as np
 
-from asyncmsn.geometry import delaunay_edges, gabriel_mask, local_delaunay_mask
+from asyncmsn.geometry import delaunay_edges, local_delaunay_mask
+from asyncmsn.kernels import gabriel_keep
 from asyncmsn.robot.state import Kinematics
 
 
@@ -41,7 +42,7 @@ class PartialDelaunay:
         """Gabriel-test the candidates against each other and the robot itself."""
         if len(ids) <= 1:
             return ids, pos
-        keep = gabriel_mask(own, pos)
+        keep = gabriel_keep(own[0], own[1], pos)
         return ids[keep], pos[keep]
 
 
@@ -67,7 +68,7 @@ class PartialDelaunayKNN:
             ids, pos = ids[nearest], pos[nearest]
         if len(ids) <= 1:
             return ids, pos
-        keep = gabriel_mask(own, pos)
+        keep = gabriel_keep(own[0], own[1], pos)
         return ids[keep], pos[keep]
 
 

@@ -20,7 +20,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 import simpy
 
+from asyncmsn.kernels import usable_rows
 from asyncmsn.radio.packet import Packet
+from asyncmsn.robot.table import NeighbourTable
 
 if TYPE_CHECKING:
     from asyncmsn.control.spring import SpringLaw
@@ -87,7 +89,7 @@ class Robot:
         self.settings = settings
         self.rng = rng
         self.recorder = recorder
-        self.table: dict[int, Packet] = {}
+        self.table = NeighbourTable()
         self.neighbours = np.zeros(0, dtype=np.intp)
         self.seq = 0
         self.updates = 0
@@ -136,27 +138,9 @@ class Robot:
 
     def receive(self, packet: Packet) -> None:
         """Keep the newest packet per sender (copies may arrive out of order)."""
-        known = self.table.get(packet.src)
-        if known is None or packet.seq > known.seq:
-            self.table[packet.src] = packet
+        self.table.store(packet)
         if self.settings.update_on_receive and self.settings.controller_on:
             self.update()
-
-    def fresh_entries(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """Drop stale entries; the fresh ones as ``(ids, rows)``, rows = (t_send, x, y, vx, vy).
-
-        Returns:
-            Sender ids (int array) and an array of shape (m, 5).
-        """
-        if not self.table:
-            return np.zeros(0, dtype=np.intp), np.zeros((0, 5))
-        rows = np.array(list(self.table.values()))
-        fresh = t - rows[:, 2] <= self.settings.timeout
-        if not fresh.all():
-            for src in rows[~fresh, 0].astype(np.intp).tolist():
-                del self.table[src]
-            rows = rows[fresh]
-        return rows[:, 0].astype(np.intp), rows[:, 2:]
 
     def update(self) -> None:
         """Recompute and hold the control input from what the robot knows now."""
@@ -164,15 +148,17 @@ class Robot:
         kin, i = self.kin, self.id
         kin.advance(i, t)
         own = kin.p[i].copy()
+        table = self.table
+        fresh, usable = usable_rows(
+            table.data, t, self.settings.timeout, own[0], own[1], self.settings.radio_range**2
+        )
+        if not fresh.all():
+            table.remove_rows(~fresh)
+            usable = usable[fresh]
         if self.neighbourhood.oracle:
             ids, pos = self.neighbourhood.select(i, t, own, None, None)
         else:
-            ids, rows = self.fresh_entries(t)
-            pos = rows[:, 1:3]
-            offsets = pos - own
-            in_range = np.einsum("ij,ij->i", offsets, offsets) <= self.settings.radio_range**2
-            if not in_range.all():
-                ids, pos = ids[in_range], pos[in_range]
+            ids, pos = table.ids[usable], table.data[usable, 1:3]
             ids, pos = self.neighbourhood.select(i, t, own, ids, pos)
         kin.u[i] = self.law.control(i, own, kin.v[i], ids, pos)
         self.channel.index.note_change(i, t)
