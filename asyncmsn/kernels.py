@@ -96,3 +96,104 @@ def spring_force(own_id, ox, oy, ids, pos, k, c):  # pragma: no cover - compiled
         fx += w * ex
         fy += w * ey
     return fx, fy
+
+
+@njit(cache=True)
+def advance(i, t, p, v, u, stamp):  # pragma: no cover - compiled
+    """Move robot ``i`` to time ``t`` under its held input; twin of ``Kinematics.advance``."""
+    tau = t - stamp[i]
+    if tau != 0.0:
+        for axis in range(2):
+            p[i, axis] += tau * (v[i, axis] + 0.5 * tau * u[i, axis])
+            v[i, axis] += tau * u[i, axis]
+        stamp[i] = t
+
+
+@njit(cache=True)
+def note_change(i, p, v, u, snapshot, bounds):  # pragma: no cover - compiled
+    """Raise the range index's motion bounds ``(max_disp, max_speed, max_accel)`` for robot i.
+
+    Twin of ``RangeIndex.note_change``; ``p, v, u`` must be at the robot's current stamp.
+    """
+    disp = math.hypot(p[i, 0] - snapshot[i, 0], p[i, 1] - snapshot[i, 1])
+    speed = math.hypot(v[i, 0], v[i, 1])
+    accel = math.hypot(u[i, 0], u[i, 1])
+    bounds[0] = max(bounds[0], disp)
+    bounds[1] = max(bounds[1], speed)
+    bounds[2] = max(bounds[2], accel)
+
+
+@njit(cache=True)
+def nearest(ox, oy, pos, ids, count):  # pragma: no cover - compiled
+    """Rows of the ``count`` candidates closest to ``(ox, oy)`` (ties by id), in row order."""
+    m = pos.shape[0]
+    dist2 = np.empty(m)
+    for r in range(m):
+        dx = pos[r, 0] - ox
+        dy = pos[r, 1] - oy
+        dist2[r] = dx * dx + dy * dy
+    taken = np.zeros(m, dtype=np.bool_)
+    for _ in range(min(count, m)):
+        best = -1
+        for r in range(m):
+            if taken[r]:
+                continue
+            if (
+                best < 0
+                or dist2[r] < dist2[best]
+                or (dist2[r] == dist2[best] and ids[r] < ids[best])
+            ):
+                best = r
+        taken[best] = True
+    return np.flatnonzero(taken)
+
+
+@njit(cache=True)
+def same_ids(a, b):  # pragma: no cover - compiled
+    """Whether two id arrays are equal element by element."""
+    if a.shape[0] != b.shape[0]:
+        return False
+    for r in range(a.shape[0]):
+        if a[r] != b[r]:
+            return False
+    return True
+
+
+@njit(cache=True)
+def spring_update(
+    i, t, p, v, u, stamp, snapshot, bounds, data, ids, timeout, range2, k, c, kv, knn, gabriel
+):  # pragma: no cover - compiled
+    """One whole robot update of the spring law over a (partial) Delaunay neighbourhood.
+
+    Advances robot ``i`` to ``t``, keeps the fresh table rows within range, optionally the
+    ``knn`` nearest of them (``knn <= 0``: all), optionally Gabriel-tests them (``gabriel``),
+    sets the held input ``u_i`` of eq. 4 and raises the range index's motion bounds. It is the
+    composition of the kernels above, in the order the generic path of ``Robot.update`` uses.
+
+    Returns:
+        ``(neighbour_ids, stale_rows)``: the chosen senders, sorted, and the table rows gone
+        stale (the caller prunes them).
+    """
+    advance(i, t, p, v, u, stamp)
+    ox = p[i, 0]
+    oy = p[i, 1]
+    fresh, usable = usable_rows(data, t, timeout, ox, oy, range2)
+    rows = np.flatnonzero(usable)
+    pos = np.empty((rows.shape[0], 2))
+    for r in range(rows.shape[0]):
+        pos[r, 0] = data[rows[r], 1]
+        pos[r, 1] = data[rows[r], 2]
+    chosen = ids[rows]
+    if knn > 0 and rows.shape[0] > knn:
+        pick = nearest(ox, oy, pos, chosen, knn)
+        pos = pos[pick]
+        chosen = chosen[pick]
+    if gabriel and chosen.shape[0] > 1:
+        keep = gabriel_keep(ox, oy, pos)
+        pos = pos[keep]
+        chosen = chosen[keep]
+    fx, fy = spring_force(i, ox, oy, chosen, pos, k, c)
+    u[i, 0] = -fx - kv * v[i, 0]
+    u[i, 1] = -fy - kv * v[i, 1]
+    note_change(i, p, v, u, snapshot, bounds)
+    return np.sort(chosen), np.flatnonzero(~fresh)

@@ -158,3 +158,29 @@ def test_results_folder_has_no_temporary_files(tmp_path):
         "summary.json",
         "topology.parquet",
     ]
+
+
+@pytest.mark.parametrize("kind", ["pdt", "pdt_knn"])
+def test_compiled_update_equals_generic_path_bit_for_bit(kind):
+    cfg = scenario(
+        seed=5,
+        robots={"count": 20, "placement": {"kind": "uniform", "box": [0, 0, 80, 80]}},
+        neighbourhood={"kind": kind, "knn": 5},
+        radio={
+            "rate": 5.0,
+            "jitter": 0.3,
+            "loss": 0.1,
+            "range": 60.0,
+            "latency": {"kind": "uniform", "high": 0.01},
+            "neighbour_timeout": 0.6,
+        },
+        duration=8.0,
+    )
+    fast = Simulation(cfg).run()
+    slow_sim = Simulation(cfg)
+    for robot in slow_sim.robots:
+        robot.compiled = False
+    slow = slow_sim.run()
+    assert fast.summary["control_updates"] > 1000
+    for name in ("states", "metrics", "topology"):
+        assert fast.tables[name].equals(slow.tables[name]), name

@@ -31,7 +31,7 @@ def test_table_matches_a_dict_model(events):
             model[src] = packet(src, seq, float(t))
         if prune:
             stale = float(t) - table.data[:, 0] > 5.0
-            table.remove_rows(stale)
+            table.remove_rows(np.flatnonzero(stale))
             model = {k: p for k, p in model.items() if float(t) - p.t_send <= 5.0}
         assert sorted(table.ids.tolist()) == sorted(model)
         for src_id, pk in model.items():

@@ -46,6 +46,9 @@ class SpringLaw:
         kv: Velocity damping in 1/s. Default 1.0.
     """
 
+    compiled = True
+    """``kernels.spring_update`` implements this law; subclasses that change it set False."""
+
     def __init__(self, k: float = 0.25, c: float = 40.0, kv: float = 1.0):
         self.k, self.c, self.kv = float(k), float(c), float(kv)
 

@@ -16,11 +16,10 @@ retaken. Static robots never trigger a rebuild.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from scipy.spatial import cKDTree
 
+from asyncmsn import kernels
 from asyncmsn.robot.state import Kinematics
 
 
@@ -56,15 +55,15 @@ class RangeIndex:
         self.indptr = np.searchsorted(src[order], np.arange(n + 1))
         speeds = np.hypot(*self.kin.velocities_at(t).T) if n else np.zeros(0)
         accels = np.hypot(*self.kin.u.T) if n else np.zeros(0)
-        self.max_disp = 0.0
-        self.max_speed = float(speeds.max(initial=0.0))
-        self.max_accel = float(accels.max(initial=0.0))
+        self.bounds = np.array([0.0, speeds.max(initial=0.0), accels.max(initial=0.0)])
+        """Motion bounds since the snapshot: max displacement, speed and acceleration."""
         self.rebuilds += 1
 
     def displacement_bound(self, t: float) -> float:
         """Upper bound in metres on any robot's distance from its snapshot position at ``t``."""
         tau = t - self.t_ref
-        return self.max_disp + tau * (self.max_speed + 0.5 * tau * self.max_accel)
+        max_disp, max_speed, max_accel = self.bounds
+        return max_disp + tau * (max_speed + 0.5 * tau * max_accel)
 
     def note_change(self, i: int, t: float) -> None:
         """Account for robot ``i`` having just taken a new input at time ``t``.
@@ -72,19 +71,7 @@ class RangeIndex:
         Must be called after ``kinematics.advance(i, t)`` and the new ``u`` is set.
         """
         kin = self.kin
-        px, py = kin.p[i]
-        sx, sy = self.snapshot[i]
-        vx, vy = kin.v[i]
-        ux, uy = kin.u[i]
-        disp = math.hypot(px - sx, py - sy)
-        speed = math.hypot(vx, vy)
-        accel = math.hypot(ux, uy)
-        if disp > self.max_disp:
-            self.max_disp = disp
-        if speed > self.max_speed:
-            self.max_speed = speed
-        if accel > self.max_accel:
-            self.max_accel = accel
+        kernels.note_change(i, kin.p, kin.v, kin.u, self.snapshot, self.bounds)
 
     def within_range(self, i: int, t: float) -> tuple[np.ndarray, np.ndarray]:
         """The robots within ``range`` of robot ``i`` at time ``t`` (``i`` excluded).

@@ -12,7 +12,7 @@ from typing import Protocol
 import numpy as np
 
 from asyncmsn.geometry import delaunay_edges, local_delaunay_mask
-from asyncmsn.kernels import gabriel_keep
+from asyncmsn.kernels import gabriel_keep, nearest
 from asyncmsn.robot.state import Kinematics
 
 
@@ -21,6 +21,9 @@ class Neighbourhood(Protocol):
 
     oracle: bool
     """True when the strategy ignores the table and uses true positions."""
+    compiled_selection: tuple[int, bool] | None
+    """``(knn, gabriel)`` when ``kernels.spring_update`` can run the whole update (``knn`` 0
+    means all candidates), ``None`` when the strategy needs the generic path."""
 
     def select(
         self, robot_id: int, t: float, own: np.ndarray, ids: np.ndarray, pos: np.ndarray
@@ -37,6 +40,7 @@ class PartialDelaunay:
     """
 
     oracle = False
+    compiled_selection = (0, True)
 
     def select(self, robot_id, t, own, ids, pos):
         """Gabriel-test the candidates against each other and the robot itself."""
@@ -57,15 +61,13 @@ class PartialDelaunayKNN:
 
     def __init__(self, knn: int = 8):
         self.knn = int(knn)
+        self.compiled_selection = (self.knn, True)
 
     def select(self, robot_id, t, own, ids, pos):
         """Gabriel test restricted to the ``knn`` nearest candidates (ties by id)."""
         if len(ids) > self.knn:
-            offsets = pos - own
-            dist2 = np.einsum("ij,ij->i", offsets, offsets)
-            nearest = np.lexsort((ids, dist2))[: self.knn]
-            nearest.sort()
-            ids, pos = ids[nearest], pos[nearest]
+            pick = nearest(own[0], own[1], pos, ids, self.knn)
+            ids, pos = ids[pick], pos[pick]
         if len(ids) <= 1:
             return ids, pos
         keep = gabriel_keep(own[0], own[1], pos)
@@ -76,6 +78,7 @@ class LocalDelaunay:
     """Delaunay triangulation of the robot and its candidates; its incident edges."""
 
     oracle = False
+    compiled_selection = None
 
     def select(self, robot_id, t, own, ids, pos):
         """Neighbours of the robot in the local triangulation."""
@@ -96,6 +99,7 @@ class GlobalDelaunayOracle:
     """
 
     oracle = True
+    compiled_selection = None
 
     def __init__(self, kinematics: Kinematics):
         self.kin = kinematics

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import simpy
 
-from asyncmsn.kernels import usable_rows
+from asyncmsn import kernels
 from asyncmsn.radio.packet import Packet
 from asyncmsn.robot.table import NeighbourTable
 
@@ -93,6 +93,8 @@ class Robot:
         self.neighbours = np.zeros(0, dtype=np.intp)
         self.seq = 0
         self.updates = 0
+        self.compiled = getattr(law, "compiled", False)
+        """Use the fused compiled update when the neighbourhood allows it."""
         channel.attach(robot_id, self.receive)
         self.process = env.process(self.run())
 
@@ -144,35 +146,46 @@ class Robot:
 
     def update(self) -> None:
         """Recompute and hold the control input from what the robot knows now."""
+        selection = self.neighbourhood.compiled_selection
+        if self.compiled and selection is not None:
+            ids = self._compiled_update(*selection)
+        else:
+            ids = np.sort(self._generic_update())
+        if not kernels.same_ids(ids, self.neighbours):
+            self.recorder.topology_change(self.env.now, self.id, self.neighbours, ids)
+            self.neighbours = ids
+        self.updates += 1
+
+    def _compiled_update(self, knn: int, gabriel: bool) -> np.ndarray:
+        kin, table, index, law = self.kin, self.table, self.channel.index, self.law
+        ids, stale = kernels.spring_update(
+            self.id, self.env.now, kin.p, kin.v, kin.u, kin.t, index.snapshot, index.bounds,
+            table.data, table.ids, self.settings.timeout, self.settings.radio_range**2,
+            law.k, law.c, law.kv, knn, gabriel,
+        )  # fmt: skip
+        if len(stale):
+            table.remove_rows(stale)
+        return ids
+
+    def _generic_update(self) -> np.ndarray:
         t = self.env.now
         kin, i = self.kin, self.id
         kin.advance(i, t)
         own = kin.p[i].copy()
         table = self.table
-        fresh, usable = usable_rows(
+        fresh, usable = kernels.usable_rows(
             table.data, t, self.settings.timeout, own[0], own[1], self.settings.radio_range**2
         )
-        if not fresh.all():
-            table.remove_rows(~fresh)
-            usable = usable[fresh]
         if self.neighbourhood.oracle:
             ids, pos = self.neighbourhood.select(i, t, own, None, None)
         else:
             ids, pos = table.ids[usable], table.data[usable, 1:3]
             ids, pos = self.neighbourhood.select(i, t, own, ids, pos)
+        if not fresh.all():
+            table.remove_rows(np.flatnonzero(~fresh))
         kin.u[i] = self.law.control(i, own, kin.v[i], ids, pos)
         self.channel.index.note_change(i, t)
-        self._note_topology(t, ids)
-        self.updates += 1
-
-    def _note_topology(self, t: float, ids: np.ndarray) -> None:
-        old = self.neighbours
-        if len(old) == len(ids) and np.array_equal(old, ids):
-            return
-        ids = np.sort(ids)
-        if not (len(old) == len(ids) and np.array_equal(old, ids)):
-            self.recorder.topology_change(t, self.id, old, ids)
-            self.neighbours = ids
+        return ids
 
     def crash(self) -> None:
         """Stop for good: no motion, no radio (used by failure injection)."""

@@ -74,9 +74,9 @@ class NeighbourTable:
         """Rows ``(t_send, x, y, vx, vy)`` (a view)."""
         return self._data[: self.size]
 
-    def remove_rows(self, stale: np.ndarray) -> None:
-        """Drop the rows where ``stale`` is True (a mask over the current rows)."""
-        for row in np.flatnonzero(stale)[::-1].tolist():
+    def remove_rows(self, rows: np.ndarray) -> None:
+        """Drop the given rows (indices into the current rows, ascending)."""
+        for row in rows[::-1].tolist():
             last = self.size - 1
             del self._slot[int(self._ids[row])]
             if row != last:
