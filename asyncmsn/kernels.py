@@ -160,30 +160,85 @@ def same_ids(a, b):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def spring_update(
-    i, t, p, v, u, stamp, snapshot, bounds, data, ids, timeout, range2, k, c, kv, knn, gabriel
+def store_packet(
+    ids, seq, data, size, receivers, start, src, pseq, t_send, x, y, vx, vy
 ):  # pragma: no cover - compiled
-    """One whole robot update of the spring law over a (partial) Delaunay neighbourhood.
+    """Write one packet into the tables of ``receivers[start:]`` (see ``robot.table``).
 
-    Advances robot ``i`` to ``t``, keeps the fresh table rows within range, optionally the
-    ``knn`` nearest of them (``knn <= 0``: all), optionally Gabriel-tests them (``gabriel``),
-    sets the held input ``u_i`` of eq. 4 and raises the range index's motion bounds. It is the
-    composition of the kernels above, in the order the generic path of ``Robot.update`` uses.
+    A receiver already holding an equal or newer sequence number from ``src`` keeps it.
 
     Returns:
-        ``(neighbour_ids, stale_rows)``: the chosen senders, sorted, and the table rows gone
-        stale (the caller prunes them).
+        -1 when done, else the position in ``receivers`` whose table is full (the caller
+        grows the store and calls again from there).
+    """
+    capacity = ids.shape[1]
+    for q in range(start, receivers.shape[0]):
+        i = receivers[q]
+        m = size[i]
+        row = -1
+        for r in range(m):
+            if ids[i, r] == src:
+                row = r
+                break
+        if row < 0:
+            if m == capacity:
+                return q
+            row = m
+            size[i] = m + 1
+            ids[i, row] = src
+        elif pseq <= seq[i, row]:
+            continue
+        seq[i, row] = pseq
+        data[i, row, 0] = t_send
+        data[i, row, 1] = x
+        data[i, row, 2] = y
+        data[i, row, 3] = vx
+        data[i, row, 4] = vy
+    return -1
+
+
+@njit(cache=True)
+def remove_rows(i, rows, ids, seq, data, size):  # pragma: no cover - compiled
+    """Drop ``rows`` (ascending) of robot ``i``'s table by moving its last row into each hole."""
+    for q in range(rows.shape[0] - 1, -1, -1):
+        row = rows[q]
+        last = size[i] - 1
+        if row != last:
+            ids[i, row] = ids[i, last]
+            seq[i, row] = seq[i, last]
+            for col in range(data.shape[2]):
+                data[i, row, col] = data[i, last, col]
+        size[i] = last
+
+
+@njit(cache=True)
+def spring_update(
+    i, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size,
+    timeout, range2, k, c, kv, knn, gabriel,
+):  # pragma: no cover - compiled  # fmt: skip
+    """One whole robot update of the spring law over a (partial) Delaunay neighbourhood.
+
+    Advances robot ``i`` to ``t``, keeps its fresh table rows within range, optionally the
+    ``knn`` nearest of them (``knn <= 0``: all), optionally Gabriel-tests them (``gabriel``),
+    sets the held input ``u_i`` of eq. 4, raises the range index's motion bounds and drops the
+    stale rows. It composes the kernels above in the order of the generic path of
+    ``Fleet.update``, so both give the same numbers.
+
+    Returns:
+        The chosen neighbour ids, sorted.
     """
     advance(i, t, p, v, u, stamp)
     ox = p[i, 0]
     oy = p[i, 1]
-    fresh, usable = usable_rows(data, t, timeout, ox, oy, range2)
+    m = size[i]
+    table = data[i, :m]
+    fresh, usable = usable_rows(table, t, timeout, ox, oy, range2)
     rows = np.flatnonzero(usable)
     pos = np.empty((rows.shape[0], 2))
     for r in range(rows.shape[0]):
-        pos[r, 0] = data[rows[r], 1]
-        pos[r, 1] = data[rows[r], 2]
-    chosen = ids[rows]
+        pos[r, 0] = table[rows[r], 1]
+        pos[r, 1] = table[rows[r], 2]
+    chosen = ids[i, :m][rows]
     if knn > 0 and rows.shape[0] > knn:
         pick = nearest(ox, oy, pos, chosen, knn)
         pos = pos[pick]
@@ -196,4 +251,76 @@ def spring_update(
     u[i, 0] = -fx - kv * v[i, 0]
     u[i, 1] = -fy - kv * v[i, 1]
     note_change(i, p, v, u, snapshot, bounds)
-    return np.sort(chosen), np.flatnonzero(~fresh)
+    stale = np.flatnonzero(~fresh)
+    if stale.shape[0]:
+        remove_rows(i, stale, ids, seq, data, size)
+    return np.sort(chosen)
+
+
+@njit(cache=True)
+def spring_update_many(
+    robots, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size,
+    timeout, range2, k, c, kv, knn, gabriel,
+):  # pragma: no cover - compiled  # fmt: skip
+    """``spring_update`` for each of ``robots`` in order, in one call.
+
+    Returns:
+        ``(neighbours, ptr)``: robot ``robots[q]``'s new neighbours are
+        ``neighbours[ptr[q]:ptr[q + 1]]``.
+    """
+    parts = []
+    ptr = np.zeros(robots.shape[0] + 1, dtype=np.int64)
+    for q in range(robots.shape[0]):
+        chosen = spring_update(
+            robots[q], t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size,
+            timeout, range2, k, c, kv, knn, gabriel,
+        )  # fmt: skip
+        parts.append(chosen)
+        ptr[q + 1] = ptr[q] + chosen.shape[0]
+    out = np.empty(ptr[-1], dtype=np.int64)
+    for q in range(robots.shape[0]):
+        out[ptr[q] : ptr[q + 1]] = parts[q]
+    return out, ptr
+
+
+@njit(cache=True)
+def in_range_of(i, t, p, v, u, stamp, candidates, range2):  # pragma: no cover - compiled
+    """Candidates within range of robot ``i`` at ``t``, and their positions then.
+
+    Twin of evaluating ``Kinematics.positions_at`` and filtering by squared distance.
+    """
+    tau = t - stamp[i]
+    ox = p[i, 0] + tau * (v[i, 0] + 0.5 * tau * u[i, 0])
+    oy = p[i, 1] + tau * (v[i, 1] + 0.5 * tau * u[i, 1])
+    m = candidates.shape[0]
+    keep = np.empty(m, dtype=np.int64)
+    where = np.empty((m, 2))
+    count = 0
+    for q in range(m):
+        j = candidates[q]
+        tau = t - stamp[j]
+        x = p[j, 0] + tau * (v[j, 0] + 0.5 * tau * u[j, 0])
+        y = p[j, 1] + tau * (v[j, 1] + 0.5 * tau * u[j, 1])
+        dx = x - ox
+        dy = y - oy
+        if dx * dx + dy * dy <= range2:
+            keep[count] = j
+            where[count, 0] = x
+            where[count, 1] = y
+            count += 1
+    return keep[:count], where[:count]
+
+
+@njit(cache=True)
+def sorted_difference(a, b):  # pragma: no cover - compiled
+    """Elements of sorted unique ``a`` that are not in sorted unique ``b``, sorted."""
+    out = np.empty(a.shape[0], dtype=a.dtype)
+    count = 0
+    q = 0
+    for r in range(a.shape[0]):
+        while q < b.shape[0] and b[q] < a[r]:
+            q += 1
+        if q >= b.shape[0] or b[q] != a[r]:
+            out[count] = a[r]
+            count += 1
+    return out[:count]

@@ -29,8 +29,9 @@ from asyncmsn.radio.delay import ConstantDelay, DelayModel, ExponentialDelay, Un
 from asyncmsn.radio.index import RangeIndex
 from asyncmsn.radio.loss import IndependentLoss
 from asyncmsn.recording.recorder import Recorder
+from asyncmsn.robot.fleet import Fleet, RobotSettings
 from asyncmsn.robot.neighbourhood import make_neighbourhood
-from asyncmsn.robot.process import Robot, RobotSettings
+from asyncmsn.robot.process import Robot
 from asyncmsn.robot.state import Kinematics
 from asyncmsn.streams import Component, Streams
 
@@ -122,21 +123,15 @@ class Simulation:
             controller_on=ctl.enabled,
             update_on_receive=ctl.update == "on_receive",
         )
+        self.fleet = Fleet(
+            self.env, self.kin, self.index, self.neighbourhood, self.law, settings, self.recorder
+        )
+        self.channel.attach(self.fleet.receive)
         # The sampler is created first so that at any instant it observes the state before
         # the robots act (t = 0 is the initial configuration).
         self.env.process(self._sampler(cfg.logging.interval))
         self.robots = [
-            Robot(
-                i,
-                self.env,
-                self.kin,
-                self.channel,
-                self.neighbourhood,
-                self.law,
-                settings,
-                streams.generator(Component.ROBOT, i),
-                self.recorder,
-            )
+            Robot(i, self.env, self.fleet, self.channel, streams.generator(Component.ROBOT, i))
             for i in range(len(self.kin))
         ]
 
@@ -144,13 +139,12 @@ class Simulation:
 
     def edges_in_use(self) -> np.ndarray:
         """Undirected edges some running robot uses now, shape (m, 2)."""
-        return used_edges([robot.neighbours for robot in self.robots], self.kin.alive)
+        return used_edges(self.fleet.neighbours, self.kin.alive)
 
     def table_ages(self, t: float) -> np.ndarray:
         """Ages in seconds of every fresh table entry of every running robot."""
         timeout = self.cfg.radio.neighbour_timeout
-        sends = [robot.table.data[:, 0] for robot in self.robots if self.kin.alive[robot.id]]
-        ages = t - np.concatenate(sends) if sends else np.zeros(0)
+        ages = self.fleet.tables.ages(t, np.flatnonzero(self.kin.alive))
         return ages[ages <= timeout]
 
     def sample(self) -> None:
@@ -158,7 +152,7 @@ class Simulation:
         t = self.env.now
         kin = self.kin
         positions, velocities = kin.positions_at(t), kin.velocities_at(t)
-        degrees = np.array([len(robot.neighbours) for robot in self.robots], dtype=np.int64)
+        degrees = np.array([len(ids) for ids in self.fleet.neighbours], dtype=np.int64)
         self.recorder.sample_states(t, positions, velocities, kin.u, degrees, kin.alive)
         edges = self.edges_in_use()
         ctl = self.cfg.controller
@@ -223,7 +217,7 @@ class Simulation:
             seed=self.cfg.seed,
             broadcasts=int(self.channel.broadcasts),
             packets=self.channel.status_counts(),
-            control_updates=int(sum(robot.updates for robot in self.robots)),
+            control_updates=int(self.fleet.update_counts.sum()),
             topology_events=int(self.recorder.topology_events),
             final_potential_energy=float(last["potential_energy"]),
             final_kinetic_energy=float(last["kinetic_energy"]),

@@ -144,13 +144,12 @@ def test_failed_receiver_gets_nothing():
         np.random.default_rng(1),
         PacketLog(),
     )
-    received = {0: [], 1: [], 2: []}
-    for i in range(3):
-        channel.attach(i, received[i].append)
+    received = []
+    channel.attach(lambda packet, receivers: received.extend(receivers.tolist()))
     channel.broadcast(Packet(0, 0, 0.0, 0.0, 0.0, 0.0, 0.0))
-    channel.listening[2] = False  # fails while the copy is in the air
+    channel.set_listening(2, False)  # fails while the copy is in the air
     env.run()
-    assert len(received[1]) == 1 and received[2] == [] and received[0] == []
+    assert received == [1]
     counts = channel.status_counts()
     assert counts["delivered"] == 1 and counts["receiver_down"] == 1
     assert counts["in_flight"] == 0

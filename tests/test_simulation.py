@@ -82,7 +82,7 @@ def test_stale_entries_are_dropped_and_topology_recorded():
     sim = Simulation(cfg)
     result = sim.run()
     for robot in sim.robots:
-        ages = sim.env.now - robot.table.data[:, 0]
+        ages = sim.env.now - sim.fleet.tables.data_of(robot.id)[:, 0]
         # Entries are pruned at updates; none can be older than timeout plus one update gap.
         assert (ages < 0.5 + 1.0).all()
     topology = result.tables["topology"]
@@ -178,8 +178,7 @@ def test_compiled_update_equals_generic_path_bit_for_bit(kind):
     )
     fast = Simulation(cfg).run()
     slow_sim = Simulation(cfg)
-    for robot in slow_sim.robots:
-        robot.compiled = False
+    slow_sim.fleet.compiled = False
     slow = slow_sim.run()
     assert fast.summary["control_updates"] > 1000
     for name in ("states", "metrics", "topology"):

@@ -3,7 +3,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from asyncmsn.radio.packet import Packet
-from asyncmsn.robot.table import NeighbourTable
+from asyncmsn.robot.table import TableStore
 
 
 def packet(src, seq, t):
@@ -11,28 +11,39 @@ def packet(src, seq, t):
 
 
 def test_keeps_newest_per_sender_even_out_of_order():
-    table = NeighbourTable(capacity=2)
-    assert table.store(packet(3, 5, 1.0))
-    assert not table.store(packet(3, 4, 0.8))  # older copy arriving late
-    assert table.store(packet(3, 6, 1.2))
-    assert len(table) == 1
-    np.testing.assert_array_equal(table.get(3), [1.2, 3.0, 6.0, 0.0, 0.0])
+    store = TableStore(2, capacity=1)
+    everyone = np.array([0, 1])
+    store.deliver(everyone, packet(3, 5, 1.0))
+    store.deliver(np.array([0]), packet(3, 4, 0.8))  # older copy arriving late
+    store.deliver(np.array([1]), packet(3, 6, 1.2))
+    store.deliver(everyone, packet(7, 0, 1.3))  # forces the store to grow
+    assert store.capacity >= 2
+    np.testing.assert_array_equal(store.get(0, 3), [1.0, 3.0, 5.0, 0.0, 0.0])
+    np.testing.assert_array_equal(store.get(1, 3), [1.2, 3.0, 6.0, 0.0, 0.0])
+    assert sorted(store.ids_of(0).tolist()) == [3, 7]
+    assert store.get(0, 99) is None
 
 
 @given(
-    events=st.lists(st.tuples(st.integers(0, 20), st.integers(0, 50), st.booleans()), max_size=200)
+    events=st.lists(
+        st.tuples(st.integers(0, 20), st.integers(0, 50), st.integers(0, 2), st.booleans()),
+        max_size=200,
+    )
 )
-def test_table_matches_a_dict_model(events):
-    """Random stores and stale removals against a plain dict of the newest packet."""
-    table, model = NeighbourTable(capacity=1), {}
-    for t, (src, seq, prune) in enumerate(events):
-        table.store(packet(src, seq, float(t)))
-        if src not in model or seq > model[src].seq:
-            model[src] = packet(src, seq, float(t))
+def test_store_matches_a_dict_model(events):
+    """Random deliveries and stale removals against a plain dict of the newest packet."""
+    n = 3
+    store, model = TableStore(n, capacity=1), [{} for _ in range(n)]
+    for t, (src, seq, dst, prune) in enumerate(events):
+        store.deliver(np.array([dst]), packet(src, seq, float(t)))
+        if src not in model[dst] or seq > model[dst][src].seq:
+            model[dst][src] = packet(src, seq, float(t))
         if prune:
-            stale = float(t) - table.data[:, 0] > 5.0
-            table.remove_rows(np.flatnonzero(stale))
-            model = {k: p for k, p in model.items() if float(t) - p.t_send <= 5.0}
-        assert sorted(table.ids.tolist()) == sorted(model)
-        for src_id, pk in model.items():
-            np.testing.assert_array_equal(table.get(src_id), pk[2:])
+            for i in range(n):
+                stale = float(t) - store.data_of(i)[:, 0] > 5.0
+                store.remove_rows(i, np.flatnonzero(stale))
+                model[i] = {k: p for k, p in model[i].items() if float(t) - p.t_send <= 5.0}
+        for i in range(n):
+            assert sorted(store.ids_of(i).tolist()) == sorted(model[i])
+            for src_id, pk in model[i].items():
+                np.testing.assert_array_equal(store.get(i, src_id), pk[2:])

@@ -102,14 +102,21 @@ class Channel:
         n = len(index.kin)
         self.n = n
         self.listening = np.ones(n, dtype=bool)
-        """Receivers that can take a copy now; failures and deaf faults clear entries."""
-        self.handlers: list[Callable[[Packet], None] | None] = [None] * n
+        """Receivers that can take a copy now; change it through ``set_listening``."""
+        self._all_listening = True
+        self.sink: Callable[[Packet, np.ndarray], None] = lambda packet, receivers: None
+        """Called with each packet and the receivers its copies reach at one instant."""
         self.counts = np.zeros(len(CopyStatus), dtype=np.int64)
         self.broadcasts = 0
 
-    def attach(self, robot_id: int, handler: Callable[[Packet], None]) -> None:
-        """Register the function that receives robot ``robot_id``'s copies."""
-        self.handlers[robot_id] = handler
+    def set_listening(self, robot_id: int, listening: bool) -> None:
+        """Let robot ``robot_id`` take copies or not (failures, deaf receivers)."""
+        self.listening[robot_id] = listening
+        self._all_listening = bool(self.listening.all())
+
+    def attach(self, sink: Callable[[Packet, np.ndarray], None]) -> None:
+        """Register ``sink(packet, receivers)``, called at every arrival instant."""
+        self.sink = sink
 
     def broadcast(self, packet: Packet) -> None:
         """Offer ``packet`` to every other robot at the current time."""
@@ -149,8 +156,8 @@ class Channel:
     def _deliver(self, packet: Packet, receivers: np.ndarray) -> None:
         counts = self.counts
         counts[CopyStatus.IN_FLIGHT] -= len(receivers)
-        listening = self.listening[receivers]
-        if not listening.all():
+        listening = True if self._all_listening else self.listening[receivers]
+        if listening is not True and not listening.all():
             down = receivers[~listening]
             counts[CopyStatus.RECEIVER_DOWN] += len(down)
             if self.log is not None:
@@ -161,9 +168,8 @@ class Channel:
         if self.log is not None and len(receivers):
             times = np.full(len(receivers), self.env.now)
             self.log.add(packet.t_send, times, packet.src, receivers, CopyStatus.DELIVERED)
-        handlers = self.handlers
-        for dst in receivers.tolist():
-            handlers[dst](packet)
+        if len(receivers):
+            self.sink(packet, receivers)
 
     def status_counts(self) -> dict[str, int]:
         """Copies by status so far; they add up to ``broadcasts × (n − 1)``."""

@@ -51,7 +51,7 @@ class RangeIndex:
         src = np.concatenate([pairs[:, 0], pairs[:, 1]])
         dst = np.concatenate([pairs[:, 1], pairs[:, 0]])
         order = np.lexsort((dst, src))
-        self.indices = dst[order].astype(np.intp)
+        self.indices = dst[order].astype(np.int64)
         self.indptr = np.searchsorted(src[order], np.arange(n + 1))
         speeds = np.hypot(*self.kin.velocities_at(t).T) if n else np.zeros(0)
         accels = np.hypot(*self.kin.u.T) if n else np.zeros(0)
@@ -87,7 +87,5 @@ class RangeIndex:
         if self.displacement_bound(t) > self.margin:
             self._rebuild(t)
         candidates = self.indices[self.indptr[i] : self.indptr[i + 1]]
-        there = self.kin.positions_at(t, candidates)
-        offsets = there - self.kin.positions_at(t, [i])[0]
-        inside = np.einsum("ij,ij->i", offsets, offsets) <= self.range2
-        return candidates[inside], there[inside]
+        kin = self.kin
+        return kernels.in_range_of(i, t, kin.p, kin.v, kin.u, kin.t, candidates, self.range2)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from asyncmsn.kernels import sorted_difference
 from asyncmsn.radio.channel import STATUS_NAMES, PacketLog
 
 TOPOLOGY_EVENTS = ["gained", "lost"]
@@ -60,9 +61,12 @@ class Recorder:
         self._metrics.append(row)
 
     def topology_change(self, t: float, robot: int, old: np.ndarray, new: np.ndarray) -> None:
-        """Record the neighbours ``robot`` gained and lost when its set went ``old → new``."""
-        gained = np.setdiff1d(new, old, assume_unique=True)
-        lost = np.setdiff1d(old, new, assume_unique=True)
+        """Record the neighbours ``robot`` gained and lost when its set went ``old → new``.
+
+        Both arrays are sorted int64 ids without repeats.
+        """
+        gained = sorted_difference(new, old)
+        lost = sorted_difference(old, new)
         self.topology_events += len(gained) + len(lost)
         if self.log_topology:
             if len(gained):

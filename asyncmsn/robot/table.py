@@ -1,98 +1,85 @@
-"""A robot's neighbour table: the newest packet per sender, stored as rows of an array.
+"""Every robot's neighbour table, held in one set of arrays.
 
-Rows hold ``(t_send, x, y, vx, vy)``; a dict maps sender id to row. Storing a packet writes
-one row in place, and an update reads the table as array views, with no per-copy object.
-Rows of senders gone stale are removed by moving the last row into the hole.
+Row ``r`` of robot ``i`` is the newest packet heard from sender ``ids[i, r]``: its sequence
+number ``seq[i, r]`` and ``data[i, r] = (t_send, x, y, vx, vy)``; robot ``i`` has ``size[i]``
+rows. A broadcast writes its copies into all receivers' rows in one compiled call, with no
+per-copy object; a robot finds a sender's row by scanning its own (short) table. Stale rows are
+removed by moving the last row into the hole. Capacity doubles when a table fills.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from asyncmsn import kernels
 from asyncmsn.radio.packet import Packet
 
 COLUMNS = ("t_send", "x", "y", "vx", "vy")
 
 
-class NeighbourTable:
-    """Latest packet per sender.
+class TableStore:
+    """Latest packet per sender, for every robot.
 
     Args:
-        capacity: Initial number of rows; grows by doubling. Default 16.
+        n: Number of robots.
+        capacity: Initial rows per robot; grows by doubling. Default 16.
     """
 
-    __slots__ = ("_data", "_ids", "_seq", "_slot", "size")
-
-    def __init__(self, capacity: int = 16):
-        self._slot: dict[int, int] = {}
-        self._ids = np.zeros(capacity, dtype=np.intp)
-        self._seq = np.zeros(capacity, dtype=np.int64)
-        self._data = np.zeros((capacity, len(COLUMNS)))
-        self.size = 0
+    def __init__(self, n: int, capacity: int = 16):
+        self.ids = np.zeros((n, capacity), dtype=np.int64)
+        self.seq = np.zeros((n, capacity), dtype=np.int64)
+        self.data = np.zeros((n, capacity, len(COLUMNS)))
+        self.size = np.zeros(n, dtype=np.int64)
 
     def __len__(self) -> int:
-        return self.size
+        return len(self.size)
 
-    def __contains__(self, sender: int) -> bool:
-        return sender in self._slot
+    @property
+    def capacity(self) -> int:
+        """Rows available per robot before the next doubling."""
+        return self.ids.shape[1]
 
-    def store(self, packet: Packet) -> bool:
-        """Keep ``packet`` unless a newer one from the same sender is already held.
+    def ids_of(self, i: int) -> np.ndarray:
+        """Senders in robot ``i``'s table, one per row (a view)."""
+        return self.ids[i, : self.size[i]]
 
-        Returns:
-            True if the table changed.
-        """
-        row = self._slot.get(packet.src)
-        if row is None:
-            row = self.size
-            if row == len(self._ids):
-                self._grow()
-            self._slot[packet.src] = row
-            self._ids[row] = packet.src
-            self.size += 1
-        elif packet.seq <= self._seq[row]:
-            return False
-        self._seq[row] = packet.seq
-        self._data[row] = packet[2:]
-        return True
+    def data_of(self, i: int) -> np.ndarray:
+        """Robot ``i``'s rows ``(t_send, x, y, vx, vy)`` (a view)."""
+        return self.data[i, : self.size[i]]
+
+    def get(self, i: int, sender: int) -> np.ndarray | None:
+        """Robot ``i``'s row for ``sender`` (a copy), or ``None`` if it holds none."""
+        rows = np.flatnonzero(self.ids_of(i) == sender)
+        return self.data[i, rows[0]].copy() if len(rows) else None
+
+    def deliver(self, receivers: np.ndarray, packet: Packet) -> None:
+        """Store ``packet`` in every receiver's table unless it holds a newer one."""
+        start = 0
+        while True:
+            start = kernels.store_packet(
+                self.ids, self.seq, self.data, self.size, receivers, start, *packet
+            )
+            if start < 0:
+                return
+            self._grow()
 
     def _grow(self) -> None:
-        capacity = 2 * len(self._ids)
-        self._ids = np.resize(self._ids, capacity)
-        self._seq = np.resize(self._seq, capacity)
-        data = np.zeros((capacity, len(COLUMNS)))
-        data[: self.size] = self._data[: self.size]
-        self._data = data
+        n, capacity = self.ids.shape
+        for name in ("ids", "seq", "data"):
+            old = getattr(self, name)
+            new = np.zeros((n, 2 * capacity, *old.shape[2:]), dtype=old.dtype)
+            new[:, :capacity] = old
+            setattr(self, name, new)
 
-    @property
-    def ids(self) -> np.ndarray:
-        """Sender ids, one per row (a view)."""
-        return self._ids[: self.size]
+    def remove_rows(self, i: int, rows: np.ndarray) -> None:
+        """Drop rows ``rows`` (ascending indices) of robot ``i``'s table."""
+        kernels.remove_rows(i, rows, self.ids, self.seq, self.data, self.size)
 
-    @property
-    def data(self) -> np.ndarray:
-        """Rows ``(t_send, x, y, vx, vy)`` (a view)."""
-        return self._data[: self.size]
+    def clear(self, i: int) -> None:
+        """Forget everything robot ``i`` heard (a reboot)."""
+        self.size[i] = 0
 
-    def remove_rows(self, rows: np.ndarray) -> None:
-        """Drop the given rows (indices into the current rows, ascending)."""
-        for row in rows[::-1].tolist():
-            last = self.size - 1
-            del self._slot[int(self._ids[row])]
-            if row != last:
-                moved = int(self._ids[last])
-                self._ids[row] = moved
-                self._seq[row] = self._seq[last]
-                self._data[row] = self._data[last]
-                self._slot[moved] = row
-            self.size = last
-
-    def clear(self) -> None:
-        """Forget everything (a reboot)."""
-        self._slot.clear()
-        self.size = 0
-
-    def get(self, sender: int) -> np.ndarray | None:
-        """The row of ``sender`` as ``(t_send, x, y, vx, vy)``, or ``None``."""
-        row = self._slot.get(sender)
-        return None if row is None else self._data[row].copy()
+    def ages(self, t: float, robots: np.ndarray) -> np.ndarray:
+        """Ages in seconds at ``t`` of every row of the given robots."""
+        parts = [t - self.data[i, : self.size[i], 0] for i in robots.tolist()]
+        return np.concatenate(parts) if parts else np.zeros(0)

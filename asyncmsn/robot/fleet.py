@@ -1,0 +1,160 @@
+"""What all robots share: their tables, their neighbour sets, and the update procedure.
+
+An update of robot ``i`` at time ``t``
+
+1. advances it to ``t`` (closed form),
+2. takes the fresh table rows within range (entries older than the timeout are dropped),
+3. selects neighbours among them (or asks the oracle),
+4. computes u by the control law from the positions in the packets and holds it (zero-order
+   hold: the whole u, damping included, stays constant until the next update),
+5. records the neighbours gained and lost (the paper's topological events).
+
+For the built-in spring law over ``pdt``/``pdt_knn`` the whole update of every receiver of a
+broadcast runs in one compiled call (``kernels.spring_update_many``); any other strategy or law
+runs the generic path below, which computes the same numbers (tested bit for bit).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from asyncmsn import kernels
+from asyncmsn.radio.packet import Packet
+from asyncmsn.robot.table import TableStore
+
+if TYPE_CHECKING:
+    import simpy
+
+    from asyncmsn.control.spring import SpringLaw
+    from asyncmsn.radio.index import RangeIndex
+    from asyncmsn.recording.recorder import Recorder
+    from asyncmsn.robot.neighbourhood import Neighbourhood
+    from asyncmsn.robot.state import Kinematics
+
+
+@dataclass(frozen=True)
+class RobotSettings:
+    """What every robot of a scenario shares.
+
+    Attributes:
+        period: Beacon period in seconds (1 / rate).
+        jitter: Per-period jitter as a fraction of the period; 0 means synchronous beacons.
+        radio_range: Range in metres used to filter the table for local neighbourhoods.
+        timeout: Age in seconds past which a table entry is dropped.
+        controller_on: Whether the control law runs at all.
+        update_on_receive: Recompute u at each arrival (else at own beacon instants).
+    """
+
+    period: float
+    jitter: float
+    radio_range: float
+    timeout: float
+    controller_on: bool
+    update_on_receive: bool
+
+
+class Fleet:
+    """Shared tables and the update procedure of all robots.
+
+    Args:
+        env: The SimPy environment (for the current time).
+        kinematics: Shared state arrays.
+        index: The radio's range index (its motion bounds are raised on every update).
+        neighbourhood: Neighbour-selection strategy.
+        law: The control law.
+        settings: Shared scenario settings.
+        recorder: Where topological events go.
+    """
+
+    def __init__(
+        self,
+        env: simpy.Environment,
+        kinematics: Kinematics,
+        index: RangeIndex,
+        neighbourhood: Neighbourhood,
+        law: SpringLaw,
+        settings: RobotSettings,
+        recorder: Recorder,
+    ):
+        n = len(kinematics)
+        self.env = env
+        self.kin = kinematics
+        self.index = index
+        self.neighbourhood = neighbourhood
+        self.law = law
+        self.settings = settings
+        self.recorder = recorder
+        self.tables = TableStore(n)
+        self.neighbours = [np.zeros(0, dtype=np.int64) for _ in range(n)]
+        """Each robot's current neighbour ids, sorted."""
+        self.update_counts = np.zeros(n, dtype=np.int64)
+        selection = neighbourhood.compiled_selection
+        self.compiled = selection is not None and getattr(law, "compiled", False)
+        """Whether updates run the fused compiled kernel (tests switch it off)."""
+        self._react = settings.controller_on and settings.update_on_receive
+
+    def receive(self, packet: Packet, receivers: np.ndarray) -> None:
+        """Copies of ``packet`` arrive at ``receivers`` now (called by the channel)."""
+        self.tables.deliver(receivers, packet)
+        if self._react:
+            self.update(receivers)
+
+    def update(self, robots: np.ndarray) -> None:
+        """Recompute and hold the control input of each of ``robots`` from what it knows."""
+        t = self.env.now
+        if not self.compiled:
+            for i in robots.tolist():
+                self._note_neighbours(t, i, np.sort(self._generic_update(t, i)))
+            self.update_counts[robots] += 1
+            return
+        knn, gabriel = self.neighbourhood.compiled_selection
+        kin, index, tables, law, settings = (
+            self.kin, self.index, self.tables, self.law, self.settings
+        )  # fmt: skip
+        if len(robots) == 1:
+            i = int(robots[0])
+            chosen = kernels.spring_update(
+                i, t, kin.p, kin.v, kin.u, kin.t, index.snapshot, index.bounds,
+                tables.ids, tables.seq, tables.data, tables.size,
+                settings.timeout, settings.radio_range**2, law.k, law.c, law.kv, knn, gabriel,
+            )  # fmt: skip
+            self._note_neighbours(t, i, chosen)
+            self.update_counts[i] += 1
+            return
+        chosen, ptr = kernels.spring_update_many(
+            robots, t, kin.p, kin.v, kin.u, kin.t, index.snapshot, index.bounds,
+            tables.ids, tables.seq, tables.data, tables.size,
+            settings.timeout, settings.radio_range**2, law.k, law.c, law.kv, knn, gabriel,
+        )  # fmt: skip
+        bounds = ptr.tolist()
+        for q, i in enumerate(robots.tolist()):
+            self._note_neighbours(t, i, chosen[bounds[q] : bounds[q + 1]])
+        self.update_counts[robots] += 1
+
+    def _generic_update(self, t: float, i: int) -> np.ndarray:
+        kin, tables, settings = self.kin, self.tables, self.settings
+        kin.advance(i, t)
+        own = kin.p[i].copy()
+        data = tables.data_of(i)
+        fresh, usable = kernels.usable_rows(
+            data, t, settings.timeout, own[0], own[1], settings.radio_range**2
+        )
+        if self.neighbourhood.oracle:
+            ids, pos = self.neighbourhood.select(i, t, own, None, None)
+        else:
+            ids, pos = tables.ids_of(i)[usable], data[usable, 1:3]
+            ids, pos = self.neighbourhood.select(i, t, own, ids, pos)
+        kin.u[i] = self.law.control(i, own, kin.v[i], ids, pos)
+        self.index.note_change(i, t)
+        if not fresh.all():
+            tables.remove_rows(i, np.flatnonzero(~fresh))
+        return np.asarray(ids, dtype=np.int64)
+
+    def _note_neighbours(self, t: float, i: int, ids: np.ndarray) -> None:
+        old = self.neighbours[i]
+        if not kernels.same_ids(ids, old):
+            self.recorder.topology_change(t, i, old, ids)
+            self.neighbours[i] = ids.copy()
