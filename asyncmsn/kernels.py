@@ -324,3 +324,15 @@ def sorted_difference(a, b):  # pragma: no cover - compiled
             out[count] = a[r]
             count += 1
     return out[:count]
+
+
+@njit(cache=True)
+def state_at(i, t, p, v, u, stamp):  # pragma: no cover - compiled
+    """``(x, y, vx, vy)`` of robot ``i`` at ``t``; twin of ``Kinematics.positions_at``."""
+    tau = t - stamp[i]
+    return (
+        p[i, 0] + tau * (v[i, 0] + 0.5 * tau * u[i, 0]),
+        p[i, 1] + tau * (v[i, 1] + 0.5 * tau * u[i, 1]),
+        v[i, 0] + tau * u[i, 0],
+        v[i, 1] + tau * u[i, 1],
+    )

@@ -106,7 +106,7 @@ class Channel:
         self._all_listening = True
         self.sink: Callable[[Packet, np.ndarray], None] = lambda packet, receivers: None
         """Called with each packet and the receivers its copies reach at one instant."""
-        self.counts = np.zeros(len(CopyStatus), dtype=np.int64)
+        self.counts = [0] * len(CopyStatus)
         self.broadcasts = 0
 
     def set_listening(self, robot_id: int, listening: bool) -> None:
@@ -150,10 +150,10 @@ class Channel:
             self._schedule(float(delays[start]), packet, receivers[start:stop])
 
     def _schedule(self, delay: float, packet: Packet, receivers: np.ndarray) -> None:
-        event = self.env.timeout(delay)
-        event.callbacks.append(lambda _event: self._deliver(packet, receivers))
+        self.env.timeout(delay, (packet, receivers)).callbacks.append(self._arrive)
 
-    def _deliver(self, packet: Packet, receivers: np.ndarray) -> None:
+    def _arrive(self, event: simpy.Event) -> None:
+        packet, receivers = event.value
         counts = self.counts
         counts[CopyStatus.IN_FLIGHT] -= len(receivers)
         listening = True if self._all_listening else self.listening[receivers]

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import simpy
 
+from asyncmsn import kernels
 from asyncmsn.radio.packet import Packet
 
 if TYPE_CHECKING:
@@ -72,20 +73,9 @@ class Robot:
     def beacon(self) -> None:
         """Broadcast a timestamped packet of the robot's current position and velocity."""
         t = self.env.now
-        kin, i = self.kin, self.id
-        tau = t - kin.t[i]
-        px, py = kin.p[i]
-        vx, vy = kin.v[i]
-        ux, uy = kin.u[i]
-        packet = Packet(
-            i,
-            self.seq,
-            t,
-            px + tau * (vx + 0.5 * tau * ux),
-            py + tau * (vy + 0.5 * tau * uy),
-            vx + tau * ux,
-            vy + tau * uy,
-        )
+        kin = self.kin
+        x, y, vx, vy = kernels.state_at(self.id, t, kin.p, kin.v, kin.u, kin.t)
+        packet = Packet(self.id, self.seq, t, x, y, vx, vy)
         self.seq += 1
         self.channel.broadcast(packet)
 
