@@ -183,3 +183,19 @@ def test_compiled_update_equals_generic_path_bit_for_bit(kind):
     assert fast.summary["control_updates"] > 1000
     for name in ("states", "metrics", "topology"):
         assert fast.tables[name].equals(slow.tables[name]), name
+
+
+@pytest.mark.parametrize("kind", ["pdt", "local_dt", "dt", "pdt_knn"])
+def test_coincident_start_separates_without_nan(kind):
+    cfg = explicit(
+        [[10.0, 10.0]] * 5 + [[10.0, 10.0 + 1e-13]],
+        neighbourhood={"kind": kind, "knn": 3},
+        radio={"rate": 10.0},
+        duration=20.0,
+    )
+    result = run(cfg)
+    final = result.final_positions
+    assert np.isfinite(final).all()
+    gaps = np.linalg.norm(final[:, None] - final[None, :], axis=2)[np.triu_indices(6, 1)]
+    assert gaps.min() > 5.0
+    assert np.isfinite(result.tables["metrics"]["total_energy"]).all()

@@ -1,0 +1,108 @@
+"""Smoke test of the benchmarks: tiny runs of throughput.py and of compare.py --quick."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+THROUGHPUT = ROOT / "benchmarks" / "throughput.py"
+COMPARE = ROOT / "benchmarks" / "compare.py"
+PEER_DIRS = [Path("/work/shared/peers"), ROOT.parent / "shared" / "peers"]
+
+FIELDS = [
+    "case",
+    "n",
+    "sim_seconds",
+    "setup_s",
+    "wall_s",
+    "deliveries_per_s",
+    "broadcasts_per_s",
+    "control_updates_per_s",
+    "sim_s_per_wall_s",
+    "peak_rss_mib",
+]
+RATIO_KEYS = [
+    "radio_vs_naive_callback",
+    "radio_vs_wsnsimpy",
+    "radio_scaling",
+    "mobile_vs_numpy_gabriel",
+    "mobile_sim_s_per_wall_s",
+    "peak_rss_mib",
+    "setup_s",
+]
+
+
+def run_one(case: str) -> dict:
+    out = subprocess.run(
+        [sys.executable, str(THROUGHPUT), "--one", case, "60", "0.5"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+        cwd=ROOT,
+    )
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.parametrize("case", ["radio", "mobile"])
+def test_throughput_one(case):
+    row = run_one(case)
+    assert [key for key in FIELDS if key not in row] == []
+    assert row["case"] == case
+    assert row["n"] == 60
+    assert row["sim_seconds"] == 0.5
+    assert row["setup_s"] >= 0
+    for key in ("wall_s", "broadcasts_per_s", "sim_s_per_wall_s", "peak_rss_mib"):
+        assert row[key] > 0, key
+    if case == "radio":
+        assert row["deliveries_per_s"] > 0
+        assert row["control_updates_per_s"] == 0
+    else:
+        assert row["control_updates_per_s"] > 0
+        assert row["deliveries_per_s"] > 0
+
+
+def test_compare_quick(tmp_path):
+    peers = next((path for path in PEER_DIRS if path.is_dir()), None)
+    if peers is None:
+        pytest.skip("no peers folder (/work/shared/peers or ../shared/peers)")
+    out = subprocess.run(
+        [sys.executable, str(COMPARE), "--quick", "--peers", str(peers), "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=180,
+        cwd=ROOT,
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    report = json.loads((tmp_path / "compare.json").read_text())
+    table = (tmp_path / "compare.md").read_text()
+    assert report["complete"] is True
+    assert report["settings"]["n"] == [100]
+    assert report["machine"]["nproc"] >= 1
+    assert report["machine"]["python"]
+    assert "cpu_model" in report["machine"]
+    ran = {run["impl"]: run for run in report["runs"]}
+    assert set(ran) == {
+        "asyncmsn radio",
+        "asyncmsn mobile",
+        "naive-simpy callback",
+        "sync-numpy gabriel",
+    }
+    assert all(run["status"] == "ok" for run in ran.values())
+    ratios = {row["key"]: row for row in report["ratios"]}
+    assert list(ratios) == RATIO_KEYS
+    for key in ("radio_vs_naive_callback", "mobile_vs_numpy_gabriel", "mobile_sim_s_per_wall_s"):
+        assert ratios[key]["values"]["100"] > 0, key
+    assert ratios["radio_vs_wsnsimpy"]["values"]["100"] is None  # not run in quick mode
+    assert ratios["radio_scaling"]["values"]["100"] == 1.0
+    assert "## Ratios" in table
+    assert "| metric | unit | n=100 |" in table
+    for row in ratios.values():
+        assert f"| {row['label']} | {row['unit']} |" in table
+    # atomic writes leave no temporary files behind
+    assert sorted(path.name for path in tmp_path.iterdir()) == ["compare.json", "compare.md"]
