@@ -366,3 +366,27 @@ def test_bad_seed_names_seed_option(tmp_path):
 @given(st.floats(min_value=1e-6, max_value=1e6, allow_nan=False))
 def test_override_rate_round_trips(rate):
     assert load_config(overrides=[f"radio.rate={rate!r}"]).radio.rate == rate
+
+
+def _all_models():
+    from pydantic import BaseModel
+
+    import asyncmsn.config.models as models
+
+    return [
+        obj
+        for obj in vars(models).values()
+        if isinstance(obj, type)
+        and issubclass(obj, BaseModel)
+        and obj.__module__ == models.__name__
+    ]
+
+
+def test_every_config_field_documents_its_default():
+    missing = [
+        f"{model.__name__}.{name}"
+        for model in _all_models()
+        for name, field in model.model_fields.items()
+        if not field.description or "default" not in field.description.lower()
+    ]
+    assert missing == []

@@ -45,6 +45,7 @@ class UniformPlacement(Strict):
     """Robots placed independently and uniformly at random in an axis-aligned box."""
 
     kind: Literal["uniform"] = "uniform"
+    """Selects this variant (``uniform``). Default ``uniform`` when omitted in its section."""
     box: tuple[float, float, float, float] = (0.0, 0.0, 100.0, 100.0)
     """Box ``[xmin, ymin, xmax, ymax]`` in metres. Default ``[0, 0, 100, 100]``."""
 
@@ -62,6 +63,7 @@ class ExplicitPlacement(Strict):
     """Robots placed at the listed coordinates, one pair per robot."""
 
     kind: Literal["explicit"] = "explicit"
+    """Selects this variant (``explicit``); required to choose it. Default ``explicit``."""
     positions: list[tuple[float, float]]
     """Coordinates ``[[x, y], ...]`` in metres, one row per robot. No default."""
 
@@ -147,6 +149,7 @@ class ConstantLatency(Strict):
     """Every copy arrives after the same delay."""
 
     kind: Literal["constant"] = "constant"
+    """Selects this variant (``constant``). Default ``constant`` when omitted in its section."""
     value: float = Field(0.0, ge=0)
     """Delay in seconds. Default 0."""
 
@@ -155,6 +158,7 @@ class UniformLatency(Strict):
     """Delay drawn uniformly in ``[low, high]`` per copy."""
 
     kind: Literal["uniform"] = "uniform"
+    """Selects this variant (``uniform``); required to choose it. Default ``uniform``."""
     low: float = Field(0.0, ge=0)
     """Smallest delay in seconds. Default 0."""
     high: float = Field(0.01, ge=0)
@@ -171,6 +175,7 @@ class ExponentialLatency(Strict):
     """Delay drawn from an exponential distribution per copy."""
 
     kind: Literal["exponential"] = "exponential"
+    """Selects this variant (``exponential``); required to choose it. Default ``exponential``."""
     mean: float = Field(0.01, gt=0)
     """Mean delay in seconds. Default 0.01."""
 
@@ -236,12 +241,12 @@ class ScenarioConfig(Strict):
     duration: float = Field(60.0, gt=0)
     """Simulated time in seconds. Default 60."""
     robots: RobotsConfig = Field(default_factory=RobotsConfig)
-    """The robot population."""
+    """The robot population. Default: ``RobotsConfig()`` (50 uniform robots)."""
     controller: ControllerConfig = Field(default_factory=ControllerConfig)
-    """The spring deployment law."""
+    """The spring deployment law. Default: ``ControllerConfig()``."""
     neighbourhood: NeighbourhoodConfig = Field(default_factory=NeighbourhoodConfig)
-    """Neighbour selection."""
+    """Neighbour selection. Default: ``pdt``."""
     radio: RadioConfig = Field(default_factory=RadioConfig)
-    """The broadcast channel."""
+    """The broadcast channel. Default: ``RadioConfig()``."""
     logging: LoggingConfig = Field(default_factory=LoggingConfig)
-    """Recording options."""
+    """Recording options. Default: ``LoggingConfig()``."""
