@@ -126,7 +126,7 @@ class Simulation:
         self.fleet = Fleet(
             self.env, self.kin, self.index, self.neighbourhood, self.law, settings, self.recorder
         )
-        self.channel.attach(self.fleet.receive)
+        self.channel.attach(self.fleet.receive, deferred=not self.fleet.reacts)
         # The sampler is created first so that at any instant it observes the state before
         # the robots act (t = 0 is the initial configuration).
         self.env.process(self._sampler(cfg.logging.interval))
@@ -150,6 +150,7 @@ class Simulation:
     def sample(self) -> None:
         """Record the state and metrics tables at the current time."""
         t = self.env.now
+        self.channel.flush(t, inclusive=t < self.cfg.duration)
         kin = self.kin
         positions, velocities = kin.positions_at(t), kin.velocities_at(t)
         degrees = np.array([len(ids) for ids in self.fleet.neighbours], dtype=np.int64)
@@ -185,6 +186,8 @@ class Simulation:
         """Run to ``duration``, take a final sample, and build the tables and summary."""
         duration = self.cfg.duration
         self.env.run(until=duration)
+        # The engine stops before the events at `duration`; copies due then stay in flight.
+        self.channel.flush(duration, inclusive=False)
         self.kin.advance_all(duration)
         metrics = self.recorder.metrics_table()
         if len(metrics) == 0 or metrics["t"].iloc[-1] < duration:

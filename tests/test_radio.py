@@ -1,3 +1,5 @@
+import json
+
 import numpy as np
 import pytest
 import simpy
@@ -166,3 +168,29 @@ def test_delay_models_reference_values():
     both = CompositeLoss(IndependentLoss(0.5), IndependentLoss(0.2))
     np.testing.assert_allclose(both.delivery_probability(a, b), 0.4)
     assert CopyStatus.DELIVERED == 0
+
+
+@pytest.mark.parametrize(
+    "controller",
+    [{"enabled": False}, {"enabled": True, "update": "periodic"}],
+    ids=["off", "periodic"],
+)
+@pytest.mark.parametrize("latency", [0.0, 0.2, {"kind": "uniform", "high": 0.3}], ids=str)
+def test_deferred_arrivals_equal_event_driven_delivery(controller, latency):
+    """Arrivals applied lazily at the next read give exactly the event-driven tables."""
+    cfg = scenario(
+        seed=9,
+        robots={"count": 15, "placement": {"kind": "uniform", "box": [0, 0, 90, 90]}},
+        controller=controller,
+        radio={"rate": 4.0, "jitter": 0.0, "loss": 0.2, "latency": latency, "range": 50.0},
+        logging={"packets": True, "interval": 0.25},
+        duration=6.0,
+    )
+    lazy = Simulation(cfg)
+    assert lazy.channel.deferred
+    eager = Simulation(cfg)
+    eager.channel.deferred = False
+    a, b = lazy.run(), eager.run()
+    assert json.dumps(a.summary, sort_keys=True) == json.dumps(b.summary, sort_keys=True)
+    for name in a.tables:
+        assert a.tables[name].equals(b.tables[name]), name

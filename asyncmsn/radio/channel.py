@@ -8,17 +8,29 @@ A broadcast is offered to every other robot. Each copy ends in exactly one statu
 * ``delivered``: handed to the receiver's ``receive`` at ``t_send + delay``;
 * ``in_flight``: still travelling when the run ended.
 
-Copies that share an arrival time are delivered by one engine event; with a constant delay a
-whole broadcast costs one event, whatever the number of receivers.
+Copies that share an arrival time are delivered together; with a constant delay a whole
+broadcast costs one engine event, whatever the number of receivers.
+
+Same-instant order: arrivals are engine events of *urgent* priority, so at any instant every
+copy due then has arrived before any robot acts or any sample is taken.
+
+Deferred arrivals: when nothing reacts to an arrival (the controller is off, or robots update
+only at their own beacon instants), arrivals need no engine event at all. They wait in a heap
+keyed by (arrival time, scheduling order) and are applied, in that order, by ``flush(t)`` just
+before anyone reads the tables at ``t``. By the rule above this gives exactly the tables the
+event-driven delivery gives (tested bit for bit); it halves the events of a broadcast.
 """
 
 from __future__ import annotations
 
+import heapq
+import itertools
 from collections.abc import Callable
 from enum import IntEnum
 
 import numpy as np
 import simpy
+from simpy.core import URGENT
 
 from asyncmsn.radio.delay import DelayModel
 from asyncmsn.radio.index import RangeIndex
@@ -107,16 +119,34 @@ class Channel:
         self.sink: Callable[[Packet, np.ndarray], None] = lambda packet, receivers: None
         """Called with each packet and the receivers its copies reach at one instant."""
         self.counts = [0] * len(CopyStatus)
+        self.deferred = False
+        """Queue arrivals for ``flush`` instead of scheduling engine events."""
+        self._pending: list[tuple[float, int, Packet, np.ndarray]] = []
+        self._order = itertools.count()
         self.broadcasts = 0
 
     def set_listening(self, robot_id: int, listening: bool) -> None:
         """Let robot ``robot_id`` take copies or not (failures, deaf receivers)."""
+        self.flush(self.env.now)
         self.listening[robot_id] = listening
         self._all_listening = bool(self.listening.all())
 
-    def attach(self, sink: Callable[[Packet, np.ndarray], None]) -> None:
-        """Register ``sink(packet, receivers)``, called at every arrival instant."""
+    def attach(self, sink: Callable[[Packet, np.ndarray], None], deferred: bool = False) -> None:
+        """Register ``sink(packet, receivers)``, called at every arrival instant.
+
+        Args:
+            sink: Receives each packet with the receivers its copies reach at one instant.
+            deferred: The sink only stores what it gets, so arrivals may wait for ``flush``.
+        """
         self.sink = sink
+        self.deferred = deferred
+
+    def flush(self, t: float, inclusive: bool = True) -> None:
+        """Apply the deferred arrivals due by ``t`` (``inclusive``: at ``t`` too)."""
+        pending = self._pending
+        while pending and (pending[0][0] <= t if inclusive else pending[0][0] < t):
+            arrival, _, packet, receivers = heapq.heappop(pending)
+            self._deliver(arrival, packet, receivers)
 
     def broadcast(self, packet: Packet) -> None:
         """Offer ``packet`` to every other robot at the current time."""
@@ -150,10 +180,22 @@ class Channel:
             self._schedule(float(delays[start]), packet, receivers[start:stop])
 
     def _schedule(self, delay: float, packet: Packet, receivers: np.ndarray) -> None:
-        self.env.timeout(delay, (packet, receivers)).callbacks.append(self._arrive)
+        env = self.env
+        if self.deferred:
+            entry = (env.now + delay, next(self._order), packet, receivers)
+            heapq.heappush(self._pending, entry)
+            return
+        event = simpy.Event(env)
+        event._ok = True
+        event._value = (packet, receivers)
+        event.callbacks.append(self._arrive)
+        env.schedule(event, URGENT, delay)
 
     def _arrive(self, event: simpy.Event) -> None:
-        packet, receivers = event.value
+        packet, receivers = event._value
+        self._deliver(self.env.now, packet, receivers)
+
+    def _deliver(self, now: float, packet: Packet, receivers: np.ndarray) -> None:
         counts = self.counts
         counts[CopyStatus.IN_FLIGHT] -= len(receivers)
         listening = True if self._all_listening else self.listening[receivers]
@@ -161,12 +203,12 @@ class Channel:
             down = receivers[~listening]
             counts[CopyStatus.RECEIVER_DOWN] += len(down)
             if self.log is not None:
-                times = np.full(len(down), self.env.now)
+                times = np.full(len(down), now)
                 self.log.add(packet.t_send, times, packet.src, down, CopyStatus.RECEIVER_DOWN)
             receivers = receivers[listening]
         counts[CopyStatus.DELIVERED] += len(receivers)
         if self.log is not None and len(receivers):
-            times = np.full(len(receivers), self.env.now)
+            times = np.full(len(receivers), now)
             self.log.add(packet.t_send, times, packet.src, receivers, CopyStatus.DELIVERED)
         if len(receivers):
             self.sink(packet, receivers)

@@ -94,12 +94,13 @@ class Fleet:
         selection = neighbourhood.compiled_selection
         self.compiled = selection is not None and getattr(law, "compiled", False)
         """Whether updates run the fused compiled kernel (tests switch it off)."""
-        self._react = settings.controller_on and settings.update_on_receive
+        self.reacts = settings.controller_on and settings.update_on_receive
+        """Whether an arrival triggers an update (else arrivals only fill tables)."""
 
     def receive(self, packet: Packet, receivers: np.ndarray) -> None:
         """Copies of ``packet`` arrive at ``receivers`` now (called by the channel)."""
         self.tables.deliver(receivers, packet)
-        if self._react:
+        if self.reacts:
             self.update(receivers)
 
     def update(self, robots: np.ndarray) -> None:

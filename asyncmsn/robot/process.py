@@ -57,11 +57,13 @@ class Robot:
         period, jitter = settings.period, settings.jitter
         periodic = settings.controller_on and not settings.update_on_receive
         try:
-            if jitter > 0:
-                yield self.env.timeout(self.rng.uniform(0.0, period))
+            # Even a zero phase is a timeout: robot actions are normal-priority events, after
+            # the urgent arrivals due at the same instant (see radio.channel).
+            yield self.env.timeout(self.rng.uniform(0.0, period) if jitter > 0 else 0.0)
             while True:
                 self.beacon()
                 if periodic:
+                    self.channel.flush(self.env.now)
                     self.fleet.update(self._me)
                 wait = period
                 if jitter > 0:
