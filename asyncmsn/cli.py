@@ -1,4 +1,4 @@
-"""Command line: ``asyncmsn validate | run | plot``.
+"""Command line: ``asyncmsn validate | run | plot | stability``.
 
 Expected mistakes (a bad scenario, a missing run folder) are reported as one line each on
 stderr with exit status 2, never as a traceback; anything else is a bug and is left to raise.
@@ -70,6 +70,13 @@ def _parser() -> argparse.ArgumentParser:
     plot = commands.add_parser("plot", help="draw the figures of a recorded run")
     plot.add_argument("run_dir", metavar="RUN_DIR", type=Path, help="folder written by 'run'")
     plot.set_defaults(handler=_plot)
+
+    stability = commands.add_parser(
+        "stability", help="linear stability of a scenario's initial configuration (ZOH)"
+    )
+    stability.add_argument("config", metavar="FILE", help="scenario YAML file")
+    _add_config_options(stability)
+    stability.set_defaults(handler=_stability)
     return parser
 
 
@@ -116,6 +123,38 @@ def _plot(args: argparse.Namespace) -> int:
 
     for path in plot_run(args.run_dir):
         print(path)
+    return 0
+
+
+def _stability(args: argparse.Namespace) -> int:
+    cfg = load_config(args.config, args.overrides, args.seed)
+
+    # Imported here so that 'validate' works without scipy.linalg and the simulation stack.
+    from asyncmsn.theory import scenario_prediction
+
+    pred = scenario_prediction(cfg)
+    rate = cfg.radio.rate
+    print(f"{args.config}: linearised about the initial configuration, synchronous ZOH")
+    print(f"  lambda_max: {pred.lambda_max:.6g} 1/s^2")
+    print(f"  critical_period: {pred.critical_period:.6g} s")
+    print(f"  critical_rate: {pred.critical_rate:.6g} Hz")
+    print(f"  rate: {rate:.6g} Hz (period {1.0 / rate:.6g} s)")
+    print(f"  contraction: {pred.contraction:.6g} per period")
+    print(f"  zero_modes: {pred.n_zero}")
+    print(f"  negative_modes: {pred.n_negative}")
+    print(f"  max_length_error: {pred.max_length_error:.6g} m")
+    if pred.n_negative:
+        verdict = (
+            "no rate is stable: negative tangent stiffness (compressed springs), "
+            "unstable in continuous time too"
+        )
+    elif pred.stable:
+        verdict = "stable (rate above the critical rate)"
+    else:
+        verdict = "unstable (rate at or below the critical rate)"
+    if pred.max_length_error > 1e-6 * cfg.controller.c:
+        verdict += "; the start is not an equilibrium, so this is its tangent dynamics only"
+    print(f"  verdict: {verdict}")
     return 0
 
 

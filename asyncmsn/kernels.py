@@ -258,60 +258,6 @@ def spring_update(
 
 
 @njit(cache=True)
-def spring_update_many(
-    robots, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size,
-    timeout, range2, k, c, kv, knn, gabriel,
-):  # pragma: no cover - compiled  # fmt: skip
-    """``spring_update`` for each of ``robots`` in order, in one call.
-
-    Returns:
-        ``(neighbours, ptr)``: robot ``robots[q]``'s new neighbours are
-        ``neighbours[ptr[q]:ptr[q + 1]]``.
-    """
-    parts = []
-    ptr = np.zeros(robots.shape[0] + 1, dtype=np.int64)
-    for q in range(robots.shape[0]):
-        chosen = spring_update(
-            robots[q], t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size,
-            timeout, range2, k, c, kv, knn, gabriel,
-        )  # fmt: skip
-        parts.append(chosen)
-        ptr[q + 1] = ptr[q] + chosen.shape[0]
-    out = np.empty(ptr[-1], dtype=np.int64)
-    for q in range(robots.shape[0]):
-        out[ptr[q] : ptr[q + 1]] = parts[q]
-    return out, ptr
-
-
-@njit(cache=True)
-def in_range_of(i, t, p, v, u, stamp, candidates, range2):  # pragma: no cover - compiled
-    """Candidates within range of robot ``i`` at ``t``, and their positions then.
-
-    Twin of evaluating ``Kinematics.positions_at`` and filtering by squared distance.
-    """
-    tau = t - stamp[i]
-    ox = p[i, 0] + tau * (v[i, 0] + 0.5 * tau * u[i, 0])
-    oy = p[i, 1] + tau * (v[i, 1] + 0.5 * tau * u[i, 1])
-    m = candidates.shape[0]
-    keep = np.empty(m, dtype=np.int64)
-    where = np.empty((m, 2))
-    count = 0
-    for q in range(m):
-        j = candidates[q]
-        tau = t - stamp[j]
-        x = p[j, 0] + tau * (v[j, 0] + 0.5 * tau * u[j, 0])
-        y = p[j, 1] + tau * (v[j, 1] + 0.5 * tau * u[j, 1])
-        dx = x - ox
-        dy = y - oy
-        if dx * dx + dy * dy <= range2:
-            keep[count] = j
-            where[count, 0] = x
-            where[count, 1] = y
-            count += 1
-    return keep[:count], where[:count]
-
-
-@njit(cache=True)
 def sorted_difference(a, b):  # pragma: no cover - compiled
     """Elements of sorted unique ``a`` that are not in sorted unique ``b``, sorted."""
     out = np.empty(a.shape[0], dtype=a.dtype)
@@ -336,3 +282,101 @@ def state_at(i, t, p, v, u, stamp):  # pragma: no cover - compiled
         v[i, 0] + tau * u[i, 0],
         v[i, 1] + tau * u[i, 1],
     )
+
+
+# Parameters of the fused update, packed into one float array: each array or scalar argument
+# costs the compiled call about 0.1 µs to unbox, which adds up at millions of updates.
+P_TIMEOUT, P_RANGE2, P_K, P_C, P_KV, P_KNN, P_GABRIEL = range(7)
+
+
+@njit(cache=True)
+def update_robots(
+    robots, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, nbr, nbr_count,
+    params, out_int, out_sets,
+):  # pragma: no cover - compiled  # fmt: skip
+    """``spring_update`` for each of ``robots`` in order, noting whose neighbours changed.
+
+    Each robot's new set is compared with ``nbr[i, :nbr_count[i]]`` and written there when it
+    changed. Results go to caller-owned buffers (returning arrays from a compiled call costs
+    more than the update): for the q-th changed robot, ``out_int[0, q]`` is its id,
+    ``out_sets[0, q, :out_int[1, q]]`` its old set and ``out_sets[1, q, :out_int[2, q]]`` its
+    new one.
+
+    Returns:
+        The number of robots whose neighbour set changed.
+    """
+    timeout = params[P_TIMEOUT]
+    range2 = params[P_RANGE2]
+    k = params[P_K]
+    c = params[P_C]
+    kv = params[P_KV]
+    knn = np.int64(params[P_KNN])
+    gabriel = params[P_GABRIEL] != 0.0
+    count = 0
+    for q in range(robots.shape[0]):
+        i = robots[q]
+        chosen = spring_update(
+            i, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size,
+            timeout, range2, k, c, kv, knn, gabriel,
+        )  # fmt: skip
+        before = nbr_count[i]
+        if not same_ids(chosen, nbr[i, :before]):
+            after = chosen.shape[0]
+            out_int[0, count] = i
+            out_int[1, count] = before
+            out_int[2, count] = after
+            out_sets[0, count, :before] = nbr[i, :before]
+            out_sets[1, count, :after] = chosen
+            nbr[i, :after] = chosen
+            nbr_count[i] = after
+            count += 1
+    return count
+
+
+@njit(cache=True)
+def receive_and_update(
+    receivers, src, pseq, t_send, x, y, vx, vy, t, p, v, u, stamp, snapshot, bounds,
+    ids, seq, data, size, nbr, nbr_count, params, out_int, out_sets,
+):  # pragma: no cover - compiled  # fmt: skip
+    """Store the packet ``(src, pseq, t_send, x, y, vx, vy)`` and update every receiver.
+
+    Returns:
+        ``-1 - q`` if the table of ``receivers[q]`` is full (nothing else was done: grow the
+        store and call again), else what ``update_robots`` returns.
+    """
+    full_at = store_packet(ids, seq, data, size, receivers, 0, src, pseq, t_send, x, y, vx, vy)
+    if full_at >= 0:
+        return -1 - full_at
+    return update_robots(
+        receivers, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, nbr, nbr_count,
+        params, out_int, out_sets,
+    )  # fmt: skip
+
+
+@njit(cache=True)
+def in_range_of(i, t, p, v, u, stamp, candidates, range2, out_ids, out_pos):  # pragma: no cover
+    """Candidates within range of robot ``i`` at ``t`` and their positions then.
+
+    Twin of evaluating ``Kinematics.positions_at`` and filtering by squared distance. Writes
+    ids to ``out_ids[:m]`` and positions to ``out_pos[:m]``.
+
+    Returns:
+        ``m``, the number of robots in range.
+    """
+    tau = t - stamp[i]
+    ox = p[i, 0] + tau * (v[i, 0] + 0.5 * tau * u[i, 0])
+    oy = p[i, 1] + tau * (v[i, 1] + 0.5 * tau * u[i, 1])
+    count = 0
+    for q in range(candidates.shape[0]):
+        j = candidates[q]
+        tau = t - stamp[j]
+        x = p[j, 0] + tau * (v[j, 0] + 0.5 * tau * u[j, 0])
+        y = p[j, 1] + tau * (v[j, 1] + 0.5 * tau * u[j, 1])
+        dx = x - ox
+        dy = y - oy
+        if dx * dx + dy * dy <= range2:
+            out_ids[count] = j
+            out_pos[count, 0] = x
+            out_pos[count, 1] = y
+            count += 1
+    return count

@@ -153,7 +153,7 @@ class Simulation:
         self.channel.flush(t, inclusive=t < self.cfg.duration)
         kin = self.kin
         positions, velocities = kin.positions_at(t), kin.velocities_at(t)
-        degrees = np.array([len(ids) for ids in self.fleet.neighbours], dtype=np.int64)
+        degrees = self.fleet.degrees
         self.recorder.sample_states(t, positions, velocities, kin.u, degrees, kin.alive)
         edges = self.edges_in_use()
         ctl = self.cfg.controller
@@ -220,7 +220,7 @@ class Simulation:
             seed=self.cfg.seed,
             broadcasts=int(self.channel.broadcasts),
             packets=self.channel.status_counts(),
-            control_updates=int(self.fleet.update_counts.sum()),
+            control_updates=int(self.fleet.updates),
             topology_events=int(self.recorder.topology_events),
             final_potential_energy=float(last["potential_energy"]),
             final_kinetic_energy=float(last["kinetic_energy"]),

@@ -174,10 +174,13 @@ class Channel:
             self._schedule(float(delays[0]), packet, receivers)
             return
         order = np.argsort(delays, kind="stable")
-        delays, receivers = delays[order], receivers[order]
-        starts = np.flatnonzero(np.r_[True, delays[1:] != delays[:-1]])
-        for start, stop in zip(starts, np.r_[starts[1:], len(delays)], strict=True):
-            self._schedule(float(delays[start]), packet, receivers[start:stop])
+        receivers = receivers[order]
+        delays = delays[order].tolist()
+        start = 0
+        for stop in range(1, len(delays) + 1):
+            if stop == len(delays) or delays[stop] != delays[start]:
+                self._schedule(delays[start], packet, receivers[start:stop])
+                start = stop
 
     def _schedule(self, delay: float, packet: Packet, receivers: np.ndarray) -> None:
         env = self.env

@@ -38,6 +38,9 @@ class RangeIndex:
         self.range = float(radio_range)
         self.range2 = self.range * self.range
         self.margin = 0.1 * self.range if margin is None else float(margin)
+        n = len(kinematics)
+        self._out_ids = np.zeros(n, dtype=np.int64)
+        self._out_pos = np.zeros((n, 2))
         self.rebuilds = 0
         self._rebuild(float(kinematics.t.max()) if len(kinematics) else 0.0)
 
@@ -87,5 +90,6 @@ class RangeIndex:
         if self.displacement_bound(t) > self.margin:
             self._rebuild(t)
         candidates = self.indices[self.indptr[i] : self.indptr[i + 1]]
-        kin = self.kin
-        return kernels.in_range_of(i, t, kin.p, kin.v, kin.u, kin.t, candidates, self.range2)
+        kin, ids, pos = self.kin, self._out_ids, self._out_pos
+        m = kernels.in_range_of(i, t, kin.p, kin.v, kin.u, kin.t, candidates, self.range2, ids, pos)
+        return ids[:m].copy(), pos[:m].copy()

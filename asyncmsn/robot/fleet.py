@@ -88,20 +88,74 @@ class Fleet:
         self.settings = settings
         self.recorder = recorder
         self.tables = TableStore(n)
-        self.neighbours = [np.zeros(0, dtype=np.int64) for _ in range(n)]
-        """Each robot's current neighbour ids, sorted."""
-        self.update_counts = np.zeros(n, dtype=np.int64)
+        # Current neighbour sets, sorted, robot i's in _nbr[i, :_nbr_count[i]].
+        self._nbr = np.zeros((n, self.tables.capacity), dtype=np.int64)
+        self._nbr_count = np.zeros(n, dtype=np.int64)
+        # Output buffers of the compiled update (see kernels.update_robots).
+        self._out_int = np.zeros((3, n), dtype=np.int64)
+        self._out_sets = np.zeros((2, n, self.tables.capacity), dtype=np.int64)
+        self.updates = 0
+        """Control updates so far, all robots together."""
         selection = neighbourhood.compiled_selection
         self.compiled = selection is not None and getattr(law, "compiled", False)
         """Whether updates run the fused compiled kernel (tests switch it off)."""
+        knn, gabriel = selection if selection is not None else (0, False)
+        params = [settings.timeout, settings.radio_range**2, law.k, law.c, law.kv, knn, gabriel]
+        self._params = np.array(params, dtype=float)
         self.reacts = settings.controller_on and settings.update_on_receive
         """Whether an arrival triggers an update (else arrivals only fill tables)."""
 
+    def neighbours_of(self, i: int) -> np.ndarray:
+        """Robot ``i``'s current neighbour ids, sorted (a view)."""
+        return self._nbr[i, : self._nbr_count[i]]
+
+    @property
+    def neighbours(self) -> list[np.ndarray]:
+        """Every robot's current neighbour ids, sorted (views)."""
+        nbr = self._nbr
+        return [nbr[i, :count] for i, count in enumerate(self._nbr_count.tolist())]
+
+    @property
+    def degrees(self) -> np.ndarray:
+        """Every robot's current number of neighbours (a copy)."""
+        return self._nbr_count.copy()
+
     def receive(self, packet: Packet, receivers: np.ndarray) -> None:
         """Copies of ``packet`` arrive at ``receivers`` now (called by the channel)."""
-        self.tables.deliver(receivers, packet)
-        if self.reacts:
-            self.update(receivers)
+        if not (self.reacts and self.compiled):
+            self.tables.deliver(receivers, packet)
+            if self.reacts:
+                self.update(receivers)
+            return
+        t = self.env.now
+        kin, index, tables = self.kin, self.index, self.tables
+        while True:
+            changed = kernels.receive_and_update(
+                receivers, *packet, t, kin.p, kin.v, kin.u, kin.t, index.snapshot, index.bounds,
+                tables.ids, tables.seq, tables.data, tables.size, self._nbr, self._nbr_count,
+                self._params, self._out_int, self._out_sets,
+            )  # fmt: skip
+            if changed >= 0:
+                break
+            tables.grow()
+            self._fit_neighbour_store(tables.capacity)
+        if changed:
+            self._record_changes(t, changed)
+        self.updates += len(receivers)
+
+    def _record_changes(self, t: float, changed: int) -> None:
+        ids, sizes, sets = self._out_int[0], self._out_int[1:], self._out_sets
+        record = self.recorder.topology_change
+        for q, (before, after) in enumerate(sizes[:, :changed].T.tolist()):
+            record(t, int(ids[q]), sets[0, q, :before].copy(), sets[1, q, :after].copy())
+
+    def _fit_neighbour_store(self, size: int) -> None:
+        width = self._nbr.shape[1]
+        if size > width:
+            grown = np.zeros((len(self._nbr), size), dtype=np.int64)
+            grown[:, :width] = self._nbr
+            self._nbr = grown
+            self._out_sets = np.zeros((2, len(self._nbr), size), dtype=np.int64)
 
     def update(self, robots: np.ndarray) -> None:
         """Recompute and hold the control input of each of ``robots`` from what it knows."""
@@ -109,31 +163,19 @@ class Fleet:
         if not self.compiled:
             for i in robots.tolist():
                 self._note_neighbours(t, i, np.sort(self._generic_update(t, i)))
-            self.update_counts[robots] += 1
+            self.updates += len(robots)
             return
-        knn, gabriel = self.neighbourhood.compiled_selection
-        kin, index, tables, law, settings = (
-            self.kin, self.index, self.tables, self.law, self.settings
-        )  # fmt: skip
-        if len(robots) == 1:
-            i = int(robots[0])
-            chosen = kernels.spring_update(
-                i, t, kin.p, kin.v, kin.u, kin.t, index.snapshot, index.bounds,
-                tables.ids, tables.seq, tables.data, tables.size,
-                settings.timeout, settings.radio_range**2, law.k, law.c, law.kv, knn, gabriel,
-            )  # fmt: skip
-            self._note_neighbours(t, i, chosen)
-            self.update_counts[i] += 1
-            return
-        chosen, ptr = kernels.spring_update_many(
+        kin, index, tables = self.kin, self.index, self.tables
+        # Deliveries may have grown the tables; a neighbour set can be as large as a table.
+        self._fit_neighbour_store(tables.capacity)
+        changed = kernels.update_robots(
             robots, t, kin.p, kin.v, kin.u, kin.t, index.snapshot, index.bounds,
-            tables.ids, tables.seq, tables.data, tables.size,
-            settings.timeout, settings.radio_range**2, law.k, law.c, law.kv, knn, gabriel,
+            tables.ids, tables.seq, tables.data, tables.size, self._nbr, self._nbr_count,
+            self._params, self._out_int, self._out_sets,
         )  # fmt: skip
-        bounds = ptr.tolist()
-        for q, i in enumerate(robots.tolist()):
-            self._note_neighbours(t, i, chosen[bounds[q] : bounds[q + 1]])
-        self.update_counts[robots] += 1
+        if changed:
+            self._record_changes(t, changed)
+        self.updates += len(robots)
 
     def _generic_update(self, t: float, i: int) -> np.ndarray:
         kin, tables, settings = self.kin, self.tables, self.settings
@@ -155,7 +197,9 @@ class Fleet:
         return np.asarray(ids, dtype=np.int64)
 
     def _note_neighbours(self, t: float, i: int, ids: np.ndarray) -> None:
-        old = self.neighbours[i]
+        old = self.neighbours_of(i)
         if not kernels.same_ids(ids, old):
-            self.recorder.topology_change(t, i, old, ids)
-            self.neighbours[i] = ids.copy()
+            self.recorder.topology_change(t, i, old.copy(), ids)
+            self._fit_neighbour_store(len(ids))
+            self._nbr[i, : len(ids)] = ids
+            self._nbr_count[i] = len(ids)

@@ -61,9 +61,10 @@ class TableStore:
             )
             if start < 0:
                 return
-            self._grow()
+            self.grow()
 
-    def _grow(self) -> None:
+    def grow(self) -> None:
+        """Double the rows available per robot."""
         n, capacity = self.ids.shape
         for name in ("ids", "seq", "data"):
             old = getattr(self, name)
