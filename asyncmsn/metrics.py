@@ -101,6 +101,8 @@ class VerdictRule:
        ``divergence_factor`` times the reference energy (and ``energy_floor``). The reference
        is the largest energy during the warm-up, the time robots need to hear their
        neighbours (at t = 0 nobody has heard anyone, so the graph and its energy are empty).
+       The simulation applies the same test to every sample as it is taken
+       (``divergence``) and, with ``stop_on_divergence``, ends the run there.
     2. ``converged`` if, over the final ``window`` fraction of the samples (at least 3), every
        robot is slower than ``speed_tol`` and the total energy did not grow by more than a
        relative ``growth_tol`` from the window's first sample to its last. A frustrated local
@@ -117,6 +119,8 @@ class VerdictRule:
         divergence_factor: Energy growth factor that means divergence. Default 100.
         energy_floor: Absolute energy in m²/s² below which nothing counts as divergence.
             Default 1e-9.
+        stop_on_divergence: Whether a simulation ends at the first divergent sample.
+            Default true.
     """
 
     window: float = 0.2
@@ -124,6 +128,25 @@ class VerdictRule:
     growth_tol: float = 1e-3
     divergence_factor: float = 100.0
     energy_floor: float = 1e-9
+    stop_on_divergence: bool = True
+
+    @classmethod
+    def from_config(cls, cfg) -> VerdictRule:
+        """The rule a scenario's ``verdict`` section describes (a ``VerdictConfig``)."""
+        return cls(**cfg.model_dump())
+
+    def divergence(self, energy: float, reference: float) -> str | None:
+        """Why one total-energy sample shows divergence, or ``None`` if it does not.
+
+        Args:
+            energy: Total energy of the sample, m²/s².
+            reference: Largest total energy during the warm-up, m²/s².
+        """
+        if not math.isfinite(energy):
+            return "non-finite energy"
+        if energy > max(self.divergence_factor * reference, self.energy_floor):
+            return f"energy exceeded {self.divergence_factor:g}x its value after warm-up"
+        return None
 
     def judge(self, metrics: pd.DataFrame, warmup: float = 0.0) -> tuple[str, str, float]:
         """Judge a metrics table.
@@ -142,12 +165,11 @@ class VerdictRule:
         size = max(3, math.ceil(self.window * len(metrics)))
         tail = slice(max(0, len(metrics) - size), None)
         decay = decay_rate(times[tail], energy[tail])
+        reference = warmup_reference(times, energy, warmup)
         if not np.all(np.isfinite(energy)):
             return "unstable", "non-finite energy", decay
-        reference = energy[: max(1, int(np.searchsorted(times, warmup, side="right")))].max()
-        bound = max(self.divergence_factor * reference, self.energy_floor)
-        if energy.max() > bound:
-            reason = f"energy exceeded {self.divergence_factor:g}x its value after warm-up"
+        reason = self.divergence(float(energy.max()), reference)
+        if reason is not None:
             return "unstable", reason, decay
         speeds = metrics["max_speed"].to_numpy()[tail]
         window_energy = energy[tail]
@@ -155,6 +177,13 @@ class VerdictRule:
         if speeds.max() <= self.speed_tol and window_energy[-1] <= growth_limit:
             return "converged", f"at rest (< {self.speed_tol:g} m/s) over the final window", decay
         return "undecided", "still moving at the end of the run", decay
+
+
+def warmup_reference(times: np.ndarray, energy: np.ndarray, warmup: float) -> float:
+    """Largest finite total energy among the samples up to ``warmup`` (at least the first)."""
+    head = energy[: max(1, int(np.searchsorted(times, warmup, side="right")))]
+    head = head[np.isfinite(head)]
+    return float(head.max()) if len(head) else math.inf
 
 
 def decay_rate(times: np.ndarray, energy: np.ndarray) -> float:

@@ -6,6 +6,7 @@ Model (this module), agents (``robot``), space (``radio.index``) and data collec
 
 from __future__ import annotations
 
+import math
 from collections.abc import Generator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -94,7 +95,12 @@ class Simulation:
         self.recorder = recorder or Recorder(
             log_topology=cfg.logging.topology, log_packets=cfg.logging.packets
         )
-        self.verdict_rule = verdict_rule or VerdictRule()
+        self.verdict_rule = verdict_rule or VerdictRule.from_config(cfg.verdict)
+        self.warmup = cfg.radio.neighbour_timeout + 1.0 / cfg.radio.rate
+        """Seconds from the start over which the divergence reference energy is taken."""
+        self._reference_energy = -math.inf
+        self.stopped: tuple[float, str] | None = None
+        """``(time, reason)`` when the run ended early on divergence, else ``None``."""
         self.env = simpy.Environment()
         streams = Streams(cfg.seed)
         self.initial_positions = initial_positions(cfg, streams)
@@ -157,26 +163,30 @@ class Simulation:
         self.recorder.sample_states(t, positions, velocities, kin.u, degrees, kin.alive)
         edges = self.edges_in_use()
         ctl = self.cfg.controller
-        self.recorder.add_metrics(
-            network_metrics(
-                t,
-                positions,
-                velocities,
-                kin.alive,
-                edges,
-                degrees,
-                self.table_ages(t),
-                ctl.k,
-                ctl.c,
-            )
+        row = network_metrics(
+            t, positions, velocities, kin.alive, edges, degrees, self.table_ages(t), ctl.k, ctl.c
         )
+        self.recorder.add_metrics(row)
+        return row["total_energy"]
 
     def _sampler(self, interval: float) -> Generator[simpy.Event, object, None]:
         # Sample times are computed as multiples of the interval, never accumulated, so
         # that they do not drift.
         step = 0
+        rule = self.verdict_rule
         while True:
-            self.sample()
+            energy = self.sample()
+            if self.env.now <= self.warmup and math.isfinite(energy):
+                self._reference_energy = max(self._reference_energy, energy)
+            reason = rule.divergence(energy, self._reference_energy)
+            if reason is not None and rule.stop_on_divergence:
+                self.stopped = (self.env.now, reason)
+                # How SimPy itself ends env.run(until=...): an event whose callback raises
+                # StopSimulation; nothing after this instant's urgent arrivals runs.
+                halt = self.env.event()
+                halt.callbacks.append(simpy.core.StopSimulation.callback)
+                halt.succeed()
+                return
             step += 1
             yield self.env.timeout(step * interval - self.env.now)
 
@@ -184,13 +194,13 @@ class Simulation:
 
     def run(self) -> Result:
         """Run to ``duration``, take a final sample, and build the tables and summary."""
-        duration = self.cfg.duration
-        self.env.run(until=duration)
-        # The engine stops before the events at `duration`; copies due then stay in flight.
-        self.channel.flush(duration, inclusive=False)
-        self.kin.advance_all(duration)
+        self.env.run(until=self.cfg.duration)
+        # The engine stops before the events at the end; copies due then stay in flight.
+        end = self.env.now if self.stopped else self.cfg.duration
+        self.channel.flush(end, inclusive=False)
+        self.kin.advance_all(end)
         metrics = self.recorder.metrics_table()
-        if len(metrics) == 0 or metrics["t"].iloc[-1] < duration:
+        if len(metrics) == 0 or metrics["t"].iloc[-1] < end:
             self.sample()
         tables = {
             "states": self.recorder.states_table(),
@@ -204,19 +214,25 @@ class Simulation:
             config=self.cfg,
             tables=tables,
             summary=self.summary(tables["metrics"]),
-            final_positions=self.kin.positions_at(duration),
+            final_positions=self.kin.positions_at(end),
             final_edges=self.edges_in_use(),
             initial_positions=self.initial_positions,
         )
 
     def summary(self, metrics: pd.DataFrame) -> dict:
         """Counts, final values and the verdict of a finished run (JSON-ready)."""
-        warmup = self.cfg.radio.neighbour_timeout + 1.0 / self.cfg.radio.rate
-        verdict, reason, decay = self.verdict_rule.judge(metrics, warmup)
+        verdict, reason, decay = self.verdict_rule.judge(metrics, self.warmup)
+        if self.stopped is not None:
+            verdict, reason = (
+                "unstable",
+                f"{self.stopped[1]}; run stopped at t = {self.stopped[0]:g} s",
+            )
         last = metrics.iloc[-1]
         return dict(
             robots=len(self.kin),
             duration=self.cfg.duration,
+            end_time=float(last["t"]),
+            stopped_early=self.stopped is not None,
             seed=self.cfg.seed,
             broadcasts=int(self.channel.broadcasts),
             packets=self.channel.status_counts(),

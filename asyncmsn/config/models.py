@@ -230,6 +230,33 @@ class LoggingConfig(Strict):
     """Record gained/lost neighbour events in ``topology.parquet``. Default true."""
 
 
+# --- verdict ------------------------------------------------------------------------------
+
+
+class VerdictConfig(Strict):
+    """The rule that judges a run ``converged``, ``unstable`` or ``undecided``.
+
+    See ``asyncmsn.metrics.VerdictRule`` for the rule itself.
+    """
+
+    window: float = Field(0.2, gt=0, le=1)
+    """Fraction of the samples at the end of the run that is judged (dimensionless).
+    Default 0.2."""
+    speed_tol: float = Field(0.05, ge=0)
+    """Speed in m/s below which a robot counts as at rest. Default 0.05."""
+    growth_tol: float = Field(1e-3, ge=0)
+    """Relative growth of the total energy tolerated over the final window (dimensionless).
+    Default 1e-3."""
+    divergence_factor: float = Field(100.0, gt=1)
+    """Growth of the total energy over its warm-up value that means divergence
+    (dimensionless). Default 100."""
+    energy_floor: float = Field(1e-9, ge=0)
+    """Total energy in m²/s² below which nothing counts as divergence. Default 1e-9."""
+    stop_on_divergence: bool = True
+    """End the run at the first sample that shows divergence (the summary says so).
+    Default true."""
+
+
 # --- the whole scenario -------------------------------------------------------------------
 
 
@@ -250,3 +277,5 @@ class ScenarioConfig(Strict):
     """The broadcast channel. Default: ``RadioConfig()``."""
     logging: LoggingConfig = Field(default_factory=LoggingConfig)
     """Recording options. Default: ``LoggingConfig()``."""
+    verdict: VerdictConfig = Field(default_factory=VerdictConfig)
+    """How the run is judged. Default: ``VerdictConfig()``."""
