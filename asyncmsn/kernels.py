@@ -20,12 +20,44 @@ COINCIDENT = 1e-9
 
 
 @njit(cache=True)
-def usable_rows(data, t, timeout, ox, oy, range2):  # pragma: no cover - compiled
+def local_time(i, t, clock):  # pragma: no cover - compiled
+    """Robot ``i``'s clock reading at true time ``t``: ``offset + rate t`` (``clock[i]``)."""
+    return clock[i, 0] + clock[i, 1] * t
+
+
+@njit(cache=True)
+def table_positions(data, now, predict):  # pragma: no cover - compiled
+    """Where a table says its senders are: as sent, or dead-reckoned to ``now``.
+
+    Args:
+        data: Table rows ``(stamp, x, y, vx, vy)``, shape (m, 5).
+        now: The reader's clock, seconds (ages are ``now - stamp``).
+        predict: Extrapolate each position by its velocity times its age.
+
+    Returns:
+        Positions, shape (m, 2), metres.
+    """
+    m = data.shape[0]
+    pos = np.empty((m, 2))
+    for r in range(m):
+        if predict:
+            age = now - data[r, 0]
+            pos[r, 0] = data[r, 1] + age * data[r, 3]
+            pos[r, 1] = data[r, 2] + age * data[r, 4]
+        else:
+            pos[r, 0] = data[r, 1]
+            pos[r, 1] = data[r, 2]
+    return pos
+
+
+@njit(cache=True)
+def usable_rows(data, pos, now, timeout, ox, oy, range2):  # pragma: no cover - compiled
     """Fresh table rows, and fresh rows within range of ``(ox, oy)``.
 
     Args:
-        data: Table rows ``(t_send, x, y, vx, vy)``, shape (m, 5).
-        t: Now, seconds.
+        data: Table rows ``(stamp, x, y, vx, vy)``, shape (m, 5).
+        pos: The senders' positions as the reader takes them (``table_positions``), (m, 2).
+        now: The reader's clock, seconds.
         timeout: Largest usable age, seconds.
         ox: Robot's own x, metres.
         oy: Robot's own y, metres.
@@ -38,9 +70,9 @@ def usable_rows(data, t, timeout, ox, oy, range2):  # pragma: no cover - compile
     fresh = np.empty(m, dtype=np.bool_)
     usable = np.empty(m, dtype=np.bool_)
     for r in range(m):
-        fresh[r] = t - data[r, 0] <= timeout
-        dx = data[r, 1] - ox
-        dy = data[r, 2] - oy
+        fresh[r] = now - data[r, 0] <= timeout
+        dx = pos[r, 0] - ox
+        dy = pos[r, 1] - oy
         usable[r] = fresh[r] and dx * dx + dy * dy <= range2
     return fresh, usable
 
@@ -161,11 +193,12 @@ def same_ids(a, b):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def store_packet(
-    ids, seq, data, size, receivers, start, src, pseq, t_send, x, y, vx, vy
+    ids, seq, data, size, receivers, start, src, pseq, t_send, x, y, vx, vy, stamp
 ):  # pragma: no cover - compiled
     """Write one packet into the tables of ``receivers[start:]`` (see ``robot.table``).
 
-    A receiver already holding an equal or newer sequence number from ``src`` keeps it.
+    A receiver already holding an equal or newer sequence number from ``src`` keeps it. The
+    row keeps the sender's ``stamp``, not the true ``t_send``: a robot knows only the former.
 
     Returns:
         -1 when done, else the position in ``receivers`` whose table is full (the caller
@@ -189,7 +222,7 @@ def store_packet(
         elif pseq <= seq[i, row]:
             continue
         seq[i, row] = pseq
-        data[i, row, 0] = t_send
+        data[i, row, 0] = stamp
         data[i, row, 1] = x
         data[i, row, 2] = y
         data[i, row, 3] = vx
@@ -213,16 +246,17 @@ def remove_rows(i, rows, ids, seq, data, size):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def spring_update(
-    i, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size,
-    timeout, range2, k, c, kv, knn, gabriel,
+    i, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock,
+    timeout, range2, k, c, kv, knn, gabriel, predict,
 ):  # pragma: no cover - compiled  # fmt: skip
     """One whole robot update of the spring law over a (partial) Delaunay neighbourhood.
 
-    Advances robot ``i`` to ``t``, keeps its fresh table rows within range, optionally the
-    ``knn`` nearest of them (``knn <= 0``: all), optionally Gabriel-tests them (``gabriel``),
-    sets the held input ``u_i`` of eq. 4, raises the range index's motion bounds and drops the
-    stale rows. It composes the kernels above in the order of the generic path of
-    ``Fleet.update``, so both give the same numbers.
+    Advances robot ``i`` to ``t``, keeps its fresh table rows within range (ages by its own
+    ``clock``; positions dead-reckoned with ``predict``), optionally the ``knn`` nearest of
+    them (``knn <= 0``: all), optionally Gabriel-tests them (``gabriel``), sets the held input
+    ``u_i`` of eq. 4, raises the range index's motion bounds and drops the stale rows. It
+    composes the kernels above in the order of the generic path of ``Fleet.update``, so both
+    give the same numbers.
 
     Returns:
         The chosen neighbour ids, sorted.
@@ -232,12 +266,11 @@ def spring_update(
     oy = p[i, 1]
     m = size[i]
     table = data[i, :m]
-    fresh, usable = usable_rows(table, t, timeout, ox, oy, range2)
+    now = local_time(i, t, clock)
+    everywhere = table_positions(table, now, predict)
+    fresh, usable = usable_rows(table, everywhere, now, timeout, ox, oy, range2)
     rows = np.flatnonzero(usable)
-    pos = np.empty((rows.shape[0], 2))
-    for r in range(rows.shape[0]):
-        pos[r, 0] = table[rows[r], 1]
-        pos[r, 1] = table[rows[r], 2]
+    pos = everywhere[rows]
     chosen = ids[i, :m][rows]
     if knn > 0 and rows.shape[0] > knn:
         pick = nearest(ox, oy, pos, chosen, knn)
@@ -286,12 +319,12 @@ def state_at(i, t, p, v, u, stamp):  # pragma: no cover - compiled
 
 # Parameters of the fused update, packed into one float array: each array or scalar argument
 # costs the compiled call about 0.1 µs to unbox, which adds up at millions of updates.
-P_TIMEOUT, P_RANGE2, P_K, P_C, P_KV, P_KNN, P_GABRIEL = range(7)
+P_TIMEOUT, P_RANGE2, P_K, P_C, P_KV, P_KNN, P_GABRIEL, P_PREDICT = range(8)
 
 
 @njit(cache=True)
 def update_robots(
-    robots, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, nbr, nbr_count,
+    robots, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, nbr, nbr_count,
     params, out_int, out_sets,
 ):  # pragma: no cover - compiled  # fmt: skip
     """``spring_update`` for each of ``robots`` in order, noting whose neighbours changed.
@@ -312,12 +345,13 @@ def update_robots(
     kv = params[P_KV]
     knn = np.int64(params[P_KNN])
     gabriel = params[P_GABRIEL] != 0.0
+    predict = params[P_PREDICT] != 0.0
     count = 0
     for q in range(robots.shape[0]):
         i = robots[q]
         chosen = spring_update(
-            i, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size,
-            timeout, range2, k, c, kv, knn, gabriel,
+            i, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock,
+            timeout, range2, k, c, kv, knn, gabriel, predict,
         )  # fmt: skip
         before = nbr_count[i]
         if not same_ids(chosen, nbr[i, :before]):
@@ -335,22 +369,74 @@ def update_robots(
 
 @njit(cache=True)
 def receive_and_update(
-    receivers, src, pseq, t_send, x, y, vx, vy, t, p, v, u, stamp, snapshot, bounds,
-    ids, seq, data, size, nbr, nbr_count, params, out_int, out_sets,
+    receivers, src, pseq, t_send, x, y, vx, vy, pstamp, t, p, v, u, stamp, snapshot, bounds,
+    ids, seq, data, size, clock, nbr, nbr_count, params, out_int, out_sets,
 ):  # pragma: no cover - compiled  # fmt: skip
-    """Store the packet ``(src, pseq, t_send, x, y, vx, vy)`` and update every receiver.
+    """Store the packet ``(src, pseq, t_send, x, y, vx, vy, pstamp)``, update every receiver.
 
     Returns:
         ``-1 - q`` if the table of ``receivers[q]`` is full (nothing else was done: grow the
         store and call again), else what ``update_robots`` returns.
     """
-    full_at = store_packet(ids, seq, data, size, receivers, 0, src, pseq, t_send, x, y, vx, vy)
+    full_at = store_packet(
+        ids, seq, data, size, receivers, 0, src, pseq, t_send, x, y, vx, vy, pstamp
+    )  # fmt: skip
     if full_at >= 0:
         return -1 - full_at
     return update_robots(
-        receivers, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, nbr, nbr_count,
-        params, out_int, out_sets,
+        receivers, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, nbr,
+        nbr_count, params, out_int, out_sets,
     )  # fmt: skip
+
+
+@njit(cache=True)
+def hold_robots(
+    robots, t, p, v, u, stamp, snapshot, bounds, ids, data, size, clock, nbr, nbr_count, params,
+):  # pragma: no cover - compiled  # fmt: skip
+    """Re-evaluate eq. 4 from each robot's own current state and its held neighbour set.
+
+    The inner control loop of the ``neighbours`` and ``predict`` holds: robot ``i`` keeps the
+    neighbours it chose at its last update, takes their positions from its table (as sent, or
+    dead-reckoned to now with ``predict``), leaves out those older than the timeout, and
+    recomputes ``u_i`` with its own position and velocity now. Nothing is selected, recorded
+    or removed here; that happens at updates.
+    """
+    timeout = params[P_TIMEOUT]
+    k = params[P_K]
+    c = params[P_C]
+    kv = params[P_KV]
+    predict = params[P_PREDICT] != 0.0
+    for q in range(robots.shape[0]):
+        i = robots[q]
+        advance(i, t, p, v, u, stamp)
+        now = local_time(i, t, clock)
+        count = nbr_count[i]
+        chosen = np.empty(count, dtype=np.int64)
+        pos = np.empty((count, 2))
+        used = 0
+        for a in range(count):
+            j = nbr[i, a]
+            row = -1
+            for r in range(size[i]):
+                if ids[i, r] == j:
+                    row = r
+                    break
+            if row < 0:
+                continue
+            age = now - data[i, row, 0]
+            if age > timeout:
+                continue
+            chosen[used] = j
+            pos[used, 0] = data[i, row, 1]
+            pos[used, 1] = data[i, row, 2]
+            if predict:
+                pos[used, 0] += age * data[i, row, 3]
+                pos[used, 1] += age * data[i, row, 4]
+            used += 1
+        fx, fy = spring_force(i, p[i, 0], p[i, 1], chosen[:used], pos[:used], k, c)
+        u[i, 0] = -fx - kv * v[i, 0]
+        u[i, 1] = -fy - kv * v[i, 1]
+        note_change(i, p, v, u, snapshot, bounds)
 
 
 @njit(cache=True)

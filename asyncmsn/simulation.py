@@ -32,7 +32,7 @@ from asyncmsn.radio.loss import IndependentLoss
 from asyncmsn.recording.recorder import Recorder
 from asyncmsn.robot.fleet import Fleet, RobotSettings
 from asyncmsn.robot.neighbourhood import make_neighbourhood
-from asyncmsn.robot.process import Robot
+from asyncmsn.robot.process import BeaconTrigger, ControlLoop, Robot
 from asyncmsn.robot.state import Kinematics
 from asyncmsn.streams import Component, Streams
 
@@ -45,6 +45,23 @@ def initial_positions(cfg: ScenarioConfig, streams: Streams) -> np.ndarray:
     xmin, ymin, xmax, ymax = placement.box
     rng = streams.generator(Component.PLACEMENT)
     return rng.uniform((xmin, ymin), (xmax, ymax), size=(cfg.robots.count, 2))
+
+
+def robot_clocks(cfg: ScenarioConfig, streams: Streams) -> np.ndarray:
+    """Every robot's clock as rows ``(offset s, rate)``, drawn from the clock stream if random.
+
+    Offsets and drifts are both always drawn (zeros when their spread is 0), so one setting
+    never shifts the numbers of the other.
+    """
+    clock, n = cfg.robots.clock, cfg.robots.count
+    rng = streams.generator(Component.CLOCK)
+    offsets = rng.normal(0.0, clock.offset_std, n)
+    drifts = rng.normal(0.0, clock.drift_std, n)
+    if clock.offsets is not None:
+        offsets = np.array(clock.offsets, dtype=float)
+    if clock.drifts is not None:
+        drifts = np.array(clock.drifts, dtype=float)
+    return np.column_stack([offsets, 1.0 + 1e-6 * drifts])
 
 
 def delay_model(latency: ConstantLatency | UniformLatency | ExponentialLatency) -> DelayModel:
@@ -128,18 +145,39 @@ class Simulation:
             timeout=radio.neighbour_timeout,
             controller_on=ctl.enabled,
             update_on_receive=ctl.update == "on_receive",
+            hold=ctl.hold,
         )
         self.fleet = Fleet(
-            self.env, self.kin, self.index, self.neighbourhood, self.law, settings, self.recorder
+            self.env,
+            self.kin,
+            self.index,
+            self.neighbourhood,
+            self.law,
+            settings,
+            self.recorder,
+            clock=robot_clocks(cfg, streams),
         )
         self.channel.attach(self.fleet.receive, deferred=not self.fleet.reacts)
         # The sampler is created first so that at any instant it observes the state before
         # the robots act (t = 0 is the initial configuration).
         self.env.process(self._sampler(cfg.logging.interval))
+        trigger = radio.trigger and BeaconTrigger(
+            radio.trigger.distance, radio.trigger.max_interval
+        )
         self.robots = [
-            Robot(i, self.env, self.fleet, self.channel, streams.generator(Component.ROBOT, i))
+            Robot(
+                i,
+                self.env,
+                self.fleet,
+                self.channel,
+                streams.generator(Component.ROBOT, i),
+                trigger=trigger,
+            )
             for i in range(len(self.kin))
         ]
+        self.control_loop = None
+        if ctl.enabled and ctl.hold != "zoh":
+            self.control_loop = ControlLoop(self.env, self.fleet, self.channel, ctl.control_rate)
 
     # --- observation ----------------------------------------------------------------------
 
@@ -148,9 +186,15 @@ class Simulation:
         return used_edges(self.fleet.neighbours, self.kin.alive)
 
     def table_ages(self, t: float) -> np.ndarray:
-        """Ages in seconds of every fresh table entry of every running robot."""
+        """Ages in seconds of every fresh table entry of every running robot.
+
+        As the robots compute them, on their own clocks from the senders' stamps: with
+        offsets or drift these differ from the true ages (that is what clocks do to them).
+        """
         timeout = self.cfg.radio.neighbour_timeout
-        ages = self.fleet.tables.ages(t, np.flatnonzero(self.kin.alive))
+        clock = self.fleet.clock
+        now = clock[:, 0] + clock[:, 1] * t
+        ages = self.fleet.tables.ages(now, np.flatnonzero(self.kin.alive))
         return ages[ages <= timeout]
 
     def sample(self) -> None:
@@ -237,6 +281,8 @@ class Simulation:
             broadcasts=int(self.channel.broadcasts),
             packets=self.channel.status_counts(),
             control_updates=int(self.fleet.updates),
+            beacons_suppressed=int(self.fleet.suppressed),
+            control_ticks=int(self.control_loop.ticks if self.control_loop else 0),
             topology_events=int(self.recorder.topology_events),
             final_potential_energy=float(last["potential_energy"]),
             final_kinetic_energy=float(last["kinetic_energy"]),

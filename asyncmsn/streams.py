@@ -20,6 +20,7 @@ class Component(IntEnum):
     CHANNEL_LOSS = 2
     CHANNEL_DELAY = 3
     FAULTS = 4
+    CLOCK = 5
 
 
 class Streams:

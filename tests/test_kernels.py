@@ -52,6 +52,6 @@ def test_usable_rows_filters_age_and_range():
             [0.9, 500.0, 0.0, 0, 0],  # fresh, far
         ]
     )
-    fresh, usable = kernels.usable_rows(data, 1.0, 0.5, 0.0, 0.0, 100.0**2)
+    fresh, usable = kernels.usable_rows(data, data[:, 1:3], 1.0, 0.5, 0.0, 0.0, 100.0**2)
     np.testing.assert_array_equal(fresh, [False, True, True])
     np.testing.assert_array_equal(usable, [False, True, False])

@@ -148,7 +148,7 @@ def test_failed_receiver_gets_nothing():
     )
     received = []
     channel.attach(lambda packet, receivers: received.extend(receivers.tolist()))
-    channel.broadcast(Packet(0, 0, 0.0, 0.0, 0.0, 0.0, 0.0))
+    channel.broadcast(Packet(0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
     channel.set_listening(2, False)  # fails while the copy is in the air
     env.run()
     assert received == [1]

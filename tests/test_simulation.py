@@ -160,11 +160,24 @@ def test_results_folder_has_no_temporary_files(tmp_path):
     ]
 
 
-@pytest.mark.parametrize("kind", ["pdt", "pdt_knn"])
-def test_compiled_update_equals_generic_path_bit_for_bit(kind):
+@pytest.mark.parametrize(
+    "kind, hold, clock",
+    [
+        ("pdt", "zoh", {}),
+        ("pdt_knn", "zoh", {}),
+        ("pdt", "neighbours", {}),
+        ("pdt", "predict", {"offset_std": 0.05, "drift_std": 100.0}),
+    ],
+)
+def test_compiled_update_equals_generic_path_bit_for_bit(kind, hold, clock):
     cfg = scenario(
         seed=5,
-        robots={"count": 20, "placement": {"kind": "uniform", "box": [0, 0, 80, 80]}},
+        robots={
+            "count": 20,
+            "placement": {"kind": "uniform", "box": [0, 0, 80, 80]},
+            "clock": clock,
+        },
+        controller={"hold": hold, "control_rate": 20.0},
         neighbourhood={"kind": kind, "knn": 5},
         radio={
             "rate": 5.0,

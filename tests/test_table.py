@@ -7,7 +7,7 @@ from asyncmsn.robot.table import TableStore
 
 
 def packet(src, seq, t):
-    return Packet(src, seq, t, float(src), float(seq), 0.0, 0.0)
+    return Packet(src, seq, t, float(src), float(seq), 0.0, 0.0, t)
 
 
 def test_keeps_newest_per_sender_even_out_of_order():
@@ -46,4 +46,4 @@ def test_store_matches_a_dict_model(events):
         for i in range(n):
             assert sorted(store.ids_of(i).tolist()) == sorted(model[i])
             for src_id, pk in model[i].items():
-                np.testing.assert_array_equal(store.get(i, src_id), pk[2:])
+                np.testing.assert_array_equal(store.get(i, src_id), [pk.stamp, *pk[3:7]])

@@ -82,6 +82,32 @@ Placement = Annotated[
 ]
 
 
+class ClockConfig(Strict):
+    """Each robot's clock: it reads ``offset + (1 + drift · 1e-6) t`` at true time t.
+
+    Robots stamp packets and measure ages and beacon periods on their own clocks. Random
+    offsets and drifts are drawn once per scenario from the clock stream; explicit lists,
+    one entry per robot, replace the draws.
+    """
+
+    offset_std: float = Field(0.0, ge=0)
+    """Standard deviation of the normal clock offsets in seconds. Default 0 (synchronised)."""
+    drift_std: float = Field(0.0, ge=0, lt=1e5)
+    """Standard deviation of the normal clock drifts in ppm (parts per million of rate).
+    Default 0."""
+    offsets: list[float] | None = None
+    """Explicit offset of each robot's clock in seconds. Default none (drawn)."""
+    drifts: list[float] | None = None
+    """Explicit drift of each robot's clock in ppm. Default none (drawn)."""
+
+    @field_validator("drifts")
+    @classmethod
+    def _rate_positive(cls, drifts: list[float] | None):
+        if drifts is not None and any(not (-1e6 < d < 1e6 and math.isfinite(d)) for d in drifts):
+            raise ValueError("every drift must be finite and within (-1e6, 1e6) ppm")
+        return drifts
+
+
 class RobotsConfig(Strict):
     """The robot population."""
 
@@ -93,6 +119,8 @@ class RobotsConfig(Strict):
     dynamics: Literal["holonomic"] = "holonomic"
     """Robot model: ``holonomic`` is the paper's double integrator (eq. 1), unit mass.
     Default ``holonomic``."""
+    clock: ClockConfig = Field(default_factory=ClockConfig)
+    """The robots' clocks. Default: ideal clocks (no offset, no drift)."""
 
     @model_validator(mode="after")
     def _count_matches_positions(self):
@@ -102,6 +130,10 @@ class RobotsConfig(Strict):
                 f"count is {self.count} but placement.positions has "
                 f"{len(self.placement.positions)} rows"
             )
+        for name in ("offsets", "drifts"):
+            values = getattr(self.clock, name)
+            if values is not None and len(values) != self.count:
+                raise ValueError(f"count is {self.count} but clock.{name} has {len(values)} rows")
         return self
 
 
@@ -122,9 +154,15 @@ class ControllerConfig(Strict):
     update: Literal["on_receive", "periodic"] = "on_receive"
     """When u is recomputed: ``on_receive`` at every packet arrival, ``periodic`` at the robot's
     own beacon instants. Default ``on_receive``."""
-    hold: Literal["zoh"] = "zoh"
-    """What is held between updates: ``zoh`` holds the whole u, damping included.
+    hold: Literal["zoh", "neighbours", "predict"] = "zoh"
+    """What is held between updates. ``zoh``: the whole u, damping included. ``neighbours``:
+    the neighbours' positions from their packets; the robot's own position and velocity act
+    through an inner loop at ``control_rate``. ``predict``: as ``neighbours``, with each
+    neighbour's position dead-reckoned from its packet's position, velocity and age.
     Default ``zoh``."""
+    control_rate: float = Field(50.0, gt=0)
+    """Rate of the own-state inner loop of the ``neighbours`` and ``predict`` holds, in Hz;
+    unused by ``zoh``. Default 50."""
 
 
 # --- neighbourhood ------------------------------------------------------------------------
@@ -188,6 +226,17 @@ Latency = Annotated[
 ]
 
 
+class BeaconTriggerConfig(Strict):
+    """Event-triggered beaconing, checked at every beacon instant."""
+
+    distance: float = Field(gt=0)
+    """Transmit when the robot has moved more than this since its last packet, metres.
+    No default."""
+    max_interval: float = Field(1.0, gt=0)
+    """Transmit anyway when this long has passed since the last packet (robot's clock),
+    seconds. Default 1."""
+
+
 class RadioConfig(Strict):
     """The broadcast channel: a disc of radius ``range``, i.i.d. loss, random latency."""
 
@@ -207,6 +256,10 @@ class RadioConfig(Strict):
     ``{kind: exponential, mean}``. Default 0 s."""
     neighbour_timeout: float = Field(2.0, gt=0)
     """A table entry whose packet is older than this many seconds is dropped. Default 2."""
+    trigger: BeaconTriggerConfig | None = None
+    """Event-triggered beaconing: at each beacon instant (``rate``) transmit only if moved more
+    than ``trigger.distance`` or silent for ``trigger.max_interval``. Default none (always
+    transmit)."""
 
     @field_validator("latency", mode="before")
     @classmethod

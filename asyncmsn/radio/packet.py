@@ -11,11 +11,13 @@ class Packet(NamedTuple):
     Attributes:
         src: Sender id.
         seq: Sender's sequence number, from 0.
-        t_send: Send time stamped by the sender, seconds.
+        t_send: True send time (simulation time), seconds.
         x: Sender's x at send time, metres.
         y: Sender's y at send time, metres.
         vx: Sender's x velocity at send time, m/s.
         vy: Sender's y velocity at send time, m/s.
+        stamp: Send time as the sender's own clock reads it, seconds; receivers compute ages
+            from it with their own clocks (equal to ``t_send`` with ideal clocks).
     """
 
     src: int
@@ -25,3 +27,4 @@ class Packet(NamedTuple):
     y: float
     vx: float
     vy: float
+    stamp: float

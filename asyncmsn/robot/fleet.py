@@ -5,9 +5,16 @@ An update of robot ``i`` at time ``t``
 1. advances it to ``t`` (closed form),
 2. takes the fresh table rows within range (entries older than the timeout are dropped),
 3. selects neighbours among them (or asks the oracle),
-4. computes u by the control law from the positions in the packets and holds it (zero-order
-   hold: the whole u, damping included, stays constant until the next update),
+4. computes u by the control law from the positions in the packets (dead-reckoned to now
+   under the ``predict`` hold) and holds it,
 5. records the neighbours gained and lost (the paper's topological events).
+
+Under the ``zoh`` hold that u, damping included, stays constant until the next update. Under
+``neighbours`` and ``predict`` a fast inner loop (``hold``, driven by ``ControlLoop``)
+re-evaluates u from the robot's own current state and the neighbour set of its last update.
+
+Ages are computed on the reader's own clock (``clock`` rows ``(offset, rate)``) from the stamp
+the sender's clock put in the packet.
 
 For the built-in spring law over ``pdt``/``pdt_knn`` the whole update of every receiver of a
 broadcast runs in one compiled call (``kernels.spring_update_many``); any other strategy or law
@@ -46,6 +53,7 @@ class RobotSettings:
         timeout: Age in seconds past which a table entry is dropped.
         controller_on: Whether the control law runs at all.
         update_on_receive: Recompute u at each arrival (else at own beacon instants).
+        hold: ``zoh``, ``neighbours`` or ``predict`` (see the module docstring).
     """
 
     period: float
@@ -54,6 +62,7 @@ class RobotSettings:
     timeout: float
     controller_on: bool
     update_on_receive: bool
+    hold: str = "zoh"
 
 
 class Fleet:
@@ -67,6 +76,7 @@ class Fleet:
         law: The control law.
         settings: Shared scenario settings.
         recorder: Where topological events go.
+        clock: Every robot's clock ``(offset s, rate)``, shape (n, 2). Default ideal clocks.
     """
 
     def __init__(
@@ -78,6 +88,7 @@ class Fleet:
         law: SpringLaw,
         settings: RobotSettings,
         recorder: Recorder,
+        clock: np.ndarray | None = None,
     ):
         n = len(kinematics)
         self.env = env
@@ -88,6 +99,9 @@ class Fleet:
         self.settings = settings
         self.recorder = recorder
         self.tables = TableStore(n)
+        self.clock = np.array([[0.0, 1.0]] * n) if clock is None else np.asarray(clock, float)
+        """Clock of each robot: row ``(offset, rate)``, reading ``offset + rate t`` (s)."""
+        self.predict = settings.hold == "predict"
         # Current neighbour sets, sorted, robot i's in _nbr[i, :_nbr_count[i]].
         self._nbr = np.zeros((n, self.tables.capacity), dtype=np.int64)
         self._nbr_count = np.zeros(n, dtype=np.int64)
@@ -96,11 +110,14 @@ class Fleet:
         self._out_sets = np.zeros((2, n, self.tables.capacity), dtype=np.int64)
         self.updates = 0
         """Control updates so far, all robots together."""
+        self.suppressed = 0
+        """Beacon instants at which an event-triggered robot stayed silent."""
         selection = neighbourhood.compiled_selection
         self.compiled = selection is not None and getattr(law, "compiled", False)
         """Whether updates run the fused compiled kernel (tests switch it off)."""
         knn, gabriel = selection if selection is not None else (0, False)
         params = [settings.timeout, settings.radio_range**2, law.k, law.c, law.kv, knn, gabriel]
+        params.append(self.predict)
         self._params = np.array(params, dtype=float)
         self.reacts = settings.controller_on and settings.update_on_receive
         """Whether an arrival triggers an update (else arrivals only fill tables)."""
@@ -132,8 +149,8 @@ class Fleet:
         while True:
             changed = kernels.receive_and_update(
                 receivers, *packet, t, kin.p, kin.v, kin.u, kin.t, index.snapshot, index.bounds,
-                tables.ids, tables.seq, tables.data, tables.size, self._nbr, self._nbr_count,
-                self._params, self._out_int, self._out_sets,
+                tables.ids, tables.seq, tables.data, tables.size, self.clock, self._nbr,
+                self._nbr_count, self._params, self._out_int, self._out_sets,
             )  # fmt: skip
             if changed >= 0:
                 break
@@ -170,25 +187,69 @@ class Fleet:
         self._fit_neighbour_store(tables.capacity)
         changed = kernels.update_robots(
             robots, t, kin.p, kin.v, kin.u, kin.t, index.snapshot, index.bounds,
-            tables.ids, tables.seq, tables.data, tables.size, self._nbr, self._nbr_count,
-            self._params, self._out_int, self._out_sets,
+            tables.ids, tables.seq, tables.data, tables.size, self.clock, self._nbr,
+            self._nbr_count, self._params, self._out_int, self._out_sets,
         )  # fmt: skip
         if changed:
             self._record_changes(t, changed)
         self.updates += len(robots)
+
+    def hold(self, robots: np.ndarray) -> None:
+        """Re-evaluate u of ``robots`` from their own state now and their held neighbours.
+
+        The inner loop of the ``neighbours`` and ``predict`` holds (``kernels.hold_robots``):
+        no selection, no topological event, no table change.
+        """
+        t = self.env.now
+        kin, index, tables = self.kin, self.index, self.tables
+        if self.compiled:
+            kernels.hold_robots(
+                robots, t, kin.p, kin.v, kin.u, kin.t, index.snapshot, index.bounds,
+                tables.ids, tables.data, tables.size, self.clock, self._nbr, self._nbr_count,
+                self._params,
+            )  # fmt: skip
+            return
+        for i in robots.tolist():
+            kin.advance(i, t)
+            now = self.local_time(i, t)
+            table_ids, data = tables.ids_of(i), tables.data_of(i)
+            # In the held set's order, as the compiled loop sums them.
+            rows = [
+                r
+                for j in self.neighbours_of(i).tolist()
+                for r in np.flatnonzero(table_ids == j)[:1]
+            ]
+            rows = np.array(rows, dtype=np.intp)
+            rows = rows[now - data[rows, 0] <= self.settings.timeout]
+            pos = self._positions(data[rows], now)
+            kin.u[i] = self.law.control(i, kin.p[i].copy(), kin.v[i], table_ids[rows], pos)
+            self.index.note_change(i, t)
+
+    def local_time(self, i: int, t: float) -> float:
+        """Robot ``i``'s clock reading at true time ``t``, seconds."""
+        return self.clock[i, 0] + self.clock[i, 1] * t
+
+    def _positions(self, rows: np.ndarray, now: float) -> np.ndarray:
+        """Senders' positions from table rows, dead-reckoned to ``now`` under ``predict``."""
+        if not self.predict:
+            return rows[:, 1:3].copy()
+        age = now - rows[:, 0]
+        return rows[:, 1:3] + age[:, None] * rows[:, 3:5]
 
     def _generic_update(self, t: float, i: int) -> np.ndarray:
         kin, tables, settings = self.kin, self.tables, self.settings
         kin.advance(i, t)
         own = kin.p[i].copy()
         data = tables.data_of(i)
+        now = self.local_time(i, t)
+        everywhere = self._positions(data, now)
         fresh, usable = kernels.usable_rows(
-            data, t, settings.timeout, own[0], own[1], settings.radio_range**2
+            data, everywhere, now, settings.timeout, own[0], own[1], settings.radio_range**2
         )
         if self.neighbourhood.oracle:
             ids, pos = self.neighbourhood.select(i, t, own, None, None)
         else:
-            ids, pos = tables.ids_of(i)[usable], data[usable, 1:3]
+            ids, pos = tables.ids_of(i)[usable], everywhere[usable]
             ids, pos = self.neighbourhood.select(i, t, own, ids, pos)
         kin.u[i] = self.law.control(i, own, kin.v[i], ids, pos)
         self.index.note_change(i, t)

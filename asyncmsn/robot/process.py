@@ -1,14 +1,24 @@
-"""A robot: a SimPy process that beacons every period until it is interrupted.
+"""Robot processes: each robot beacons on its own clock until it is interrupted.
 
-Its state is row ``id`` of the shared ``Kinematics`` arrays, its table is row ``id`` of the
-fleet's ``TableStore``; between events nothing is computed. What it hears is delivered by the
-channel to the fleet, which updates the control of every receiver (``on_receive``); with
-``periodic`` updates the robot itself asks for its update right after each beacon.
+A robot's state is row ``id`` of the shared ``Kinematics`` arrays, its table is row ``id`` of
+the fleet's ``TableStore``; between events nothing is computed. What it hears is delivered by
+the channel to the fleet, which updates the control of every receiver (``on_receive``); with
+``periodic`` updates the robot itself asks for its update right after each beacon instant.
+
+Beacon instants are ``period`` apart on the robot's own clock (``offset + rate t``), so a
+drifting clock beacons at a slightly different true rate. With a ``BeaconTrigger`` the robot
+only transmits at an instant when it has moved more than ``distance`` since its last packet or
+has been silent for ``max_interval`` (periodic event-triggered beaconing); the instants it
+stays silent are counted in ``Fleet.suppressed``.
+
+``ControlLoop`` is the fast inner loop of the ``neighbours`` and ``predict`` holds.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Generator
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -22,15 +32,31 @@ if TYPE_CHECKING:
     from asyncmsn.robot.fleet import Fleet
 
 
+@dataclass(frozen=True)
+class BeaconTrigger:
+    """Event-triggered beaconing: transmit only when there is news.
+
+    Attributes:
+        distance: Transmit when the robot has moved more than this since its last packet,
+            metres.
+        max_interval: Transmit anyway once this long has passed since the last packet, on the
+            robot's clock, seconds.
+    """
+
+    distance: float
+    max_interval: float
+
+
 class Robot:
     """One robot's process.
 
     Args:
         robot_id: Index into the shared arrays.
         env: The SimPy environment.
-        fleet: Shared state, tables and update procedure.
+        fleet: Shared state, tables, clocks and update procedure.
         channel: The radio it beacons on.
         rng: The robot's own random stream (beacon phase and jitter).
+        trigger: Event-triggered beaconing; ``None`` beacons at every instant. Default None.
     """
 
     def __init__(
@@ -40,6 +66,7 @@ class Robot:
         fleet: Fleet,
         channel: Channel,
         rng: np.random.Generator,
+        trigger: BeaconTrigger | None = None,
     ):
         self.id = robot_id
         self.env = env
@@ -47,21 +74,28 @@ class Robot:
         self.kin = fleet.kin
         self.channel = channel
         self.rng = rng
+        self.trigger = trigger
         self.seq = 0
+        self._last_sent: tuple[float, float, float] | None = None
         self._me = np.array([robot_id], dtype=np.int64)
         self.process = env.process(self.run())
 
     def run(self) -> Generator[simpy.Event, object, None]:
         """Beacon every period (with phase and jitter if configured) until interrupted."""
         settings = self.fleet.settings
-        period, jitter = settings.period, settings.jitter
+        # A period on the robot's own clock lasts period / rate of true time.
+        period = settings.period / self.fleet.clock[self.id, 1]
+        jitter = settings.jitter
         periodic = settings.controller_on and not settings.update_on_receive
         try:
             # Even a zero phase is a timeout: robot actions are normal-priority events, after
             # the urgent arrivals due at the same instant (see radio.channel).
             yield self.env.timeout(self.rng.uniform(0.0, period) if jitter > 0 else 0.0)
             while True:
-                self.beacon()
+                if self.trigger is None or self._news():
+                    self.beacon()
+                else:
+                    self.fleet.suppressed += 1
                 if periodic:
                     self.channel.flush(self.env.now)
                     self.fleet.update(self._me)
@@ -72,13 +106,25 @@ class Robot:
         except simpy.Interrupt:
             return
 
+    def _news(self) -> bool:
+        if self._last_sent is None:
+            return True
+        stamp, x, y = self._last_sent
+        now = self.fleet.local_time(self.id, self.env.now)
+        if now - stamp >= self.trigger.max_interval:
+            return True
+        px, py = self.kin.position_of(self.id, self.env.now)
+        return math.hypot(px - x, py - y) > self.trigger.distance
+
     def beacon(self) -> None:
-        """Broadcast a timestamped packet of the robot's current position and velocity."""
+        """Broadcast a packet of the robot's current position and velocity, stamped by its clock."""
         t = self.env.now
         kin = self.kin
         x, y, vx, vy = kernels.state_at(self.id, t, kin.p, kin.v, kin.u, kin.t)
-        packet = Packet(self.id, self.seq, t, x, y, vx, vy)
+        stamp = self.fleet.local_time(self.id, t)
+        packet = Packet(self.id, self.seq, t, x, y, vx, vy, stamp)
         self.seq += 1
+        self._last_sent = (stamp, x, y)
         self.channel.broadcast(packet)
 
     def crash(self) -> None:
@@ -90,3 +136,41 @@ class Robot:
         self.fleet.index.note_change(self.id, now)
         if self.process.is_alive:
             self.process.interrupt("crash")
+
+
+class ControlLoop:
+    """The robots' own-state feedback loop under the ``neighbours`` and ``predict`` holds.
+
+    Every ``1 / rate`` seconds it re-evaluates eq. 4 for every running robot from the robot's
+    own position and velocity at that instant and the neighbours of its last update
+    (``Fleet.hold``); between ticks u is constant, so robot motion stays closed form. The
+    loops of all robots tick together (they are fast and their phase does not matter to the
+    radio), which makes one engine event and one compiled call per tick. As ``rate`` grows the
+    robot's own state acts continuously, the model of ``theory.neighbours_hold_map``; the
+    difference is a ZOH of the own-state terms over ``1 / rate``, first order in ``1 / rate``.
+
+    Args:
+        env: The SimPy environment.
+        fleet: Whose robots it drives.
+        channel: Flushed first, so deferred arrivals due now are in the tables.
+        rate: Ticks per second, Hz.
+    """
+
+    def __init__(self, env: simpy.Environment, fleet: Fleet, channel: Channel, rate: float):
+        self.env = env
+        self.fleet = fleet
+        self.channel = channel
+        self.rate = float(rate)
+        self.ticks = 0
+        self.process = env.process(self.run())
+
+    def run(self) -> Generator[simpy.Event, object, None]:
+        """Tick at multiples of ``1 / rate`` (computed, never accumulated, so they do not drift)."""
+        alive = self.fleet.kin.alive
+        step = 0
+        while True:
+            step += 1
+            yield self.env.timeout(step / self.rate - self.env.now)
+            self.channel.flush(self.env.now)
+            self.fleet.hold(np.flatnonzero(alive))
+            self.ticks += 1

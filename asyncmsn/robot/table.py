@@ -1,7 +1,8 @@
 """Every robot's neighbour table, held in one set of arrays.
 
 Row ``r`` of robot ``i`` is the newest packet heard from sender ``ids[i, r]``: its sequence
-number ``seq[i, r]`` and ``data[i, r] = (t_send, x, y, vx, vy)``; robot ``i`` has ``size[i]``
+number ``seq[i, r]`` and ``data[i, r] = (stamp, x, y, vx, vy)``, ``stamp`` being the send
+time on the sender's clock; robot ``i`` has ``size[i]``
 rows. A broadcast writes its copies into all receivers' rows in one compiled call, with no
 per-copy object; a robot finds a sender's row by scanning its own (short) table. Stale rows are
 removed by moving the last row into the hole. Capacity doubles when a table fills.
@@ -14,7 +15,7 @@ import numpy as np
 from asyncmsn import kernels
 from asyncmsn.radio.packet import Packet
 
-COLUMNS = ("t_send", "x", "y", "vx", "vy")
+COLUMNS = ("stamp", "x", "y", "vx", "vy")
 
 
 class TableStore:
@@ -44,7 +45,7 @@ class TableStore:
         return self.ids[i, : self.size[i]]
 
     def data_of(self, i: int) -> np.ndarray:
-        """Robot ``i``'s rows ``(t_send, x, y, vx, vy)`` (a view)."""
+        """Robot ``i``'s rows ``(stamp, x, y, vx, vy)`` (a view)."""
         return self.data[i, : self.size[i]]
 
     def get(self, i: int, sender: int) -> np.ndarray | None:
@@ -80,7 +81,12 @@ class TableStore:
         """Forget everything robot ``i`` heard (a reboot)."""
         self.size[i] = 0
 
-    def ages(self, t: float, robots: np.ndarray) -> np.ndarray:
-        """Ages in seconds at ``t`` of every row of the given robots."""
-        parts = [t - self.data[i, : self.size[i], 0] for i in robots.tolist()]
+    def ages(self, now: np.ndarray, robots: np.ndarray) -> np.ndarray:
+        """Ages in seconds of every row of the given robots, as each computes them.
+
+        Args:
+            now: Each robot's clock reading, indexed by robot id (length n), seconds.
+            robots: Whose rows, in this order.
+        """
+        parts = [now[i] - self.data[i, : self.size[i], 0] for i in robots.tolist()]
         return np.concatenate(parts) if parts else np.zeros(0)
