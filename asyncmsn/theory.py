@@ -35,6 +35,7 @@ in continuous time; no sampling period stabilises them (``zoh_critical_period`` 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -47,6 +48,11 @@ if TYPE_CHECKING:
 __all__ = [
     "ZERO_RTOL",
     "Prediction",
+    "critical_period",
+    "hex_patch",
+    "latency_critical_period",
+    "latency_hold_contraction",
+    "latency_hold_map",
     "latency_mode_matrix",
     "latency_spectral_radius",
     "neighbours_hold_map",
@@ -64,6 +70,27 @@ __all__ = [
 
 ZERO_RTOL = 1e-9
 """Eigenvalues of ``K`` with ``|λ| <= ZERO_RTOL · max|λ|`` are zero modes (dimensionless)."""
+
+
+def hex_patch(radius: int, spacing: float) -> np.ndarray:
+    """A hexagonal patch of the triangular lattice: a spring equilibrium when spacing = c.
+
+    Args:
+        radius: Lattice steps from the centre to the rim (``3r(r + 1) + 1`` points: radius 2
+            gives 19).
+        spacing: Lattice spacing in metres.
+
+    Returns:
+        Positions (n, 2) in metres, centred on the origin, in a fixed order (rows of the
+        lattice from bottom to top, left to right).
+    """
+    rows = [
+        (spacing * (a + b / 2), spacing * b * math.sqrt(3) / 2)
+        for b in range(-radius, radius + 1)
+        for a in range(-radius, radius + 1)
+        if abs(a + b) <= radius
+    ]
+    return np.array(rows, dtype=float).reshape(-1, 2)
 
 
 # --- the tangent stiffness ------------------------------------------------------------------
@@ -304,12 +331,7 @@ def neighbours_hold_map(stiffness: np.ndarray, kv: float, h: float) -> np.ndarra
     """
     stiffness = np.asarray(stiffness, dtype=float)
     size = len(stiffness)
-    n = size // 2
-    diagonal = np.zeros_like(stiffness)
-    for i in range(n):
-        block = slice(2 * i, 2 * i + 2)
-        diagonal[block, block] = stiffness[block, block]
-    off = stiffness - diagonal
+    diagonal, off = _split_blocks(stiffness)
     eye = np.eye(size)
     generator = np.zeros((3 * size, 3 * size))
     generator[:size, size : 2 * size] = eye
@@ -356,6 +378,207 @@ def neighbours_hold_spectral_radius(stiffness: np.ndarray, kv: float, h: float) 
     stiffness = np.asarray(stiffness, dtype=float)
     basis = _nonzero_subspace(stiffness)
     return _radius(basis.T @ neighbours_hold_map(stiffness, kv, h) @ basis)
+
+
+# --- latency as the simulator realises it -------------------------------------------------------
+
+
+def latency_hold_map(stiffness: np.ndarray, kv: float, h: float, tau: float) -> np.ndarray:
+    """Exact one-period map of the whole system under ``on_receive`` + ``zoh`` with latency τ.
+
+    This is what the simulator does with synchronous beacons and a constant latency: the
+    packets sent at ``t_k = kh`` arrive at ``s_k = kh + τ``, and there each robot recomputes
+    and holds ``u`` from its *own* state then and its neighbours' positions in the packets:
+
+        u_k = -D x(s_k) - k_v v(s_k) - O x(t_k),   held on [s_k, s_{k+1}),
+
+    with ``K = D + O`` as in :func:`neighbours_hold_map`. (:func:`latency_mode_matrix` is the
+    other model, where the whole input is computed at the send instant and applied late; it
+    decouples into modes of ``K``, this one does not.) Write ``τ = q h + r``, ``0 <= r < h``,
+    ``σ = h - r``. Over ``[t_k, t_{k+1}]`` the input is ``u_old = u_{k-q-1}`` for ``r`` seconds
+    and then ``u_new = u_{k-q}``, computed at ``t_k + r`` from ``x_a = x_k + r v_k + r²/2
+    u_old``, ``v_a = v_k + r u_old`` and the neighbours' ``x_{k-q}``. The lifted state is
+    ``(x_k, v_k, u_old, x_{k-1}, ..., x_{k-q})``; at ``τ = 0`` the map is the ZOH map
+    ``x' = x + h v + h²/2 u``, ``v' = v + h u`` with ``u = -K x - k_v v`` (plus a dead block).
+
+    Args:
+        stiffness: ``K`` (2n, 2n) in 1/s², from :func:`tangent_stiffness`.
+        kv: Velocity damping k_v, 1/s.
+        h: Beacon period, seconds.
+        tau: Constant latency τ >= 0, seconds.
+
+    Returns:
+        Square array of size ``2n (3 + q)`` (m, m/s, m/s², m blocks).
+
+    Raises:
+        ValueError: If ``h <= 0`` or ``tau < 0``.
+    """
+    if h <= 0 or tau < 0:
+        raise ValueError("need h > 0 and tau >= 0")
+    stiffness = np.asarray(stiffness, dtype=float)
+    q = math.floor(tau / h)
+    r = min(max(tau - q * h, 0.0), h)  # rounding of tau / h
+    if r == h:
+        q, r = q + 1, 0.0
+    sigma = h - r
+    size = len(stiffness)
+    diagonal, off = _split_blocks(stiffness)
+    eye = np.eye(size)
+    blocks = 3 + q
+    lifted = np.zeros((blocks * size, blocks * size))
+
+    def row(*pieces: tuple[int, np.ndarray]) -> np.ndarray:
+        """A block row over the lifted state from ``(block index, coefficient)`` pairs."""
+        out = np.zeros((size, blocks * size))
+        for block, coefficient in pieces:
+            out[:, block * size : (block + 1) * size] += coefficient
+        return out
+
+    x_arrival = row((0, eye), (1, r * eye), (2, r * r / 2.0 * eye))
+    v_arrival = row((1, eye), (2, r * eye))
+    sent = row((0, eye)) if q == 0 else row((2 + q, eye))  # the neighbours' x_{k-q}
+    u_new = -diagonal @ x_arrival - kv * v_arrival - off @ sent
+    lifted[:size] = row((0, eye), (1, h * eye), (2, (r * r / 2.0 + sigma * r) * eye))
+    lifted[:size] += sigma * sigma / 2.0 * u_new
+    lifted[size : 2 * size] = v_arrival + sigma * u_new
+    lifted[2 * size : 3 * size] = u_new
+    for lag in range(1, q + 1):  # x_{k+1-lag}: x_k into the first slot, the rest shifted
+        source = row((0, eye)) if lag == 1 else row((1 + lag, eye))
+        lifted[(2 + lag) * size : (3 + lag) * size] = source
+    return lifted
+
+
+def _split_blocks(stiffness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(D, O)``: the 2 × 2 diagonal blocks of ``K`` and the rest."""
+    diagonal = np.zeros_like(stiffness)
+    for i in range(len(stiffness) // 2):
+        block = slice(2 * i, 2 * i + 2)
+        diagonal[block, block] = stiffness[block, block]
+    return diagonal, stiffness - diagonal
+
+
+def latency_hold_contraction(stiffness: np.ndarray, kv: float, h: float, tau: float) -> float:
+    """Per-period contraction of :func:`latency_hold_map`, the marginal zero modes removed.
+
+    For ``z`` in the kernel of ``K``, ``(z, 0, 0, z, ..., z)`` is a fixed point of the map
+    (every input is ``-K z = 0``); those fixed points are projected out as in
+    :func:`neighbours_hold_spectral_radius`. At ``τ = 0`` the result equals
+    ``predict(...).contraction`` (tested).
+
+    Args:
+        stiffness: ``K`` (2n, 2n) in 1/s², from :func:`tangent_stiffness`.
+        kv: Velocity damping k_v, 1/s.
+        h: Beacon period, seconds.
+        tau: Constant latency τ >= 0, seconds.
+
+    Returns:
+        The spectral radius over the complement of the fixed points (dimensionless, per
+        period).
+    """
+    mapping = latency_hold_map(stiffness, kv, h, tau)
+    size = len(stiffness)
+    blocks = len(mapping) // size
+    eigenvalues, vectors = np.linalg.eigh(np.asarray(stiffness, dtype=float))
+    kernel = vectors[:, np.abs(eigenvalues) <= zero_mode_tolerance(eigenvalues)]
+    fixed = np.zeros((len(mapping), kernel.shape[1]))
+    for block in [0, *range(3, blocks)]:
+        fixed[block * size : (block + 1) * size] = kernel
+    # The trailing columns of a complete QR of the fixed points span their complement.
+    complement = np.linalg.qr(fixed, mode="complete")[0][:, fixed.shape[1] :]
+    return _radius(complement.T @ mapping @ complement)
+
+
+def critical_period(
+    contraction: Callable[[float], float],
+    h_min: float,
+    h_max: float,
+    points: int = 12,
+    rtol: float = 1e-6,
+) -> float:
+    """The first period at which a contraction factor reaches 1, scanning up from ``h_min``.
+
+    For holds without a closed form (latency, the neighbours hold, worst-case loss): the
+    contraction is evaluated on a geometric grid of ``points`` periods in ``[h_min, h_max]``
+    and the first crossing is refined by bisection to a relative ``rtol``. Only that first
+    crossing is reported; an unstable band narrower than the grid step, or a system that
+    re-stabilises at longer periods, is not looked for.
+    The lifted latency maps grow with ``τ / h``: keep ``h_min`` a fair fraction of τ
+    (:func:`latency_critical_period` uses ``τ / 3``).
+
+    Args:
+        contraction: Period in seconds to the per-period spectral radius.
+        h_min: Shortest period examined, seconds (> 0).
+        h_max: Longest period examined, seconds.
+        points: Grid size (dimensionless). Default 12.
+        rtol: Relative accuracy of the crossing (dimensionless). Default 1e-6.
+
+    Returns:
+        The critical period in seconds: ``0.0`` if already unstable at ``h_min``, ``inf`` if
+        stable on the whole grid.
+    """
+    if contraction(h_min) >= 1.0:
+        return 0.0
+    grid = np.geomspace(h_min, h_max, points)
+    low = h_min
+    for high in grid[1:]:
+        if contraction(float(high)) >= 1.0:
+            break
+        low = float(high)
+    else:
+        return math.inf
+    high = float(high)
+    while high - low > rtol * high:
+        middle = 0.5 * (low + high)
+        if contraction(middle) >= 1.0:
+            high = middle
+        else:
+            low = middle
+    return 0.5 * (low + high)
+
+
+def latency_critical_period(
+    stiffness: np.ndarray, kv: float, tau: float = 0.0, lost_rounds: int = 0
+) -> float:
+    """Critical beacon period of ``on_receive`` + ``zoh`` with latency τ and lost rounds.
+
+    With ``m = lost_rounds`` whole beacon rounds lost between two that arrive (the worst case
+    of :func:`worst_case_loss_radius`, repeated), the system is that of
+    :func:`latency_hold_map` with period ``(m + 1) h``, so its critical beacon period is the
+    latency system's divided by ``m + 1``. At ``τ = 0`` it is the closed form ``min(2/k_v,
+    2k_v/λ_max) / (m + 1)``; otherwise :func:`critical_period` scans from
+    ``max(h*/20, τ/3)`` to ``2 h*`` (``h*`` the ZOH critical period).
+
+    Args:
+        stiffness: ``K`` (2n, 2n) in 1/s², from :func:`tangent_stiffness`.
+        kv: Velocity damping k_v, 1/s.
+        tau: Constant latency τ >= 0, seconds.
+        lost_rounds: Consecutive lost rounds ``m >= 0``.
+
+    Returns:
+        The critical beacon period in seconds (``0.0``: no period in the scanned range is
+        stable, e.g. with negative modes; ``inf``: all are).
+
+    Raises:
+        ValueError: If ``tau < 0`` or ``lost_rounds < 0``.
+    """
+    if tau < 0 or lost_rounds < 0:
+        raise ValueError("need tau >= 0 and lost_rounds >= 0")
+    stiffness = np.asarray(stiffness, dtype=float)
+    eigenvalues = np.linalg.eigvalsh(stiffness)
+    tol = zero_mode_tolerance(eigenvalues)
+    if np.any(eigenvalues < -tol) or kv <= 0:
+        return 0.0
+    zoh = min(
+        [zoh_critical_period(float(lam), kv) for lam in eigenvalues[eigenvalues > tol]]
+        or [2.0 / kv]
+    )
+    if tau > 0:
+        zoh = critical_period(
+            lambda h: latency_hold_contraction(stiffness, kv, h, tau),
+            h_min=max(zoh / 20.0, tau / 3.0),
+            h_max=2.0 * zoh,
+        )
+    return zoh / (lost_rounds + 1)
 
 
 # --- loss -------------------------------------------------------------------------------------

@@ -16,17 +16,6 @@ K_GAIN, C, KV = 0.25, 40.0, 1.0
 TRIANGLE_EDGES = np.array([[0, 1], [0, 2], [1, 2]])
 
 
-def hexagon(radius: int, step: float) -> np.ndarray:
-    """Triangular-lattice points within ``radius`` lattice steps of the origin."""
-    rows = [
-        (step * (a + b / 2), step * b * math.sqrt(3) / 2)
-        for a in range(-radius, radius + 1)
-        for b in range(-radius, radius + 1)
-        if abs(a + b) <= radius
-    ]
-    return np.array(rows)
-
-
 def triangle(side: float) -> np.ndarray:
     return np.array([[0.0, 0.0], [side, 0.0], [side / 2, side * math.sqrt(3) / 2]])
 
@@ -59,7 +48,9 @@ def test_stiffness_is_symmetric_and_translation_invariant(seed):
         np.testing.assert_allclose(stiffness @ translation.ravel(), 0.0, atol=1e-13 * scale)
 
 
-@pytest.mark.parametrize("positions", [hexagon(2, C), triangle(C)], ids=["hexagon", "triangle"])
+@pytest.mark.parametrize(
+    "positions", [theory.hex_patch(2, C), triangle(C)], ids=["hexagon", "triangle"]
+)
 def test_rotation_is_a_zero_mode_at_equilibrium(positions):
     edges = gabriel_edges(positions)
     stiffness = theory.tangent_stiffness(positions, edges, K_GAIN, C)
@@ -257,7 +248,7 @@ def test_neighbours_hold_map_matches_a_direct_integration():
 
 
 def test_neighbours_hold_projects_out_exactly_the_zero_modes():
-    positions = hexagon(2, C)
+    positions = theory.hex_patch(2, C)
     stiffness = theory.tangent_stiffness(positions, gabriel_edges(positions), K_GAIN, C)
     h = 1.0
     mapping = theory.neighbours_hold_map(stiffness, KV, h)
@@ -295,7 +286,7 @@ def test_worst_case_loss(lam, h):
 
 
 def test_predict_on_the_lattice():
-    positions = hexagon(2, C)
+    positions = theory.hex_patch(2, C)
     edges = gabriel_edges(positions)
     assert len(positions) == 19 and len(edges) == 42
     pred = theory.predict(positions, edges, K_GAIN, C, KV)
@@ -353,3 +344,133 @@ def test_scenario_prediction_uses_the_simulators_placement():
     expected = theory.predict(positions, edges, ctl.k, ctl.c, ctl.kv, h=1 / cfg.radio.rate)
     np.testing.assert_array_equal(pred.eigenvalues, expected.eigenvalues)
     assert pred.contraction == expected.contraction
+
+
+# --- the hexagonal patch -------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("radius", [0, 1, 2, 3])
+def test_hex_patch_is_a_lattice_at_equilibrium(radius):
+    positions = theory.hex_patch(radius, C)
+    assert len(positions) == 3 * radius * (radius + 1) + 1
+    np.testing.assert_allclose(positions.mean(axis=0), 0.0, atol=1e-12)
+    if radius == 0:
+        return
+    gaps = np.linalg.norm(positions[:, None] - positions[None, :], axis=2)
+    np.fill_diagonal(gaps, np.inf)
+    np.testing.assert_allclose(gaps.min(axis=1), C, rtol=1e-12)
+    edges = gabriel_edges(positions)
+    lengths = np.hypot(*(positions[edges[:, 0]] - positions[edges[:, 1]]).T)
+    np.testing.assert_allclose(lengths, C, rtol=1e-12)  # Gabriel = lattice edges
+    assert len(edges) == 3 * radius * (3 * radius + 1)
+
+
+# --- latency as the simulator realises it ----------------------------------------------------
+
+
+def off_equilibrium_triangle():
+    rng = np.random.default_rng(5)
+    positions = triangle(C) + rng.normal(scale=4.0, size=(3, 2))
+    return theory.tangent_stiffness(positions, TRIANGLE_EDGES, K_GAIN, C)
+
+
+def test_latency_hold_map_at_zero_latency_is_the_zoh():
+    stiffness = off_equilibrium_triangle()
+    h, size = 0.8, 6
+    mapping = theory.latency_hold_map(stiffness, KV, h, 0.0)
+    assert mapping.shape == (18, 18)
+    eye = np.eye(size)
+    u = np.hstack([-stiffness, -KV * eye])
+    zoh = np.block([[eye, h * eye], [0 * eye, eye]]) + np.vstack([h * h / 2 * u, h * u])
+    np.testing.assert_allclose(mapping[: 2 * size, : 2 * size], zoh, atol=1e-15)
+    np.testing.assert_allclose(mapping[:, 2 * size :], 0.0, atol=0)  # u_old plays no part
+    positions = theory.hex_patch(2, C)
+    edges = gabriel_edges(positions)
+    lattice = theory.tangent_stiffness(positions, edges, K_GAIN, C)
+    for h in (0.5, 1.4, 1.7):
+        expected = theory.predict(positions, edges, K_GAIN, C, KV, h=h).contraction
+        assert theory.latency_hold_contraction(lattice, KV, h, 0.0) == pytest.approx(
+            expected, rel=1e-9
+        )
+
+
+def latency_hold_trajectory(stiffness, h, tau, start, periods):
+    """The simulator's rule written out: own state at arrival, neighbours' as sent."""
+    size = len(stiffness)
+    diagonal = scipy.linalg.block_diag(
+        *[stiffness[2 * i : 2 * i + 2, 2 * i : 2 * i + 2] for i in range(size // 2)]
+    )
+    off = stiffness - diagonal
+    q = math.floor(tau / h)
+    x, v, held = start[:size], start[size : 2 * size], start[2 * size : 3 * size]
+    sent = {-lag: start[(2 + lag) * size : (3 + lag) * size] for lag in range(1, q + 1)}
+    t = 0.0
+    for k in range(periods):
+        sent[k] = x.copy()
+        arrival = k * h + tau - q * h  # the arrival inside [kh, (k+1)h): of the packet k - q
+        for stop in (arrival, (k + 1) * h):
+            dt = stop - t
+            x, v, t = x + v * dt + held * dt * dt / 2, v + held * dt, stop
+            if stop == arrival:
+                held = -diagonal @ x - KV * v - off @ sent[k - q]
+    return x, v
+
+
+@pytest.mark.parametrize("tau_over_h", [0.0, 0.3, 0.95, 1.4, 2.2])
+def test_latency_hold_map_matches_a_direct_integration(tau_over_h):
+    stiffness = off_equilibrium_triangle()
+    h = 0.9
+    tau = tau_over_h * h
+    mapping = theory.latency_hold_map(stiffness, KV, h, tau)
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        start = rng.normal(size=len(mapping))
+        for periods in (1, 2, 6):
+            predicted = np.linalg.matrix_power(mapping, periods) @ start
+            direct = latency_hold_trajectory(stiffness, h, tau, start, periods)
+            np.testing.assert_allclose(predicted[:12], np.concatenate(direct), atol=1e-10)
+
+
+def test_latency_hold_is_continuous_in_tau_and_not_the_per_mode_model():
+    positions = theory.hex_patch(2, C)
+    edges = gabriel_edges(positions)
+    stiffness = theory.tangent_stiffness(positions, edges, K_GAIN, C)
+    h = 1.0
+    below = theory.latency_hold_contraction(stiffness, KV, h, h * (1 - 1e-9))
+    assert below == pytest.approx(theory.latency_hold_contraction(stiffness, KV, h, h), abs=1e-6)
+    # Own damping acts at once here; delayed whole inputs hurt more.
+    eigenvalues = np.linalg.eigvalsh(stiffness)
+    per_mode = max(theory.latency_spectral_radius(lam, KV, h, 0.5) for lam in eigenvalues[3:])
+    assert per_mode > theory.latency_hold_contraction(stiffness, KV, h, 0.5) + 0.01
+    with pytest.raises(ValueError):
+        theory.latency_hold_map(stiffness, KV, h, -1.0)
+
+
+# --- critical periods without a closed form ---------------------------------------------------
+
+
+def test_critical_period_scan_finds_the_closed_form():
+    lam = 1.3167
+    found = theory.critical_period(lambda h: theory.zoh_spectral_radius(lam, KV, h), 0.01, 5.0)
+    assert found == pytest.approx(theory.zoh_critical_period(lam, KV), rel=1e-6)
+    assert theory.critical_period(lambda h: 1.5, 0.1, 1.0) == 0.0
+    assert theory.critical_period(lambda h: 0.5, 0.1, 1.0) == math.inf
+
+
+def test_latency_critical_period():
+    positions = theory.hex_patch(2, C)
+    edges = gabriel_edges(positions)
+    stiffness = theory.tangent_stiffness(positions, edges, K_GAIN, C)
+    zoh = theory.predict(positions, edges, K_GAIN, C, KV).critical_period
+    assert theory.latency_critical_period(stiffness, KV) == pytest.approx(zoh, rel=1e-12)
+    assert theory.latency_critical_period(stiffness, KV, lost_rounds=2) == pytest.approx(zoh / 3)
+    tau = 0.3
+    found = theory.latency_critical_period(stiffness, KV, tau)
+    assert 0.5 * zoh < found < zoh
+    for factor, stable in ((0.99, True), (1.01, False)):
+        radius = theory.latency_hold_contraction(stiffness, KV, factor * found, tau)
+        assert (radius < 1) == stable
+    halved = theory.latency_critical_period(stiffness, KV, tau, lost_rounds=1)
+    assert halved == pytest.approx(found / 2, rel=1e-5)
+    compressed = theory.tangent_stiffness(triangle(0.5 * C), TRIANGLE_EDGES, K_GAIN, C)
+    assert theory.latency_critical_period(compressed, KV) == 0.0
