@@ -246,7 +246,7 @@ def remove_rows(i, rows, ids, seq, data, size):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def spring_update(
-    i, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock,
+    i, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, drops,
     timeout, range2, k, c, kv, knn, gabriel, predict,
 ):  # pragma: no cover - compiled  # fmt: skip
     """One whole robot update of the spring law over a (partial) Delaunay neighbourhood.
@@ -254,9 +254,9 @@ def spring_update(
     Advances robot ``i`` to ``t``, keeps its fresh table rows within range (ages by its own
     ``clock``; positions dead-reckoned with ``predict``), optionally the ``knn`` nearest of
     them (``knn <= 0``: all), optionally Gabriel-tests them (``gabriel``), sets the held input
-    ``u_i`` of eq. 4, raises the range index's motion bounds and drops the stale rows. It
-    composes the kernels above in the order of the generic path of ``Fleet.update``, so both
-    give the same numbers.
+    ``u_i`` of eq. 4, raises the range index's motion bounds and drops the stale rows, noting
+    each dropped sender in ``drops`` (see ``note_drops``). It composes the kernels above in the
+    order of the generic path of ``Fleet.update``, so both give the same numbers.
 
     Returns:
         The chosen neighbour ids, sorted.
@@ -286,8 +286,24 @@ def spring_update(
     note_change(i, p, v, u, snapshot, bounds)
     stale = np.flatnonzero(~fresh)
     if stale.shape[0]:
+        note_drops(i, ids[i, stale], drops)
         remove_rows(i, stale, ids, seq, data, size)
     return np.sort(chosen)
+
+
+@njit(cache=True)
+def note_drops(i, senders, drops):  # pragma: no cover - compiled
+    """Append ``(i, sender)`` rows to ``drops``: row 0 holds the count, rows 1.. the pairs.
+
+    Whoever reads them (failure detection) resets the count; rows past the buffer's end are
+    counted but not stored, so the reader can tell that it must grow the buffer.
+    """
+    for q in range(senders.shape[0]):
+        row = drops[0, 0] + 1
+        if row < drops.shape[0]:
+            drops[row, 0] = i
+            drops[row, 1] = senders[q]
+        drops[0, 0] += 1
 
 
 @njit(cache=True)
@@ -324,8 +340,8 @@ P_TIMEOUT, P_RANGE2, P_K, P_C, P_KV, P_KNN, P_GABRIEL, P_PREDICT = range(8)
 
 @njit(cache=True)
 def update_robots(
-    robots, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, nbr, nbr_count,
-    params, out_int, out_sets,
+    robots, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, drops, nbr,
+    nbr_count, params, out_int, out_sets,
 ):  # pragma: no cover - compiled  # fmt: skip
     """``spring_update`` for each of ``robots`` in order, noting whose neighbours changed.
 
@@ -350,7 +366,7 @@ def update_robots(
     for q in range(robots.shape[0]):
         i = robots[q]
         chosen = spring_update(
-            i, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock,
+            i, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, drops,
             timeout, range2, k, c, kv, knn, gabriel, predict,
         )  # fmt: skip
         before = nbr_count[i]
@@ -370,7 +386,7 @@ def update_robots(
 @njit(cache=True)
 def receive_and_update(
     receivers, src, pseq, t_send, x, y, vx, vy, pstamp, t, p, v, u, stamp, snapshot, bounds,
-    ids, seq, data, size, clock, nbr, nbr_count, params, out_int, out_sets,
+    ids, seq, data, size, clock, drops, nbr, nbr_count, params, out_int, out_sets,
 ):  # pragma: no cover - compiled  # fmt: skip
     """Store the packet ``(src, pseq, t_send, x, y, vx, vy, pstamp)``, update every receiver.
 
@@ -384,7 +400,7 @@ def receive_and_update(
     if full_at >= 0:
         return -1 - full_at
     return update_robots(
-        receivers, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, nbr,
+        receivers, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, drops, nbr,
         nbr_count, params, out_int, out_sets,
     )  # fmt: skip
 

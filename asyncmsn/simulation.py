@@ -23,6 +23,7 @@ from asyncmsn.config.models import (
     UniformLatency,
 )
 from asyncmsn.control.spring import SpringLaw
+from asyncmsn.faults import FaultInjector
 from asyncmsn.geometry import as_points
 from asyncmsn.metrics import VerdictRule, network_metrics, used_edges
 from asyncmsn.radio.channel import Channel
@@ -175,6 +176,7 @@ class Simulation:
             )
             for i in range(len(self.kin))
         ]
+        self.faults = FaultInjector(self.env, self.robots, self.fleet, cfg.faults, self.recorder)
         self.control_loop = None
         if ctl.enabled and ctl.hold != "zoh":
             self.control_loop = ControlLoop(self.env, self.fleet, self.channel, ctl.control_rate)
@@ -250,6 +252,7 @@ class Simulation:
             "states": self.recorder.states_table(),
             "metrics": self.recorder.metrics_table(),
             "topology": self.recorder.topology_table(),
+            "faults": self.recorder.faults_table(),
         }
         packets = self.recorder.packets_table()
         if packets is not None:
@@ -294,7 +297,20 @@ class Simulation:
             verdict_reason=reason,
             decay_rate=decay,
             index_rebuilds=int(self.index.rebuilds),
+            **fault_summary(self.recorder.faults_table()),
         )
+
+
+def fault_summary(faults: pd.DataFrame) -> dict:
+    """Injections, detections and detection delays (s) of a ``faults`` table, JSON-ready."""
+    detected = faults[faults["event"] == "detected"]
+    delays = detected["delay"].to_numpy()
+    return dict(
+        faults_injected=int((faults["event"] == "injected").sum()),
+        fault_detections=len(detected),
+        mean_detection_delay=float(delays.mean()) if len(delays) else None,
+        max_detection_delay=float(delays.max()) if len(delays) else None,
+    )
 
 
 def run(cfg: ScenarioConfig, recorder: Recorder | None = None) -> Result:

@@ -151,6 +151,7 @@ def test_results_folder_has_no_temporary_files(tmp_path):
     write_run(result, tmp_path / "run")
     names = sorted(path.name for path in (tmp_path / "run").iterdir())
     assert names == [
+        "faults.parquet",
         "final_deployment.png",
         "manifest.json",
         "metrics.parquet",

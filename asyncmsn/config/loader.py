@@ -18,7 +18,7 @@ from os import PathLike
 from typing import Any, Literal, Union
 
 import yaml
-from pydantic import BaseModel, ValidationError
+from pydantic import BaseModel, Discriminator, ValidationError
 
 from asyncmsn.config.models import ScenarioConfig
 
@@ -312,6 +312,9 @@ def _from_pydantic(err: Any, lines: dict[_Path, int], sources: list[_Source]) ->
     """Turn one pydantic error into a located ``_Error``."""
     walk = _walk(err["loc"])
     path = walk.path
+    blamed = getattr(err.get("ctx", {}).get("error"), "loc", None)
+    if blamed:  # a model-level check naming the field at fault (models.FieldError)
+        path = (*path, *blamed)
     kind = err["type"]
     message = err["msg"].removeprefix("Value error, ")
 
@@ -414,7 +417,7 @@ def _walk(loc: Sequence[str | int]) -> _Walk:
     parent: Any = None
     for item in loc:
         tags = _tags(annotation)
-        if isinstance(item, str) and len(tags) > 1 and item in tags:
+        if isinstance(item, str) and item in tags and (len(tags) > 1 or _tagged(annotation)):
             annotation = tags[item]
             continue
         parent = annotation
@@ -436,6 +439,15 @@ def _step(annotation: Any, item: str | int) -> Any:
     if origin is tuple and args:
         return args[0] if args[-1] is Ellipsis else args[item] if item < len(args) else None
     return None
+
+
+def _tagged(annotation: Any) -> bool:
+    """Whether ``annotation`` is a discriminated union (pydantic puts the tag in ``loc``)."""
+    while typing.get_origin(annotation) is typing.Annotated:
+        if any(isinstance(meta, Discriminator) for meta in annotation.__metadata__):
+            return True
+        annotation = typing.get_args(annotation)[0]
+    return False
 
 
 def _unwrap(annotation: Any) -> Any:

@@ -32,6 +32,19 @@ def kind_or(default: str):
     return Discriminator(kind)
 
 
+class FieldError(ValueError):
+    """A check of a whole model that blames one of its fields, so errors point at its line.
+
+    Args:
+        loc: Path of the blamed field relative to the model, e.g. ``("faults", 0, "robots")``.
+        message: What is wrong.
+    """
+
+    def __init__(self, loc: tuple[str | int, ...], message: str):
+        super().__init__(message)
+        self.loc = tuple(loc)
+
+
 class Strict(BaseModel):
     """Base of every config section: unknown keys are rejected, docstrings describe fields."""
 
@@ -310,6 +323,30 @@ class VerdictConfig(Strict):
     Default true."""
 
 
+# --- faults -------------------------------------------------------------------------------
+
+
+class CrashFault(Strict):
+    """Crash-stop: at ``at`` the robots stop moving and transmitting for good."""
+
+    kind: Literal["crash"] = "crash"
+    """Selects this fault (``crash``). Default ``crash`` when omitted."""
+    robots: list[int] = Field(min_length=1)
+    """Ids of the robots that crash (dimensionless, 0-based). No default."""
+    at: float = Field(ge=0)
+    """Time of the crash in simulated seconds. No default."""
+
+    @field_validator("robots")
+    @classmethod
+    def _distinct(cls, robots: list[int]):
+        if len(set(robots)) != len(robots):
+            raise ValueError("robot ids must not repeat")
+        return robots
+
+
+Fault = Annotated[Annotated[CrashFault, Tag("crash")], kind_or("crash")]
+
+
 # --- the whole scenario -------------------------------------------------------------------
 
 
@@ -332,3 +369,22 @@ class ScenarioConfig(Strict):
     """Recording options. Default: ``LoggingConfig()``."""
     verdict: VerdictConfig = Field(default_factory=VerdictConfig)
     """How the run is judged. Default: ``VerdictConfig()``."""
+    faults: list[Fault] = Field(default_factory=list)
+    """Scheduled failures, e.g. ``[{kind: crash, robots: [3, 7], at: 20}]``. Default none."""
+
+    @model_validator(mode="after")
+    def _faults_fit_the_scenario(self):
+        for row, fault in enumerate(self.faults):
+            unknown = [r for r in fault.robots if not 0 <= r < self.robots.count]
+            if unknown:
+                raise FieldError(
+                    ("faults", row, "robots"),
+                    f"robot ids {unknown} do not exist (robots.count is {self.robots.count})",
+                )
+            if fault.at >= self.duration:
+                raise FieldError(
+                    ("faults", row, "at"),
+                    f"{fault.at:g} s is not before the end of the run "
+                    f"(duration {self.duration:g} s)",
+                )
+        return self

@@ -13,6 +13,7 @@ from asyncmsn.kernels import sorted_difference
 from asyncmsn.radio.channel import STATUS_NAMES, PacketLog
 
 TOPOLOGY_EVENTS = ["gained", "lost"]
+FAULT_EVENTS = ["injected", "detected"]
 
 
 class Recorder:
@@ -29,6 +30,7 @@ class Recorder:
         self._states: list[dict[str, np.ndarray]] = []
         self._metrics: list[dict[str, float]] = []
         self._topology: list[tuple[float, int, np.ndarray, int]] = []
+        self._faults: list[tuple[float, str, int, int, str, float]] = []
         self.topology_events = 0
 
     def sample_states(
@@ -74,7 +76,28 @@ class Recorder:
             if len(lost):
                 self._topology.append((t, robot, lost, 1))
 
+    def fault(
+        self, t: float, kind: str, robot: int, detector: int, event: str, delay: float
+    ) -> None:
+        """Record a fault's injection (``detector`` -1) or its detection by ``detector``."""
+        self._faults.append((t, kind, robot, detector, event, delay))
+
     # --- tables ---------------------------------------------------------------------------
+
+    def faults_table(self) -> pd.DataFrame:
+        """``t, kind, robot, detector, event, delay``, one row per injection or detection."""
+        rows = self._faults
+        frame = pd.DataFrame(
+            dict(
+                t=np.array([r[0] for r in rows], dtype=float),
+                kind=pd.Series([r[1] for r in rows], dtype="string"),
+                robot=np.array([r[2] for r in rows], dtype=np.int64),
+                detector=np.array([r[3] for r in rows], dtype=np.int64),
+            )
+        )
+        frame["event"] = pd.Categorical([r[4] for r in rows], categories=FAULT_EVENTS)
+        frame["delay"] = np.array([r[5] for r in rows], dtype=float)
+        return frame
 
     def states_table(self) -> pd.DataFrame:
         """``t, robot, x, y, vx, vy, ux, uy, degree, alive``, one row per robot per sample."""

@@ -23,6 +23,7 @@ runs the generic path below, which computes the same numbers (tested bit for bit
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -108,6 +109,14 @@ class Fleet:
         # Output buffers of the compiled update (see kernels.update_robots).
         self._out_int = np.zeros((3, n), dtype=np.int64)
         self._out_sets = np.zeros((2, n, self.tables.capacity), dtype=np.int64)
+        # Senders whose rows timed out during one compiled call (kernels.note_drops): one row
+        # per table row of every robot, the most a single call can drop.
+        self._drops = np.zeros((1 + n * self.tables.capacity, 2), dtype=np.int64)
+        self.on_drop: Callable[[float, int, int], None] | None = None
+        """Called as ``on_drop(t, robot, sender)`` when a robot forgets a sender whose packets
+        have timed out (how failure detection learns of it); ``None``: nobody listens."""
+        self.last_update = np.full(n, -np.inf)
+        """Time of each robot's last update (selection and control), seconds."""
         self.updates = 0
         """Control updates so far, all robots together."""
         self.suppressed = 0
@@ -149,16 +158,14 @@ class Fleet:
         while True:
             changed = kernels.receive_and_update(
                 receivers, *packet, t, kin.p, kin.v, kin.u, kin.t, index.snapshot, index.bounds,
-                tables.ids, tables.seq, tables.data, tables.size, self.clock, self._nbr,
-                self._nbr_count, self._params, self._out_int, self._out_sets,
+                tables.ids, tables.seq, tables.data, tables.size, self.clock, self._drops,
+                self._nbr, self._nbr_count, self._params, self._out_int, self._out_sets,
             )  # fmt: skip
             if changed >= 0:
                 break
             tables.grow()
             self._fit_neighbour_store(tables.capacity)
-        if changed:
-            self._record_changes(t, changed)
-        self.updates += len(receivers)
+        self._after_update(t, receivers, changed)
 
     def _record_changes(self, t: float, changed: int) -> None:
         ids, sizes, sets = self._out_int[0], self._out_int[1:], self._out_sets
@@ -173,6 +180,7 @@ class Fleet:
             grown[:, :width] = self._nbr
             self._nbr = grown
             self._out_sets = np.zeros((2, len(self._nbr), size), dtype=np.int64)
+            self._drops = np.zeros((1 + len(self._nbr) * size, 2), dtype=np.int64)
 
     def update(self, robots: np.ndarray) -> None:
         """Recompute and hold the control input of each of ``robots`` from what it knows."""
@@ -180,19 +188,33 @@ class Fleet:
         if not self.compiled:
             for i in robots.tolist():
                 self._note_neighbours(t, i, np.sort(self._generic_update(t, i)))
-            self.updates += len(robots)
+            self._after_update(t, robots, 0)
             return
         kin, index, tables = self.kin, self.index, self.tables
         # Deliveries may have grown the tables; a neighbour set can be as large as a table.
         self._fit_neighbour_store(tables.capacity)
         changed = kernels.update_robots(
             robots, t, kin.p, kin.v, kin.u, kin.t, index.snapshot, index.bounds,
-            tables.ids, tables.seq, tables.data, tables.size, self.clock, self._nbr,
-            self._nbr_count, self._params, self._out_int, self._out_sets,
+            tables.ids, tables.seq, tables.data, tables.size, self.clock, self._drops,
+            self._nbr, self._nbr_count, self._params, self._out_int, self._out_sets,
         )  # fmt: skip
+        self._after_update(t, robots, changed)
+
+    def _after_update(self, t: float, robots: np.ndarray, changed: int) -> None:
         if changed:
             self._record_changes(t, changed)
+        if self._drops[0, 0]:
+            self._report_drops(t)
+        self.last_update[robots] = t
         self.updates += len(robots)
+
+    def _report_drops(self, t: float) -> None:
+        drops = self._drops
+        count = int(drops[0, 0])
+        drops[0, 0] = 0
+        if self.on_drop is not None:
+            for robot, sender in drops[1 : 1 + count].tolist():
+                self.on_drop(t, robot, sender)
 
     def hold(self, robots: np.ndarray) -> None:
         """Re-evaluate u of ``robots`` from their own state now and their held neighbours.
@@ -254,7 +276,9 @@ class Fleet:
         kin.u[i] = self.law.control(i, own, kin.v[i], ids, pos)
         self.index.note_change(i, t)
         if not fresh.all():
-            tables.remove_rows(i, np.flatnonzero(~fresh))
+            stale = np.flatnonzero(~fresh)
+            kernels.note_drops(i, tables.ids_of(i)[stale], self._drops)
+            tables.remove_rows(i, stale)
         return np.asarray(ids, dtype=np.int64)
 
     def _note_neighbours(self, t: float, i: int, ids: np.ndarray) -> None:

@@ -4,6 +4,9 @@ A robot's state is row ``id`` of the shared ``Kinematics`` arrays, its table is 
 the fleet's ``TableStore``; between events nothing is computed. What it hears is delivered by
 the channel to the fleet, which updates the control of every receiver (``on_receive``); with
 ``periodic`` updates the robot itself asks for its update right after each beacon instant.
+An ``on_receive`` robot that has heard nothing for longer than the neighbour timeout updates
+at its own beacon instant too: it forgets the silent neighbours (that is how it detects their
+failure) instead of holding a command computed from them forever.
 
 Beacon instants are ``period`` apart on the robot's own clock (``offset + rate t``), so a
 drifting clock beacons at a slightly different true rate. With a ``BeaconTrigger`` the robot
@@ -87,6 +90,8 @@ class Robot:
         period = settings.period / self.fleet.clock[self.id, 1]
         jitter = settings.jitter
         periodic = settings.controller_on and not settings.update_on_receive
+        guarded = settings.controller_on and settings.update_on_receive
+        last_update, timeout = self.fleet.last_update, settings.timeout
         try:
             # Even a zero phase is a timeout: robot actions are normal-priority events, after
             # the urgent arrivals due at the same instant (see radio.channel).
@@ -96,7 +101,7 @@ class Robot:
                     self.beacon()
                 else:
                     self.fleet.suppressed += 1
-                if periodic:
+                if periodic or (guarded and self.env.now - last_update[self.id] > timeout):
                     self.channel.flush(self.env.now)
                     self.fleet.update(self._me)
                 wait = period
@@ -127,15 +132,15 @@ class Robot:
         self._last_sent = (stamp, x, y)
         self.channel.broadcast(packet)
 
-    def crash(self) -> None:
-        """Stop for good: no motion, no radio (used by failure injection)."""
+    def crash(self, cause: object = "crash") -> None:
+        """Stop for good: no motion, no radio; the process is interrupted with ``cause``."""
         now = self.env.now
         self.kin.stop(self.id, now)
         self.kin.alive[self.id] = False
         self.channel.set_listening(self.id, False)
         self.fleet.index.note_change(self.id, now)
         if self.process.is_alive:
-            self.process.interrupt("crash")
+            self.process.interrupt(cause)
 
 
 class ControlLoop:
