@@ -5,7 +5,7 @@ import pytest
 
 from asyncmsn.simulation import Simulation, run
 from tests.helpers import explicit, scenario
-from tests.test_cli_errors import asyncmsn, assert_error_lines
+from tests.test_cli_errors import assert_error_lines, asyncmsn
 
 CRASH_AT, TIMEOUT, RATE, LATENCY = 30.0, 1.0, 5.0, 0.02
 
