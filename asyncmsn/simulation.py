@@ -26,10 +26,10 @@ from asyncmsn.control.spring import SpringLaw
 from asyncmsn.faults import FaultInjector
 from asyncmsn.geometry import as_points
 from asyncmsn.metrics import VerdictRule, network_metrics, used_edges
+from asyncmsn.radio.build import loss_model, mac_model
 from asyncmsn.radio.channel import Channel
 from asyncmsn.radio.delay import ConstantDelay, DelayModel, ExponentialDelay, UniformDelay
 from asyncmsn.radio.index import RangeIndex
-from asyncmsn.radio.loss import IndependentLoss
 from asyncmsn.recording.recorder import Recorder
 from asyncmsn.robot.fleet import Fleet, RobotSettings
 from asyncmsn.robot.neighbourhood import make_neighbourhood
@@ -125,14 +125,16 @@ class Simulation:
         self.kin = Kinematics(self.initial_positions)
         radio = cfg.radio
         self.index = RangeIndex(self.kin, radio.range)
+        loss = loss_model(radio.loss)
         self.channel = Channel(
             self.env,
             self.index,
-            IndependentLoss(radio.loss),
+            loss,
             delay_model(radio.latency),
             loss_rng=streams.generator(Component.CHANNEL_LOSS),
             delay_rng=streams.generator(Component.CHANNEL_DELAY),
             log=self.recorder.packets,
+            mac=mac_model(radio.mac, loss, streams.generator(Component.CHANNEL_MAC)),
         )
         ctl = cfg.controller
         self.law = SpringLaw(ctl.k, ctl.c, ctl.kv)
@@ -283,6 +285,7 @@ class Simulation:
             seed=self.cfg.seed,
             broadcasts=int(self.channel.broadcasts),
             packets=self.channel.status_counts(),
+            mac=self.channel.mac_counts(),
             control_updates=int(self.fleet.updates),
             beacons_suppressed=int(self.fleet.suppressed),
             control_ticks=int(self.control_loop.ticks if self.control_loop else 0),

@@ -21,6 +21,7 @@ class Component(IntEnum):
     CHANNEL_DELAY = 3
     FAULTS = 4
     CLOCK = 5
+    CHANNEL_MAC = 6
 
 
 class Streams:

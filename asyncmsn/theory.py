@@ -49,6 +49,7 @@ __all__ = [
     "ZERO_RTOL",
     "Prediction",
     "critical_period",
+    "equilibrium_stiffness",
     "hex_patch",
     "latency_critical_period",
     "latency_hold_contraction",
@@ -96,7 +97,9 @@ def hex_patch(radius: int, spacing: float) -> np.ndarray:
 # --- the tangent stiffness ------------------------------------------------------------------
 
 
-def tangent_stiffness(positions: np.ndarray, edges: np.ndarray, k: float, c: float) -> np.ndarray:
+def tangent_stiffness(
+    positions: np.ndarray, edges: np.ndarray, k: float, c: float | np.ndarray
+) -> np.ndarray:
     """Tangent stiffness ``K = -∂F/∂p`` of the spring forces for a fixed graph.
 
     Args:
@@ -104,7 +107,7 @@ def tangent_stiffness(positions: np.ndarray, edges: np.ndarray, k: float, c: flo
         edges: Undirected edges ``(i, j)``, shape (m, 2), each listed once (a repeated row
             counts as a second spring).
         k: Spring gain, 1/s² (force per metre of stretch, unit mass).
-        c: Natural length, metres.
+        c: Natural length, metres (or one per edge, shape (m,)).
 
     Returns:
         Symmetric array (2n, 2n) in 1/s², rows and columns ordered ``(x_0, y_0, x_1, ...)``.
@@ -135,6 +138,30 @@ def tangent_stiffness(positions: np.ndarray, edges: np.ndarray, k: float, c: flo
         view[a, :, b, :] -= s
         view[b, :, a, :] -= s
     return stiffness
+
+
+def equilibrium_stiffness(positions: np.ndarray, edges: np.ndarray, k: float) -> np.ndarray:
+    """``K`` with every spring taken at rest: per edge ``S = k ê êᵀ`` along its current direction.
+
+    Near an equilibrium (every ``|d - c|`` small) this is the equilibrium's ``K`` to first
+    order in the length errors, with its zero modes intact: the transverse terms
+    ``(1 - c/d)`` of :func:`tangent_stiffness` turn the rigid rotation of a slightly perturbed
+    lattice into a tiny negative mode, which is a property of the perturbation, not of the
+    equilibrium the robots return to. It is positive semi-definite.
+
+    Args:
+        positions: Robot positions, shape (n, 2), metres.
+        edges: Undirected edges ``(i, j)``, shape (m, 2), each listed once.
+        k: Spring gain, 1/s².
+
+    Returns:
+        Symmetric array (2n, 2n) in 1/s², ordered like :func:`tangent_stiffness`.
+    """
+    positions = np.asarray(positions, dtype=float)
+    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    offsets = positions[edges[:, 0]] - positions[edges[:, 1]]
+    # Natural length = current length, edge by edge: the transverse factor vanishes.
+    return tangent_stiffness(positions, edges, k, np.hypot(offsets[:, 0], offsets[:, 1]))
 
 
 def zero_mode_tolerance(eigenvalues: np.ndarray) -> float:

@@ -390,3 +390,35 @@ def test_every_config_field_documents_its_default():
         if not field.description or "default" not in field.description.lower()
     ]
     assert missing == []
+
+
+def test_every_radio_model_field_documents_its_unit_and_default():
+    from pydantic import BaseModel
+
+    import asyncmsn.config.radio_models as radio_models
+
+    models = [
+        obj
+        for obj in vars(radio_models).values()
+        if isinstance(obj, type)
+        and issubclass(obj, BaseModel)
+        and obj.__module__ == radio_models.__name__
+    ]
+    assert len(models) >= 7
+    missing = [
+        f"{model.__name__}.{name}"
+        for model in models
+        for name, field in model.model_fields.items()
+        if not field.description or "default" not in field.description.lower()
+    ]
+    assert missing == []
+
+
+def test_radio_loss_number_stays_a_number_and_mac_defaults_to_none(tmp_path):
+    path = write(tmp_path, "radio:\n  loss: 0.25\n")
+    radio = load_config(path).radio
+    assert radio.loss == 0.25 and isinstance(radio.loss, float)
+    assert radio.mac.kind == "none"
+    dumped = dump_config(load_config(path, overrides=["radio.mac=csma"]))
+    assert dumped["radio"]["loss"] == 0.25
+    assert dumped["radio"]["mac"]["kind"] == "csma"

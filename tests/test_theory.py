@@ -474,3 +474,21 @@ def test_latency_critical_period():
     assert halved == pytest.approx(found / 2, rel=1e-5)
     compressed = theory.tangent_stiffness(triangle(0.5 * C), TRIANGLE_EDGES, K_GAIN, C)
     assert theory.latency_critical_period(compressed, KV) == 0.0
+
+
+def test_equilibrium_stiffness_keeps_the_zero_modes_of_a_perturbed_lattice():
+    lattice = theory.hex_patch(2, C)
+    edges = gabriel_edges(lattice)
+    at_rest = theory.equilibrium_stiffness(lattice, edges, K_GAIN)
+    np.testing.assert_allclose(
+        at_rest, theory.tangent_stiffness(lattice, edges, K_GAIN, C), atol=1e-14
+    )
+    moved = lattice + np.random.default_rng(2).normal(scale=0.05, size=lattice.shape)
+    tangent = np.linalg.eigvalsh(theory.tangent_stiffness(moved, edges, K_GAIN, C))
+    # The rotation is no longer a zero mode of the tangent stiffness (its sign depends on
+    # the perturbation: compressed springs push it negative).
+    assert np.count_nonzero(np.abs(tangent) <= theory.zero_mode_tolerance(tangent)) == 2
+    eigenvalues = np.linalg.eigvalsh(theory.equilibrium_stiffness(moved, edges, K_GAIN))
+    tol = theory.zero_mode_tolerance(eigenvalues)
+    assert np.count_nonzero(np.abs(eigenvalues) <= tol) == 3 and eigenvalues.min() > -tol
+    np.testing.assert_allclose(eigenvalues[-1], np.linalg.eigvalsh(at_rest)[-1], rtol=1e-2)

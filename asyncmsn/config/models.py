@@ -51,6 +51,9 @@ class Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", use_attribute_docstrings=True, frozen=True)
 
 
+# The radio's loss and MAC models build on Strict and kind_or, hence this late import.
+from asyncmsn.config.radio_models import LossSetting, MacSetting, NoMacConfig  # noqa: E402
+
 # --- robots -----------------------------------------------------------------------------
 
 
@@ -262,8 +265,13 @@ class RadioConfig(Strict):
     """0: every robot beacons at exactly t = 0, 1/rate, 2/rate, ...; > 0: a random phase in
     [0, 1/rate) and each period stretched by a uniform factor in [-jitter/2, jitter/2] of the
     period (fraction, dimensionless). Default 0."""
-    loss: float = Field(0.0, ge=0, le=1)
-    """Independent drop probability per copy (dimensionless). Default 0."""
+    loss: LossSetting = 0.0
+    """Loss per copy in range: a number (independent drop probability, dimensionless), or
+    ``{kind: independent | shadowing | gilbert_elliott, ...}``, or a list of those (a copy
+    survives only if every one keeps it). Default 0 (no loss)."""
+    mac: MacSetting = Field(default_factory=NoMacConfig)
+    """Shared-medium contention: ``{kind: none | aloha | csma, ...}`` or the kind's name.
+    Default ``none`` (copies never collide)."""
     latency: Latency = Field(default_factory=ConstantLatency)
     """Delay per copy: a number (constant seconds) or ``{kind: uniform, low, high}`` or
     ``{kind: exponential, mean}``. Default 0 s."""

@@ -6,7 +6,9 @@ A broadcast is offered to every other robot. Each copy ends in exactly one statu
 * ``lost``: in range, dropped by the loss model;
 * ``receiver_down``: arrived while the receiver could not listen (failed, or deaf);
 * ``delivered``: handed to the receiver's ``receive`` at ``t_send + delay``;
-* ``in_flight``: still travelling when the run ended.
+* ``in_flight``: still travelling when the run ended;
+* ``collided``: spoiled on the shared medium (overlap, or the receiver was transmitting); only
+  with a MAC (``asyncmsn.radio.mac``).
 
 Copies that share an arrival time are delivered together; with a constant delay a whole
 broadcast costs one engine event, whatever the number of receivers.
@@ -19,6 +21,11 @@ only at their own beacon instants), arrivals need no engine event at all. They w
 keyed by (arrival time, scheduling order) and are applied, in that order, by ``flush(t)`` just
 before anyone reads the tables at ``t``. By the rule above this gives exactly the tables the
 event-driven delivery gives (tested bit for bit); it halves the events of a broadcast.
+
+With a MAC (``mac``), ``broadcast`` hands the beacon to the access policy, which calls
+``transmit`` when it goes on the air (at once for ALOHA, after backoff for CSMA, through engine
+timeouts). ``broadcasts`` then counts transmissions, and ``mac_counts`` the beacons offered,
+busy assessments and beacons dropped. Without one, the path is the original one.
 """
 
 from __future__ import annotations
@@ -32,9 +39,11 @@ import numpy as np
 import simpy
 from simpy.core import URGENT
 
+from asyncmsn import kernels
 from asyncmsn.radio.delay import DelayModel
 from asyncmsn.radio.index import RangeIndex
 from asyncmsn.radio.loss import LossModel
+from asyncmsn.radio.mac import SPEED_OF_LIGHT, Aloha, Medium, Reception
 from asyncmsn.radio.packet import Packet
 
 
@@ -46,6 +55,7 @@ class CopyStatus(IntEnum):
     OUT_OF_RANGE = 2
     RECEIVER_DOWN = 3
     IN_FLIGHT = 4
+    COLLIDED = 5
 
 
 STATUS_NAMES = [status.name.lower() for status in CopyStatus]
@@ -87,11 +97,13 @@ class Channel:
     Args:
         env: The SimPy environment; every delivery is an engine event.
         index: Range queries on true positions at send time.
-        loss: Loss model, ``delivery_probability(a, b)``.
+        loss: Loss model, ``keep(src, receivers, a, b, t, rng)``.
         delay: Delay model, ``delay(a, b, rng)`` in seconds.
         loss_rng: Stream for loss draws.
         delay_rng: Stream for delay draws.
         log: Optional per-copy log; ``None`` keeps only the counts.
+        mac: Access policy on a shared medium (``Aloha``, ``Csma``); ``None`` (default) for
+            a medium without contention.
     """
 
     def __init__(
@@ -103,6 +115,7 @@ class Channel:
         loss_rng: np.random.Generator,
         delay_rng: np.random.Generator,
         log: PacketLog | None = None,
+        mac: Aloha | None = None,
     ):
         self.env = env
         self.index = index
@@ -121,9 +134,13 @@ class Channel:
         self.counts = [0] * len(CopyStatus)
         self.deferred = False
         """Queue arrivals for ``flush`` instead of scheduling engine events."""
-        self._pending: list[tuple[float, int, Packet, np.ndarray]] = []
+        self._pending: list[tuple[float, int, Packet, np.ndarray, list | None]] = []
         self._order = itertools.count()
         self.broadcasts = 0
+        self.mac = mac
+        self.medium = None if mac is None else Medium(n, mac.airtime, mac.capture_threshold_db)
+        self.mac_counts_ = dict(beacons=0, busy=0, dropped=0)
+        """Beacons offered to the MAC, busy channel assessments, beacons dropped."""
 
     def set_listening(self, robot_id: int, listening: bool) -> None:
         """Let robot ``robot_id`` take copies or not (failures, deaf receivers)."""
@@ -145,11 +162,19 @@ class Channel:
         """Apply the deferred arrivals due by ``t`` (``inclusive``: at ``t`` too)."""
         pending = self._pending
         while pending and (pending[0][0] <= t if inclusive else pending[0][0] < t):
-            arrival, _, packet, receivers = heapq.heappop(pending)
-            self._deliver(arrival, packet, receivers)
+            arrival, _, packet, receivers, copies = heapq.heappop(pending)
+            self._deliver(arrival, packet, receivers, copies)
+
+    def after(self, delay: float, callback: Callable, *args) -> None:
+        """Call ``callback(*args)`` after ``delay`` seconds, as a normal-priority timeout."""
+        self.env.timeout(delay).callbacks.append(lambda _: callback(*args))
 
     def broadcast(self, packet: Packet) -> None:
-        """Offer ``packet`` to every other robot at the current time."""
+        """Offer ``packet`` to every other robot at the current time (through the MAC if any)."""
+        if self.mac is not None:
+            self.mac_counts_["beacons"] += 1
+            self.mac.access(self, packet)
+            return
         self.broadcasts += 1
         src = packet.src
         receivers, there = self.index.within_range(src, self.env.now)
@@ -158,49 +183,118 @@ class Channel:
         if len(receivers) == 0:
             return
         here = np.array([packet.x, packet.y])
-        kept = self.loss_rng.random(len(receivers)) < self.loss.delivery_probability(here, there)
-        n_lost = len(receivers) - int(np.count_nonzero(kept))
-        if n_lost:
-            counts[CopyStatus.LOST] += n_lost
-            if self.log is not None:
-                lost = receivers[~kept]
-                self.log.add(packet.t_send, np.full(len(lost), np.nan), src, lost, CopyStatus.LOST)
-            receivers, there = receivers[kept], there[kept]
-            if len(receivers) == 0:
-                return
+        receivers, there = self._survivors(packet, here, receivers, there)
+        if len(receivers) == 0:
+            return
         delays = self.delay.delay(here, there, self.delay_rng)
         counts[CopyStatus.IN_FLIGHT] += len(receivers)
-        if self.delay.constant or len(receivers) == 1:
-            self._schedule(float(delays[0]), packet, receivers)
+        self._schedule_all(delays, self.delay.constant, packet, receivers, None)
+
+    def _survivors(
+        self, packet: Packet, here: np.ndarray, receivers: np.ndarray, there: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The receivers (and positions) whose copies the loss model keeps; counts the rest."""
+        kept = self.loss.keep(packet.src, receivers, here, there, self.env.now, self.loss_rng)
+        n_lost = len(receivers) - int(np.count_nonzero(kept))
+        if n_lost == 0:
+            return receivers, there
+        self.counts[CopyStatus.LOST] += n_lost
+        if self.log is not None:
+            lost = receivers[~kept]
+            self.log.add(
+                packet.t_send, np.full(len(lost), np.nan), packet.src, lost, CopyStatus.LOST
+            )
+        return receivers[kept], there[kept]
+
+    def transmit(self, packet: Packet) -> None:
+        """Put ``packet`` on the shared medium now (called by the MAC's access policy)."""
+        now, src = self.env.now, packet.src
+        kin = self.index.kin
+        if not kin.alive[src]:
+            return  # failed while its beacon waited for the medium
+        self.broadcasts += 1
+        # The sender may have moved while waiting: its true position now, not the packet's.
+        x, y = kernels.state_at(src, now, kin.p, kin.v, kin.u, kin.t)[:2]
+        here = np.array([x, y])
+        receivers, there = self.index.within_range(src, now)
+        counts = self.counts
+        counts[CopyStatus.OUT_OF_RANGE] += self.n - 1 - len(receivers)
+        if len(receivers):
+            receivers, there = self._survivors(packet, here, receivers, there)
+        mac, m = self.mac, len(receivers)
+        prop = np.zeros(m)
+        powers = [0.0] * m
+        if m and mac.needs_distance:
+            d = np.hypot(there[:, 0] - here[0], there[:, 1] - here[1])
+            if mac.propagation:
+                prop = d / SPEED_OF_LIGHT
+            if mac.capture_threshold_db is not None:
+                powers = np.asarray(mac.rx_power_dbm(d), dtype=float).tolist()
+        # The sender's own transmission goes on the air even when nobody is in range.
+        copies = self.medium.transmit(src, now, receivers.tolist(), (now + prop).tolist(), powers)
+        if m == 0:
+            return
+        delays = prop + mac.airtime + self.delay.delay(here, there, self.delay_rng)
+        counts[CopyStatus.IN_FLIGHT] += m
+        constant = self.delay.constant and not mac.propagation
+        self._schedule_all(delays, constant, packet, receivers, copies)
+
+    def _schedule_all(
+        self,
+        delays: np.ndarray,
+        constant: bool,
+        packet: Packet,
+        receivers: np.ndarray,
+        copies: list[Reception] | None,
+    ) -> None:
+        """One arrival per distinct delay, copies of equal delay together."""
+        if constant or len(receivers) == 1:
+            self._schedule(float(delays[0]), packet, receivers, copies)
             return
         order = np.argsort(delays, kind="stable")
         receivers = receivers[order]
+        if copies is not None:
+            copies = [copies[k] for k in order.tolist()]
         delays = delays[order].tolist()
         start = 0
         for stop in range(1, len(delays) + 1):
             if stop == len(delays) or delays[stop] != delays[start]:
-                self._schedule(delays[start], packet, receivers[start:stop])
+                group = None if copies is None else copies[start:stop]
+                self._schedule(delays[start], packet, receivers[start:stop], group)
                 start = stop
 
-    def _schedule(self, delay: float, packet: Packet, receivers: np.ndarray) -> None:
+    def _schedule(
+        self, delay: float, packet: Packet, receivers: np.ndarray, copies: list[Reception] | None
+    ) -> None:
         env = self.env
         if self.deferred:
-            entry = (env.now + delay, next(self._order), packet, receivers)
+            entry = (env.now + delay, next(self._order), packet, receivers, copies)
             heapq.heappush(self._pending, entry)
             return
         event = simpy.Event(env)
         event._ok = True
-        event._value = (packet, receivers)
+        event._value = (packet, receivers, copies)
         event.callbacks.append(self._arrive)
         env.schedule(event, URGENT, delay)
 
     def _arrive(self, event: simpy.Event) -> None:
-        packet, receivers = event._value
-        self._deliver(self.env.now, packet, receivers)
+        packet, receivers, copies = event._value
+        self._deliver(self.env.now, packet, receivers, copies)
 
-    def _deliver(self, now: float, packet: Packet, receivers: np.ndarray) -> None:
+    def _deliver(
+        self, now: float, packet: Packet, receivers: np.ndarray, copies: list[Reception] | None
+    ) -> None:
         counts = self.counts
         counts[CopyStatus.IN_FLIGHT] -= len(receivers)
+        if copies is not None:
+            spoiled = self.medium.lost(copies)
+            if spoiled.any():
+                collided = receivers[spoiled]
+                counts[CopyStatus.COLLIDED] += len(collided)
+                if self.log is not None:
+                    times = np.full(len(collided), now)
+                    self.log.add(packet.t_send, times, packet.src, collided, CopyStatus.COLLIDED)
+                receivers = receivers[~spoiled]
         listening = True if self._all_listening else self.listening[receivers]
         if listening is not True and not listening.all():
             down = receivers[~listening]
@@ -219,3 +313,18 @@ class Channel:
     def status_counts(self) -> dict[str, int]:
         """Copies by status so far; they add up to ``broadcasts × (n − 1)``."""
         return {name: int(count) for name, count in zip(STATUS_NAMES, self.counts, strict=True)}
+
+    def mac_counts(self) -> dict[str, int]:
+        """Beacons offered to the MAC, transmitted, waiting, dropped; busy assessments.
+
+        Without a MAC every beacon is transmitted at once and the other counts are 0.
+        """
+        counts = self.mac_counts_
+        offered = counts["beacons"] if self.mac is not None else self.broadcasts
+        return dict(
+            beacons=offered,
+            transmitted=self.broadcasts,
+            dropped=counts["dropped"],
+            waiting=offered - self.broadcasts - counts["dropped"],
+            busy=counts["busy"],
+        )

@@ -1,0 +1,242 @@
+"""Pydantic models of the radio's loss and MAC settings (``radio.loss``, ``radio.mac``).
+
+``radio.loss`` is a number (independent drop probability, as before), one mapping
+``{kind: independent | shadowing | gilbert_elliott, ...}``, or a list of such mappings,
+composed (a copy survives only if every component keeps it). ``radio.mac`` is
+``{kind: none | aloha | csma, ...}`` or just the kind's name. Units and defaults of every field
+are in its docstring; ``asyncmsn.radio.build`` turns these settings into models.
+"""
+
+from __future__ import annotations
+
+import difflib
+from typing import Annotated, Any, Literal
+
+from pydantic import (
+    BeforeValidator,
+    Field,
+    Tag,
+    TypeAdapter,
+    ValidationError,
+    WrapValidator,
+    model_validator,
+)
+from pydantic_core import InitErrorDetails, PydanticCustomError
+
+from asyncmsn.config.models import Strict, kind_or
+
+# --- loss -------------------------------------------------------------------------------
+
+
+class IndependentLossConfig(Strict):
+    """Each copy in range is dropped independently with probability ``p``."""
+
+    kind: Literal["independent"] = "independent"
+    """Selects this variant (``independent``). Default ``independent`` when omitted."""
+    p: float = Field(0.0, ge=0, le=1)
+    """Drop probability per copy (dimensionless). Default 0."""
+
+
+class ShadowingLossConfig(Strict):
+    """Log-distance path loss with log-normal shadowing; received iff above sensitivity.
+
+    PRR(d) = Q((sensitivity − P̄(d)) / σ), P̄(d) = P_t − PL(d0) − 10 η log10(d / d0). The
+    defaults give PRR 0.5 at 100 m and the transitional region (0.95 to 0.05) from 68 m to
+    146 m.
+    """
+
+    kind: Literal["shadowing"] = "shadowing"
+    """Selects this variant (``shadowing``); required to choose it. Default ``shadowing``."""
+    tx_power_dbm: float = 0.0
+    """Transmit power P_t in dBm. Default 0."""
+    reference_loss_db: float = 40.0
+    """Path loss PL(d0) at the reference distance in dB. Default 40 (free space, 1 m,
+    2.4 GHz)."""
+    reference_distance: float = Field(1.0, gt=0)
+    """Reference distance d0 in metres; closer receivers get PL(d0). Default 1."""
+    exponent: float = Field(3.0, gt=0)
+    """Path-loss exponent η (dimensionless; 2 in free space). Default 3."""
+    sigma_db: float = Field(3.0, ge=0)
+    """Standard deviation σ of the shadowing in dB, drawn per copy (0: a sharp disc).
+    Default 3."""
+    sensitivity_dbm: float = -100.0
+    """Receiver sensitivity in dBm: a copy is received iff its power is at least this.
+    Default −100."""
+
+
+class GilbertElliottLossConfig(Strict):
+    """Burst loss: a good/bad Markov chain per directed link, one step per copy offered."""
+
+    kind: Literal["gilbert_elliott"] = "gilbert_elliott"
+    """Selects this variant (``gilbert_elliott``); required to choose it.
+    Default ``gilbert_elliott``."""
+    p: float = Field(0.05, ge=0, le=1)
+    """Probability per copy of going from good to bad (dimensionless). Default 0.05."""
+    r: float = Field(0.5, gt=0, le=1)
+    """Probability per copy of going from bad to good (dimensionless); the mean bad burst is
+    1/r copies. Default 0.5."""
+    loss_good: float = Field(0.0, ge=0, le=1)
+    """Loss probability e_g in the good state (dimensionless). Default 0."""
+    loss_bad: float = Field(1.0, ge=0, le=1)
+    """Loss probability e_b in the bad state (dimensionless). Default 1."""
+
+
+LossModelConfig = IndependentLossConfig | ShadowingLossConfig | GilbertElliottLossConfig
+_LOSS_KINDS = ("independent", "shadowing", "gilbert_elliott")
+_one_loss = TypeAdapter(
+    Annotated[
+        Annotated[IndependentLossConfig, Tag("independent")]
+        | Annotated[ShadowingLossConfig, Tag("shadowing")]
+        | Annotated[GilbertElliottLossConfig, Tag("gilbert_elliott")],
+        kind_or("independent"),
+    ]
+)
+_probability = TypeAdapter(Annotated[float, Field(ge=0, le=1)])
+
+
+def _validate_loss(value: Any, handler) -> Any:
+    # Dispatching by type here, rather than in a pydantic union, reports each mistake once at
+    # its own key (``radio.loss``, ``radio.loss.sigma_db``, ``radio.loss.1.kind``) instead of
+    # once per union member.
+    if isinstance(value, list):
+        errors: list[InitErrorDetails] = []
+        specs = []
+        for i, item in enumerate(value):
+            try:
+                specs.append(_one_spec(item))
+            except _SpecError as exc:
+                errors.extend({**detail, "loc": (i, *detail["loc"])} for detail in exc.details)
+        if errors:
+            raise ValidationError.from_exception_data("loss", errors)
+        return specs
+    if isinstance(value, dict):
+        try:
+            return _one_spec(value)
+        except _SpecError as exc:
+            raise ValidationError.from_exception_data("loss", exc.details) from None
+    return _probability.validate_python(value)
+
+
+class _SpecError(Exception):
+    def __init__(self, details: list[InitErrorDetails]):
+        self.details = details
+
+
+def _one_spec(value: Any) -> LossModelConfig:
+    """One loss model from a mapping (or, inside a list, a number: independent loss)."""
+    if not isinstance(value, dict):
+        try:
+            return IndependentLossConfig(p=_probability.validate_python(value))
+        except ValidationError as exc:
+            raise _SpecError(_details(exc)) from None
+    kind = value.get("kind", "independent")
+    if kind not in _LOSS_KINDS:
+        expected = ", ".join(repr(k) for k in _LOSS_KINDS)
+        close = difflib.get_close_matches(str(kind), _LOSS_KINDS, n=1, cutoff=0.6)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        message = f"unknown kind {kind!r}; expected one of {expected}{hint}"
+        error = PydanticCustomError("loss_kind", message)
+        raise _SpecError([InitErrorDetails(type=error, loc=("kind",), input=value)])
+    try:
+        return _one_loss.validate_python(value)
+    except ValidationError as exc:
+        raise _SpecError(_details(exc)) from None
+
+
+def _details(exc: ValidationError) -> list[InitErrorDetails]:
+    """The errors of ``exc``, without pydantic's union tag in their keys."""
+    details = []
+    for err in exc.errors():
+        loc = tuple(err["loc"])
+        if loc and loc[0] in _LOSS_KINDS:
+            loc = loc[1:]
+        detail = InitErrorDetails(type=err["type"], loc=loc, input=err["input"])
+        if "ctx" in err:
+            detail["ctx"] = err["ctx"]
+        details.append(detail)
+    return details
+
+
+LossSetting = Annotated[
+    float
+    | IndependentLossConfig
+    | ShadowingLossConfig
+    | GilbertElliottLossConfig
+    # The list's members are listed above too, so the loader finds their fields and kinds.
+    | list[IndependentLossConfig | ShadowingLossConfig | GilbertElliottLossConfig],
+    WrapValidator(_validate_loss),
+]
+"""Type of ``radio.loss``: a probability, one loss model, or a list of them."""
+
+
+# --- MAC --------------------------------------------------------------------------------
+
+
+class NoMacConfig(Strict):
+    """No shared medium: copies never interfere and beacons go out at once."""
+
+    kind: Literal["none"] = "none"
+    """Selects this variant (``none``). Default ``none`` when omitted in its section."""
+
+
+class SharedMediumConfig(Strict):
+    """Settings common to every MAC on a shared medium."""
+
+    packet_bytes: int = Field(32, ge=1)
+    """Bytes on the air per beacon, headers included. Default 32 (1.024 ms at 250 kbit/s)."""
+    bitrate: float = Field(250_000.0, gt=0)
+    """Radio bit rate in bit/s. Default 250000 (IEEE 802.15.4 at 2.4 GHz)."""
+    capture_threshold_db: float | None = None
+    """Signal-to-interference ratio in dB at which a copy survives an overlap; null for no
+    capture (every overlap loses both copies). Default null."""
+    path_loss_exponent: float = Field(3.0, gt=0)
+    """Exponent η of the d^−η received power used for capture when no shadowing loss model
+    gives the mean received power (dimensionless). Default 3."""
+    propagation: bool = False
+    """Add the propagation delay distance / speed of light to every copy. Default false."""
+
+
+class AlohaConfig(SharedMediumConfig):
+    """Pure ALOHA: every beacon goes on the air the moment it is created."""
+
+    kind: Literal["aloha"] = "aloha"
+    """Selects this variant (``aloha``); required to choose it. Default ``aloha``."""
+
+
+class CsmaConfig(SharedMediumConfig):
+    """Unslotted CSMA-CA with binary exponential backoff (IEEE 802.15.4 style)."""
+
+    kind: Literal["csma"] = "csma"
+    """Selects this variant (``csma``); required to choose it. Default ``csma``."""
+    slot: float = Field(320e-6, gt=0)
+    """Unit backoff period in seconds. Default 320e-6 (20 symbols of 16 µs)."""
+    min_exponent: int = Field(3, ge=0, le=20)
+    """Initial backoff exponent BE: the first wait is uniform in [0, 2^BE − 1] slots; 0 senses
+    at once (dimensionless). Default 3."""
+    max_exponent: int = Field(5, ge=0, le=20)
+    """Largest backoff exponent, >= min_exponent (dimensionless). Default 5."""
+    max_backoffs: int = Field(4, ge=0)
+    """Busy assessments tolerated; one more drops the beacon (dimensionless). Default 4."""
+    turnaround: float = Field(192e-6, ge=0)
+    """Seconds from an idle assessment to the start of transmission (RX-to-TX turnaround).
+    Default 192e-6 (12 symbols)."""
+
+    @model_validator(mode="after")
+    def _exponents_ordered(self):
+        if self.max_exponent < self.min_exponent:
+            raise ValueError("max_exponent must be >= min_exponent")
+        return self
+
+
+def _name_is_kind(value: Any) -> Any:
+    return {"kind": value} if isinstance(value, str) else value
+
+
+MacSetting = Annotated[
+    Annotated[NoMacConfig, Tag("none")]
+    | Annotated[AlohaConfig, Tag("aloha")]
+    | Annotated[CsmaConfig, Tag("csma")],
+    kind_or("none"),
+    BeforeValidator(_name_is_kind),
+]
+"""Type of ``radio.mac``: ``{kind: none | aloha | csma, ...}`` or the kind's name alone."""
