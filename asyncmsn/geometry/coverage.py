@@ -1,0 +1,522 @@
+"""Coverage of a region by robots: bounded Voronoi cells, centroidal-Voronoi energy, sensed area.
+
+The paper (Section IV-A) judges a deployment by how close it is to a centroidal Voronoi
+configuration and by the area its sensors cover. For robots at ``p_i`` in a convex region ``R``
+with Voronoi cells ``V_i`` (bounded by ``R``):
+
+* the centroidal-Voronoi energy ``H = Σ_i ∫_{V_i} ‖q − p_i‖² dq``, in m⁴, from the exact second
+  moment of each polygonal cell (Green's theorem, no sampling);
+* the mean distance ``(1/n) Σ_i ‖p_i − C_i‖`` of the robots to the centroids ``C_i`` of their
+  cells, in metres, 0 exactly for a centroidal Voronoi configuration;
+* the area of ``R ∩ ⋃_i D(p_i, r)``, the union of sensing discs of radius ``r``, in m². It is
+  exact: with equal radii the nearest robot of a covered point covers it, so the union splits
+  along the Voronoi cells into the disjoint pieces ``D(p_i, r) ∩ V_i``, and the area of a disc
+  meeting a convex polygon has a closed form (triangles and circular sectors, one per edge).
+  Its only error is floating-point rounding, a relative 1e-12 or so (tested against the closed
+  forms of separated discs and of a lens, and against Monte Carlo);
+* the area of the convex hull of the robots, in m² (scipy's Qhull; 0 for fewer than three
+  robots or collinear ones).
+
+Every function takes positions as an ``(n, 2)`` array-like, checked by :func:`as_points` (NaN or
+infinite coordinates raise :class:`GeometryError`). Robots may lie outside the region: their
+cells are the parts of the region nearest to them, possibly empty. Coincident robots share one
+cell, counted once in the sums; each of them is at the distance of its position from that cell's
+centroid. No robots give zero areas and NaN energy and distance.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import ConvexHull, QhullError
+
+from asyncmsn.geometry.delaunay import (
+    COLLINEAR_RTOL,
+    GeometryError,
+    _coincidence_groups,
+    as_points,
+)
+from asyncmsn.geometry.voronoi import _as_bbox, _box_frame, _clip, _signed_area, voronoi_cells
+
+__all__ = [
+    "Coverage",
+    "Region",
+    "as_region",
+    "bounded_voronoi_cells",
+    "cell_centroids",
+    "convex_hull_area",
+    "coverage",
+    "cvt_energy",
+    "disc_polygon_area",
+    "disc_union_area",
+    "mean_centroid_distance",
+    "polygon_second_moment",
+]
+
+_CONVEX_RTOL = 1e-9
+"""A polygon whose reflex turns are all below this fraction of its squared extent is convex."""
+
+_EMPTY_RTOL = 1e-12
+"""Cells smaller than this fraction of the region's area have no meaningful centroid."""
+
+
+@dataclass(frozen=True, eq=False)
+class Region:
+    """A convex polygonal region of the plane.
+
+    Attributes:
+        vertices: Shape ``(k, 2)``, ``k >= 3``, counter-clockwise, metres.
+        box: ``(xmin, ymin, xmax, ymax)`` when the region is that axis-aligned rectangle,
+            else ``None``.
+    """
+
+    vertices: NDArray[np.float64]
+    box: tuple[float, float, float, float] | None = None
+
+    @property
+    def area(self) -> float:
+        """Area in m²."""
+        return _signed_area(self.vertices)
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """Bounding box ``(xmin, ymin, xmax, ymax)`` in metres."""
+        lo, hi = self.vertices.min(axis=0), self.vertices.max(axis=0)
+        return float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])
+
+    def contains(self, points: ArrayLike, atol: float = 0.0) -> NDArray[np.bool_]:
+        """Which points lie in the closed region grown by ``atol`` metres."""
+        normals, offsets = _half_planes(self.vertices)
+        length = np.hypot(normals[:, 0], normals[:, 1])
+        # Unit normals turn the edge values into distances, comparable with atol.
+        values = (as_points(points) @ normals.T - offsets) / length
+        return (values <= atol).all(axis=1)
+
+
+def _edge_values(vertices: NDArray[np.float64], points: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``(m, k)``: positive where point ``m`` is strictly outside edge ``k`` of a CCW polygon."""
+    normals, offsets = _half_planes(vertices)
+    return points @ normals.T - offsets
+
+
+def _half_planes(
+    vertices: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Outward normals and offsets of a CCW polygon: inside is ``normal·x <= offset``."""
+    edge = np.roll(vertices, -1, axis=0) - vertices
+    normals = np.column_stack([edge[:, 1], -edge[:, 0]])
+    return normals, np.einsum("ij,ij->i", normals, vertices)
+
+
+def as_region(region: ArrayLike | Region) -> Region:
+    """Validate a region given as a box or as the vertices of a convex polygon.
+
+    Args:
+        region: A :class:`Region`, a box ``(xmin, ymin, xmax, ymax)``, or the vertices
+            ``[[x, y], ...]`` of a convex polygon in either orientation (repeated consecutive
+            vertices and collinear vertices are allowed).
+
+    Returns:
+        The region, counter-clockwise; a polygon that is an axis-aligned rectangle gets its box.
+
+    Raises:
+        GeometryError: If the box is malformed, or the polygon has non-finite coordinates, fewer
+            than three distinct vertices, no area, or is not convex.
+    """
+    if isinstance(region, Region):
+        return region
+    arr = np.asarray(region, dtype=object)
+    if arr.ndim == 1 and arr.shape == (4,):
+        box = _as_bbox(region)
+        xmin, ymin, xmax, ymax = box
+        square = [[xmin, ymin], [xmax, ymin], [xmax, ymax], [xmin, ymax]]
+        return Region(np.array(square, dtype=np.float64), box)
+    v = as_points(region)
+    if len(v) > 1:
+        v = v[np.any(v != np.roll(v, -1, axis=0), axis=1)]
+    if len(v) < 3:
+        raise GeometryError(f"a region polygon needs at least 3 distinct vertices, got {len(v)}")
+    area = _signed_area(v)
+    extent = float(np.ptp(v, axis=0).max())
+    if abs(area) <= 1e-12 * extent * extent:
+        raise GeometryError("the region polygon has no area (its vertices are collinear)")
+    if area < 0:
+        v = v[::-1]
+    edge = np.roll(v, -1, axis=0) - v
+    turn = edge[:, 0] * np.roll(edge[:, 1], -1) - edge[:, 1] * np.roll(edge[:, 0], -1)
+    if (turn < -_CONVEX_RTOL * extent * extent).any():
+        raise GeometryError(
+            f"the region polygon is not convex (reflex turn at vertex {int(np.argmin(turn)) + 1})"
+        )
+    v = np.ascontiguousarray(v)
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    on_box = ((v == lo) | (v == hi)).any(axis=1).all()
+    is_box = on_box and np.isclose(abs(area), np.prod(hi - lo), rtol=1e-12, atol=0) and len(v) >= 4
+    if is_box:
+        return as_region((lo[0], lo[1], hi[0], hi[1]))
+    return Region(v)
+
+
+class _Cells(NamedTuple):
+    """Cells of the distinct robot positions, flattened for vectorised sums.
+
+    ``sites[g]`` is the position of group ``g`` of coincident robots, ``first[g]`` its robot of
+    smallest index, ``group[i]`` the group of robot ``i``; ``cells[g]`` its cell in the region
+    (CCW, possibly empty). The flat arrays hold every cell's vertices relative to its site:
+    ``w`` the vertices, ``wn`` their successors in the same cell, ``owner`` the group of each
+    row.
+    """
+
+    sites: NDArray[np.float64]
+    first: NDArray[np.int64]
+    group: NDArray[np.int64]
+    cells: list[NDArray[np.float64]]
+    w: NDArray[np.float64]
+    wn: NDArray[np.float64]
+    owner: NDArray[np.int64]
+
+
+def _clip_to(cell: NDArray[np.float64], region: Region) -> NDArray[np.float64]:
+    """Clip a convex polygon to the region."""
+    normals, offsets = _half_planes(region.vertices)
+    for normal, offset in zip(normals, offsets, strict=True):
+        if len(cell) == 0:
+            break
+        cell = _clip(cell, normal, offset)
+    return cell
+
+
+def _region_cells(points: ArrayLike, region: ArrayLike | Region) -> tuple[_Cells, Region]:
+    """Voronoi cells of the distinct positions, bounded by the region, flattened."""
+    pts = as_points(points)
+    reg = as_region(region)
+    xmin, ymin, xmax, ymax = reg.bounds
+    if len(pts):
+        # Voronoi cells need a box holding every robot; the region then cuts them.
+        xmin, ymin = min(xmin, pts[:, 0].min()), min(ymin, pts[:, 1].min())
+        xmax, ymax = max(xmax, pts[:, 0].max()), max(ymax, pts[:, 1].max())
+    box = (float(xmin), float(ymin), float(xmax), float(ymax))
+    if len(pts) == 0:
+        first, group = np.zeros(0, np.int64), np.zeros(0, np.int64)
+    else:
+        # The same translation voronoi_cells applies, so that its coincidences are ours.
+        first, group = _coincidence_groups(pts - _box_frame(box)[0])
+    sites = pts[first]
+    cells = voronoi_cells(sites, box) if len(sites) else []
+    if box != reg.box:
+        # Only the cells that stick out of the region need clipping.
+        sizes = [len(c) for c in cells]
+        flat = np.concatenate(cells) if cells else np.zeros((0, 2))
+        out = (_edge_values(reg.vertices, flat) > 0).any(axis=1)
+        sticks_out = np.bincount(np.repeat(np.arange(len(cells)), sizes)[out], minlength=len(cells))
+        cells = [_clip_to(c, reg) if s else c for c, s in zip(cells, sticks_out, strict=True)]
+    sizes = np.fromiter(map(len, cells), dtype=np.int64, count=len(cells))
+    owner = np.repeat(np.arange(len(cells), dtype=np.int64), sizes)
+    w = (np.concatenate(cells) if len(owner) else np.zeros((0, 2))) - sites[owner]
+    starts = np.concatenate([[0], np.cumsum(sizes)])
+    here = np.arange(len(owner))
+    nxt = np.where(here + 1 == starts[owner + 1], starts[owner], here + 1)
+    return _Cells(sites, first, group, cells, w, w[nxt], owner), reg
+
+
+def bounded_voronoi_cells(points: ArrayLike, region: ArrayLike | Region) -> list[NDArray]:
+    """Voronoi cell of every robot within a convex region.
+
+    Args:
+        points: Shape ``(n, 2)``, metres; robots may lie outside the region.
+        region: A box ``(xmin, ymin, xmax, ymax)`` or a convex polygon (see :func:`as_region`).
+
+    Returns:
+        ``n`` arrays of shape ``(k, 2)``, each cell's vertices counter-clockwise. Cells
+        partition the region. Of coincident robots the first gets the cell and the others an
+        empty ``(0, 2)`` array; a robot whose cell misses the region also gets an empty one.
+
+    Raises:
+        GeometryError: If ``points`` or ``region`` is malformed.
+    """
+    cells, _ = _region_cells(points, region)
+    out = [np.empty((0, 2), dtype=np.float64) for _ in range(len(cells.group))]
+    for index, cell in zip(cells.first, cells.cells, strict=True):
+        if len(cell) >= 3:
+            out[int(index)] = cell
+    return out
+
+
+class _Moments(NamedTuple):
+    """Per-cell sums over a :class:`_Cells`, all relative to the cell's site."""
+
+    area: NDArray[np.float64]
+    """Area of each cell, m²."""
+    offset: NDArray[np.float64]
+    """Centroid minus site, (g, 2), metres; NaN for cells without area."""
+    second: NDArray[np.float64]
+    """``∫_cell ‖q − site‖² dq``, m⁴."""
+
+
+def _moments(cells: _Cells, region_area: float) -> _Moments:
+    """Areas, centroids and polar second moments of every cell, by Green's theorem."""
+    g = len(cells.sites)
+    w, wn, owner = cells.w, cells.wn, cells.owner
+    cross = w[:, 0] * wn[:, 1] - wn[:, 0] * w[:, 1]
+    area2 = np.bincount(owner, weights=cross, minlength=g)
+    first = np.column_stack(
+        [np.bincount(owner, weights=(w[:, k] + wn[:, k]) * cross, minlength=g) for k in (0, 1)]
+    )
+    quad = (
+        np.einsum("ij,ij->i", w, w) + np.einsum("ij,ij->i", w, wn) + np.einsum("ij,ij->i", wn, wn)
+    )
+    second = np.bincount(owner, weights=cross * quad, minlength=g) / 12.0
+    solid = area2 > 2.0 * _EMPTY_RTOL * region_area
+    offset = np.full((g, 2), np.nan)
+    offset[solid] = first[solid] / (3.0 * area2[solid, None])
+    return _Moments(0.5 * area2, offset, second)
+
+
+def _sector_angle(u: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Signed angle from ``u`` to ``v``, row by row (0 where either is zero)."""
+    return np.arctan2(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0], np.einsum("ij,ij->i", u, v))
+
+
+def _disc_edge_areas(
+    a: NDArray[np.float64], b: NDArray[np.float64], radius: float
+) -> NDArray[np.float64]:
+    """Signed area of ``triangle(0, a, b) ∩ disc(0, radius)`` for each row.
+
+    The edge ``a → b`` splits where it crosses the circle: the part inside contributes its
+    triangle with the centre, each part outside the circular sector it subtends.
+    """
+    d = b - a
+    qa = np.einsum("ij,ij->i", d, d)
+    qb = np.einsum("ij,ij->i", a, d)
+    qc = np.einsum("ij,ij->i", a, a) - radius * radius
+    disc = qb * qb - qa * qc
+    meets = (disc > 0) & (qa > 0)
+    root = np.sqrt(np.where(meets, disc, 0.0))
+    safe = np.where(qa > 0, qa, 1.0)
+    # Where the line misses the circle both ends collapse onto a, leaving one sector a → b.
+    t1 = np.where(meets, np.clip((-qb - root) / safe, 0.0, 1.0), 0.0)
+    t2 = np.where(meets, np.clip((-qb + root) / safe, 0.0, 1.0), 0.0)
+    # Clamped ends are taken as the vertices themselves: a + 1·(b − a) is b only up to rounding,
+    # and near the centre a rounding-sized gap subtends a large, spurious sector angle.
+    p1 = np.where((t1 > 0)[:, None], a + t1[:, None] * d, a)
+    p2 = np.where((t2 < 1)[:, None], a + t2[:, None] * d, b)
+    triangle = 0.5 * (p1[:, 0] * p2[:, 1] - p1[:, 1] * p2[:, 0])
+    sectors = 0.5 * radius * radius * (_sector_angle(a, p1) + _sector_angle(p2, b))
+    return triangle + sectors
+
+
+def _check_radius(radius: float) -> float:
+    r = float(radius)
+    if not (np.isfinite(r) and r >= 0):
+        raise GeometryError(f"the sensing radius must be finite and >= 0, got {radius}")
+    return r
+
+
+def disc_polygon_area(vertices: ArrayLike, centre: ArrayLike, radius: float) -> float:
+    """Exact area of a disc intersected with a convex (or any simple) polygon.
+
+    Args:
+        vertices: Shape ``(k, 2)``, in either orientation.
+        centre: The disc's centre, shape ``(2,)``.
+        radius: The disc's radius, ``>= 0``.
+
+    Returns:
+        The area, in the squared unit of the coordinates.
+
+    Raises:
+        GeometryError: If an input is malformed or the radius is negative or not finite.
+    """
+    v = as_points(vertices)
+    r = _check_radius(radius)
+    c = as_points(np.asarray(centre, dtype=np.float64).reshape(1, 2))[0]
+    if len(v) < 3:
+        return 0.0
+    w = v - c
+    return abs(float(_disc_edge_areas(w, np.roll(w, -1, axis=0), r).sum()))
+
+
+def polygon_second_moment(vertices: ArrayLike, about: ArrayLike) -> float:
+    """Polar second moment ``∫_P ‖q − about‖² dq`` of a simple polygon, exactly.
+
+    Args:
+        vertices: Shape ``(k, 2)``, in either orientation.
+        about: The reference point, shape ``(2,)``.
+
+    Returns:
+        The non-negative moment, in the fourth power of the coordinates' unit; 0 for fewer than
+        three vertices.
+
+    Raises:
+        GeometryError: If an input is malformed.
+    """
+    v = as_points(vertices)
+    p = as_points(np.asarray(about, dtype=np.float64).reshape(1, 2))[0]
+    if len(v) < 3:
+        return 0.0
+    w = v - p
+    wn = np.roll(w, -1, axis=0)
+    cross = w[:, 0] * wn[:, 1] - wn[:, 0] * w[:, 1]
+    quad = (w * w).sum(axis=1) + (w * wn).sum(axis=1) + (wn * wn).sum(axis=1)
+    return abs(float((cross * quad).sum()) / 12.0)
+
+
+class Coverage(NamedTuple):
+    """Coverage figures of one configuration (see the module docstring)."""
+
+    coverage_area: float
+    """Area of the region covered by at least one sensing disc, m²."""
+    hull_area: float
+    """Area of the convex hull of the robots, m² (not cut by the region)."""
+    cvt_energy: float
+    """``H = Σ_i ∫_{V_i} ‖q − p_i‖² dq``, m⁴; NaN without robots."""
+    mean_centroid_distance: float
+    """Mean distance of the robots to their cells' centroids, metres; NaN if no robot has a
+    cell of positive area in the region."""
+
+
+def cell_centroids(points: ArrayLike, region: ArrayLike | Region) -> NDArray[np.float64]:
+    """Centroid of every robot's Voronoi cell within the region.
+
+    Args:
+        points: Shape ``(n, 2)``, metres.
+        region: A box or convex polygon (see :func:`as_region`).
+
+    Returns:
+        Shape ``(n, 2)``; coincident robots share their cell's centroid, and a robot whose cell
+        has no area in the region gets NaN.
+
+    Raises:
+        GeometryError: If an input is malformed.
+    """
+    cells, reg = _region_cells(points, region)
+    moments = _moments(cells, reg.area)
+    return (cells.sites + moments.offset)[cells.group]
+
+
+def _mean_distance(cells: _Cells, moments: _Moments) -> float:
+    # Coincident robots stand at their group's site, so they share its distance.
+    offset = moments.offset[cells.group]
+    dist = np.hypot(offset[:, 0], offset[:, 1])
+    dist = dist[np.isfinite(dist)]
+    return float(dist.mean()) if len(dist) else float("nan")
+
+
+def cvt_energy(points: ArrayLike, region: ArrayLike | Region) -> float:
+    """Centroidal-Voronoi energy ``H = Σ_i ∫_{V_i} ‖q − p_i‖² dq`` in the region.
+
+    Args:
+        points: Shape ``(n, 2)``, metres.
+        region: A box or convex polygon (see :func:`as_region`).
+
+    Returns:
+        H in m⁴; NaN for no robots.
+
+    Raises:
+        GeometryError: If an input is malformed.
+    """
+    cells, reg = _region_cells(points, region)
+    if len(cells.sites) == 0:
+        return float("nan")
+    return float(_moments(cells, reg.area).second.sum())
+
+
+def mean_centroid_distance(points: ArrayLike, region: ArrayLike | Region) -> float:
+    """Mean distance of the robots to the centroids of their Voronoi cells in the region.
+
+    Args:
+        points: Shape ``(n, 2)``, metres.
+        region: A box or convex polygon (see :func:`as_region`).
+
+    Returns:
+        Metres, over the robots whose cell has positive area in the region (coincident robots
+        share one); NaN if there is none.
+
+    Raises:
+        GeometryError: If an input is malformed.
+    """
+    cells, reg = _region_cells(points, region)
+    return _mean_distance(cells, _moments(cells, reg.area))
+
+
+def _union_area(cells: _Cells, radius: float) -> float:
+    if len(cells.owner) == 0 or radius == 0:
+        return 0.0
+    pieces = np.bincount(
+        cells.owner, weights=_disc_edge_areas(cells.w, cells.wn, radius), minlength=len(cells.sites)
+    )
+    # Cells are counter-clockwise, so every piece is non-negative up to rounding.
+    return float(np.maximum(pieces, 0.0).sum())
+
+
+def disc_union_area(points: ArrayLike, radius: float, region: ArrayLike | Region) -> float:
+    """Exact area of the region covered by the union of discs of one radius.
+
+    Args:
+        points: Disc centres, shape ``(n, 2)``, metres.
+        radius: Common radius in metres, ``>= 0``.
+        region: A box or convex polygon (see :func:`as_region`).
+
+    Returns:
+        The covered area in m² (rounding error only, about 1e-12 relative).
+
+    Raises:
+        GeometryError: If an input is malformed or the radius is negative or not finite.
+    """
+    r = _check_radius(radius)
+    cells, _ = _region_cells(points, region)
+    return _union_area(cells, r)
+
+
+def convex_hull_area(points: ArrayLike) -> float:
+    """Area of the convex hull of the points.
+
+    Args:
+        points: Shape ``(n, 2)``.
+
+    Returns:
+        The area; 0.0 for fewer than three points or collinear (or coincident) ones, where the
+        test is the same rank test as the Delaunay triangulation's (``COLLINEAR_RTOL``).
+
+    Raises:
+        GeometryError: If ``points`` is malformed.
+    """
+    pts = as_points(points)
+    if len(pts) < 3:
+        return 0.0
+    centred = pts - pts.mean(axis=0)
+    sv = np.linalg.svd(centred, compute_uv=False)
+    if sv[0] == 0 or sv[1] <= COLLINEAR_RTOL * sv[0]:
+        return 0.0
+    try:
+        # In 2-D Qhull's "volume" is the area (and "area" the perimeter).
+        return float(ConvexHull(centred).volume)
+    except QhullError:
+        return 0.0
+
+
+def coverage(points: ArrayLike, region: ArrayLike | Region, sensing_radius: float) -> Coverage:
+    """Every coverage figure of one configuration, from a single Voronoi computation.
+
+    Args:
+        points: Robot positions, shape ``(n, 2)``, metres.
+        region: A box or convex polygon (see :func:`as_region`).
+        sensing_radius: Radius of each robot's sensing disc in metres, ``>= 0``.
+
+    Returns:
+        The :class:`Coverage` figures.
+
+    Raises:
+        GeometryError: If an input is malformed or the radius is negative or not finite.
+    """
+    r = _check_radius(sensing_radius)
+    cells, reg = _region_cells(points, region)
+    moments = _moments(cells, reg.area)
+    return Coverage(
+        coverage_area=_union_area(cells, r),
+        hull_area=convex_hull_area(cells.sites),
+        cvt_energy=float(moments.second.sum()) if len(cells.sites) else float("nan"),
+        mean_centroid_distance=_mean_distance(cells, moments),
+    )
