@@ -24,3 +24,25 @@ def test_quickstart_notebook_runs(tmp_path, monkeypatch):
     script.write_text(source)
     runpy.run_path(str(script), run_name="__main__")
     assert (tmp_path / "run" / "summary.json").exists()
+
+
+def test_stability_notebook_runs_a_small_sweep(tmp_path):
+    # In a fresh interpreter: the notebook limits BLAS to one thread before numpy loads
+    # (its small eigenproblems are several times faster so), which this process cannot.
+    import os
+    import subprocess
+    import sys
+
+    import pandas as pd
+
+    env = {**os.environ, "ASYNCMSN_NOTEBOOK_SMALL": "1", "ASYNCMSN_NOTEBOOK_OUT": str(tmp_path)}
+    script = ROOT / "analysis" / "stability_vs_rate.py"
+    subprocess.run([sys.executable, str(script)], env=env, check=True, timeout=600)
+    for name in ("hex_verdicts", "hex_contraction", "critical_rate_vs_latency", "dispersal"):
+        assert (tmp_path / f"{name}.png").exists(), name
+    sweep = pd.read_csv(tmp_path / "hex_sweep.csv")
+    exact = sweep[sweep["theory_exact"]]
+    assert len(exact) >= 2
+    # Where the theory is exact, measured and predicted sides of the boundary agree.
+    assert ((exact["measured_contraction"] < 1) == (exact["theory_contraction"] < 1)).all()
+    assert set(exact.loc[exact["theory_contraction"] < 1, "verdict"]) == {"converged"}

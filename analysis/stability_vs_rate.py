@@ -1,0 +1,358 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+# ---
+
+# %% [markdown]
+# # Stability versus beacon rate
+#
+# The paper notes only that "if the communication interval is too long, the deployment
+# algorithm may go unstable". With the control held between messages (`zoh`), the linearised
+# spring network about an equilibrium is stable iff the beacon period is below
+#
+#     h* = min(2 / k_v, 2 k_v / λ_max)
+#
+# (`asyncmsn.theory`, λ_max the largest eigenvalue of the tangent stiffness K). This notebook
+# sweeps beacon rate × latency × loss on the hexagonal patch of
+# `configs/stability/hex_patch.yaml` (19 robots at their spring equilibrium, slightly
+# perturbed) and on a random dispersal, and draws the measured verdicts and decay factors
+# against rate with the theoretical boundary over them: the ZOH critical rate, the critical
+# rate with a constant latency (the simulator's latency map: own state fresh, neighbours as
+# sent), and the worst case of m whole lost rounds (the hold stretched to (m + 1) h, so the
+# critical rate times m + 1). Optional cells add the hold policy and the MAC (collisions)
+# when the config models offer them.
+#
+# Run it as a script or open it with jupytext. `ASYNCMSN_NOTEBOOK_SMALL=1` runs a tiny sweep
+# (the test suite does); `ASYNCMSN_NOTEBOOK_OUT` is where the figures go.
+
+# %% tags=["parameters"]
+import os
+
+# The theory's eigenproblems are small: one BLAS thread is faster than several contending.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+SMALL = os.environ.get("ASYNCMSN_NOTEBOOK_SMALL") == "1"
+OUT = os.environ.get("ASYNCMSN_NOTEBOOK_OUT", "results/stability_vs_rate")
+AMPLITUDE = 0.05  # metres: perturbation of the hex patch, ≪ c = 40 m
+if SMALL:
+    RATE_FACTORS = [0.8, 1.25]  # beacon rate / ZOH critical rate
+    LATENCIES = [0.0, 0.1]  # seconds
+    LOSSES = [0.0, 0.3]
+    REPLICATIONS = 1
+    PERIODS = 20  # beacon periods per hex run
+    DISPERSAL_ROBOTS, DISPERSAL_RATES, DISPERSAL_DURATION = 8, [1.0, 4.0], 15.0
+    WORKERS = None  # serial
+else:
+    RATE_FACTORS = [0.5, 0.7, 0.85, 0.95, 1.05, 1.2, 1.5, 2.0, 3.0, 4.0]
+    LATENCIES = [0.0, 0.1, 0.3]
+    LOSSES = [0.0, 0.2, 0.5]
+    REPLICATIONS = 2
+    PERIODS = 60
+    DISPERSAL_ROBOTS, DISPERSAL_RATES, DISPERSAL_DURATION = 30, [0.25, 0.5, 1.0, 2.0, 5.0], 90.0
+    WORKERS = 2
+
+# %%
+import math
+import typing
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+from asyncmsn import theory
+from asyncmsn.config import ScenarioConfig, load_config
+from asyncmsn.config.models import ControllerConfig, RadioConfig
+from asyncmsn.experiments import expand, perturbed, run_sweep
+
+ROOT = Path(__file__).resolve().parents[1] if "__file__" in globals() else Path.cwd()
+out = Path(OUT)
+out.mkdir(parents=True, exist_ok=True)
+executor = ProcessPoolExecutor(WORKERS) if WORKERS else None  # None: serial, in process
+
+# %% [markdown]
+# ## The theory of the hex patch
+
+# %%
+hex_base = load_config(ROOT / "configs" / "stability" / "hex_patch.yaml")
+ctl = hex_base.controller
+lattice = theory.hex_patch(2, ctl.c)
+edges = theory.scenario_edges(hex_base, lattice)
+stiffness = theory.tangent_stiffness(lattice, edges, ctl.k, ctl.c)
+pred = theory.predict(lattice, edges, ctl.k, ctl.c, ctl.kv)
+critical_rate = pred.critical_rate
+print(
+    f"lambda_max = {pred.lambda_max:.5g} 1/s^2, h* = {pred.critical_period:.5g} s, "
+    f"critical rate = {critical_rate:.5g} Hz"
+)
+
+
+def latency_boundary(tau: float, lost_rounds: int = 0) -> float:
+    """Critical beacon rate (Hz) of the lattice with latency tau and m lost rounds."""
+    period = theory.latency_critical_period(stiffness, ctl.kv, tau, lost_rounds)
+    return 1.0 / period if period > 0 else math.inf
+
+
+boundary = {tau: latency_boundary(tau) for tau in LATENCIES}
+print("critical rate by latency:", {tau: round(rate, 4) for tau, rate in boundary.items()})
+
+# %% [markdown]
+# ## Sweep: rate × latency × loss on the perturbed patch
+#
+# Each rate gets its own duration (a fixed number of beacon periods) and one sample per
+# period, so the rates are separate base configs; latency and loss are the grid.
+
+
+# %%
+def hex_configs(rate: float, grid: dict) -> list[ScenarioConfig]:
+    data = hex_base.model_dump()
+    data["radio"]["rate"] = rate
+    data["logging"]["interval"] = 1.0 / rate
+    data["duration"] = PERIODS / rate
+    data["verdict"]["window"] = 0.5  # the decay rate over the second half: transients gone
+    base = perturbed(ScenarioConfig.model_validate(data), AMPLITUDE)
+    return expand(base, grid, REPLICATIONS)
+
+
+rates = [factor * critical_rate for factor in RATE_FACTORS]
+grid = {"radio.latency.value": LATENCIES, "radio.loss": LOSSES}
+hex_sweep = run_sweep([cfg for rate in rates for cfg in hex_configs(rate, grid)], executor)
+# Energy decays as rho^(2 t / h): the measured per-period factor from the summary's rate.
+hex_sweep["measured_contraction"] = np.exp(-hex_sweep["decay_rate"] / (2 * hex_sweep["radio.rate"]))
+hex_sweep.to_csv(out / "hex_sweep.csv", index=False)
+columns = [
+    "radio.rate",
+    "radio.latency.value",
+    "radio.loss",
+    "verdict",
+    "measured_contraction",
+    "theory_contraction",
+    "theory_critical_rate",
+]
+print(hex_sweep[columns].to_string(max_rows=24))
+
+# %% [markdown]
+# Verdict map: one panel per latency, loss against rate, with the critical rate of the
+# latency map (solid) and the worst-case loss boundaries (m lost rounds: dashed).
+
+# %%
+COLOURS = {"converged": "tab:green", "undecided": "tab:orange", "unstable": "tab:red"}
+
+
+def draw_boundaries(ax, tau: float) -> None:
+    ax.axvline(boundary[tau], color="k", lw=1.5, label=f"theory, τ = {tau:g} s")
+    for m, style in ((1, "--"), (2, ":")):
+        ax.axvline((m + 1) * boundary[tau], color="k", lw=1, ls=style, label=f"{m} lost rounds")
+
+
+fig, axes = plt.subplots(1, len(LATENCIES), figsize=(4.5 * len(LATENCIES), 4), squeeze=False)
+for ax, tau in zip(axes[0], LATENCIES, strict=True):
+    part = hex_sweep[hex_sweep["radio.latency.value"] == tau]
+    for verdict, rows in part.groupby("verdict"):
+        jitter = 0.01 * (rows["seed"].rank(method="dense") - 1)  # replications side by side
+        ax.scatter(
+            rows["radio.rate"],
+            rows["radio.loss"] + jitter,
+            c=COLOURS.get(verdict, "k"),
+            label=verdict,
+            s=30,
+        )
+    draw_boundaries(ax, tau)
+    ax.set(
+        xscale="log",
+        xlabel="beacon rate (Hz)",
+        ylabel="loss probability",
+        title=f"hex patch, latency {tau:g} s",
+    )
+axes[0][0].legend(fontsize=7)
+fig.tight_layout()
+fig.savefig(out / "hex_verdicts.png", dpi=120)
+
+# %% [markdown]
+# Measured per-period contraction (from the energy's decay over the final window) against
+# rate, with the theory's spectral radius of the same configuration and latency. Above 1 the
+# patch moves away from its equilibrium.
+
+# %%
+fig, axes = plt.subplots(
+    1, len(LATENCIES), figsize=(4.5 * len(LATENCIES), 4), squeeze=False, sharey=True
+)
+for ax, tau in zip(axes[0], LATENCIES, strict=True):
+    part = hex_sweep[hex_sweep["radio.latency.value"] == tau]
+    for loss, rows in part.groupby("radio.loss"):
+        ax.scatter(rows["radio.rate"], rows["measured_contraction"], s=18, label=f"loss {loss:g}")
+    lossless = part[part["radio.loss"] == 0].groupby("radio.rate")["theory_contraction"].mean()
+    ax.plot(lossless.index, lossless.to_numpy(), "k-", lw=1, label="theory (no loss)")
+    ax.axhline(1.0, color="grey", lw=0.8)
+    ax.axvline(boundary[tau], color="k", lw=1, ls="--")
+    ax.set(xscale="log", xlabel="beacon rate (Hz)", title=f"latency {tau:g} s")
+axes[0][0].set_ylabel("contraction per beacon period")
+axes[0][0].legend(fontsize=7)
+fig.tight_layout()
+fig.savefig(out / "hex_contraction.png", dpi=120)
+
+# %% [markdown]
+# How far the measured factor is from the theory where the theory is exact (no loss):
+
+# %%
+exact = hex_sweep[hex_sweep["theory_exact"]]
+error = (exact["measured_contraction"] / exact["theory_contraction"] - 1).abs()
+print(f"exact cases: {len(exact)}, median |measured/theory - 1| = {error.median():.3g}")
+
+# %% [markdown]
+# The critical rate against latency (latency map) and worst-case loss, as a curve.
+
+# %%
+taus = LATENCIES if SMALL else sorted({*LATENCIES, *np.linspace(0.0, 0.6, 7).round(3)})
+curve = pd.DataFrame({"latency": taus, "critical_rate": [latency_boundary(t) for t in taus]})
+fig, ax = plt.subplots(figsize=(5, 4))
+for m, style in ((0, "-"), (1, "--"), (2, ":")):
+    ax.plot(
+        curve["latency"], (m + 1) * curve["critical_rate"], "k" + style, label=f"{m} lost rounds"
+    )
+ax.set(xlabel="latency τ (s)", ylabel="critical beacon rate (Hz)", title="hex patch: theory")
+ax.legend()
+fig.tight_layout()
+fig.savefig(out / "critical_rate_vs_latency.png", dpi=120)
+print(curve.to_string())
+
+# %% [markdown]
+# ## A random dispersal
+#
+# Started packed, far from any equilibrium, so the linearisation says nothing about the start;
+# it does about the deployment the robots converge to. A run at a high rate gives that
+# deployment, and its critical rate is drawn over the sweep.
+
+# %%
+dispersal = load_config(ROOT / "configs" / "dispersal.yaml")
+dispersal = expand(
+    dispersal,
+    {
+        "robots.count": [DISPERSAL_ROBOTS],
+        "duration": [DISPERSAL_DURATION],
+        "radio.rate": [max(DISPERSAL_RATES)],
+        "logging.interval": [1.0],
+    },
+)[0]
+from asyncmsn.simulation import run
+
+reference = run(dispersal)
+settled = theory.predict(reference.final_positions, reference.final_edges, ctl.k, ctl.c, ctl.kv)
+settled_stiffness = theory.equilibrium_stiffness(
+    reference.final_positions, reference.final_edges, ctl.k
+)
+settled_rate = 1.0 / theory.latency_critical_period(settled_stiffness, ctl.kv)
+print(
+    f"settled deployment: max |d - c| = {settled.max_length_error:.3g} m, "
+    f"critical rate = {settled_rate:.4g} Hz"
+)
+dispersal_sweep = run_sweep(
+    expand(dispersal, {"radio.rate": DISPERSAL_RATES, "radio.loss": LOSSES[:2]}), executor
+)
+dispersal_sweep.to_csv(out / "dispersal_sweep.csv", index=False)
+
+fig, ax = plt.subplots(figsize=(5.5, 4))
+for loss, rows in dispersal_sweep.groupby("radio.loss"):
+    ax.plot(rows["radio.rate"], rows["final_total_energy"], "o-", label=f"loss {loss:g}")
+for _, row in dispersal_sweep.iterrows():
+    ax.annotate(row["verdict"][0], (row["radio.rate"], row["final_total_energy"]), fontsize=7)
+ax.axvline(settled_rate, color="k", ls="--", label="theory (settled deployment)")
+ax.set(
+    xscale="log",
+    yscale="log",
+    xlabel="beacon rate (Hz)",
+    ylabel="final energy (m²/s²)",
+    title="dispersal: c = converged, u = undecided / unstable",
+)
+ax.legend(fontsize=7)
+fig.tight_layout()
+fig.savefig(out / "dispersal.png", dpi=120)
+
+# %% [markdown]
+# ## Hold policy (if the models offer it)
+#
+# `neighbours` holds only the neighbours' positions (own state continuous), `predict`
+# extrapolates them from the packet's velocity and age. Included only if
+# `controller.hold` accepts them; the theory of the `neighbours` hold is
+# `theory.neighbours_hold_spectral_radius`.
+
+# %%
+holds = typing.get_args(ControllerConfig.model_fields["hold"].annotation)
+other_holds = [hold for hold in ("neighbours", "predict") if hold in holds]
+if other_holds:
+    hold_grid = {"controller.hold": ["zoh", *other_holds]}
+    hold_sweep = run_sweep(
+        [cfg for rate in rates for cfg in hex_configs(rate, hold_grid)], executor
+    )
+    hold_sweep["measured_contraction"] = np.exp(
+        -hold_sweep["decay_rate"] / (2 * hold_sweep["radio.rate"])
+    )
+    hold_sweep.to_csv(out / "hold_sweep.csv", index=False)
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    for hold, rows in hold_sweep.groupby("controller.hold"):
+        ax.plot(rows["radio.rate"], rows["measured_contraction"], "o-", label=hold)
+    ax.axhline(1.0, color="grey", lw=0.8)
+    ax.axvline(critical_rate, color="k", ls="--", label="theory (zoh)")
+    ax.set(
+        xscale="log",
+        xlabel="beacon rate (Hz)",
+        ylabel="contraction per period",
+        title="hex patch: hold policies",
+    )
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "holds.png", dpi=120)
+else:
+    print("controller.hold offers only", holds)
+
+# %% [markdown]
+# ## The collision trade-off (if the models offer a MAC)
+#
+# A higher rate shortens the hold but loads the medium: with pure ALOHA every overlap at a
+# receiver loses both copies, so past some rate collisions stretch the effective hold again.
+# Beacons are jittered here (synchronous beacons would all collide) and packets are long so
+# that the medium saturates at the rates of the patch.
+
+# %%
+mac_field = RadioConfig.model_fields.get("mac")
+if mac_field is not None:
+    mac_rates = [critical_rate * f for f in ([1.25, 4.0] if SMALL else [1.0, 1.5, 2.0, 3, 5, 8])]
+    macs = ["none", {"kind": "aloha", "packet_bytes": 2048}]
+    mac_grid = {"radio.jitter": [0.3], "radio.mac": macs}
+    mac_sweep = run_sweep(
+        [cfg for rate in mac_rates for cfg in hex_configs(rate, mac_grid)], executor
+    )
+    sent = mac_sweep.filter(like="packets_").sum(axis=1) - mac_sweep["packets_out_of_range"]
+    collided = mac_sweep.get("packets_collided", pd.Series(0, index=mac_sweep.index))
+    mac_sweep["collided_fraction"] = collided / sent.where(sent > 0)
+    mac_sweep["measured_contraction"] = np.exp(
+        -mac_sweep["decay_rate"] / (2 * mac_sweep["radio.rate"])
+    )
+    mac_sweep.to_csv(out / "mac_sweep.csv", index=False)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
+    for mac, rows in mac_sweep.groupby("radio.mac.kind"):
+        left.plot(rows["radio.rate"], rows["collided_fraction"], "o-", label=mac)
+        right.plot(rows["radio.rate"], rows["measured_contraction"], "o-", label=mac)
+    right.axhline(1.0, color="grey", lw=0.8)
+    right.axvline(critical_rate, color="k", ls="--", label="theory (no MAC)")
+    left.set(xscale="log", xlabel="beacon rate (Hz)", ylabel="fraction of copies collided")
+    right.set(xscale="log", xlabel="beacon rate (Hz)", ylabel="contraction per period")
+    right.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "collisions.png", dpi=120)
+else:
+    print("radio.mac is not in the config models yet")
+
+# %%
+if executor is not None:
+    executor.shutdown()
+print("figures in", out, sorted(path.name for path in out.glob("*.png")))
