@@ -50,7 +50,9 @@ radio:
     packet_bytes: 32
     bitrate: 250000
     capture_threshold_db: 6
-    propagation: true
+    # Propagation (< 0.5 µs over 150 m) is negligible next to the airtime, and distinct
+    # per-copy delays cost one engine event per copy instead of one per beacon.
+    propagation: false
     slot: 0.00032
     min_exponent: 3
     max_exponent: 5
