@@ -254,7 +254,7 @@ class BeaconTriggerConfig(Strict):
 
 
 class RadioConfig(Strict):
-    """The broadcast channel: a disc of radius ``range``, i.i.d. loss, random latency."""
+    """The broadcast channel: a disc of radius ``range``, loss models, a MAC, random latency."""
 
     range: float = Field(150.0, gt=0)
     """Communication range in metres (a copy reaches robots within it at send time).
