@@ -138,9 +138,8 @@ class Simulation:
         )
         ctl = cfg.controller
         self.law = SpringLaw(ctl.k, ctl.c, ctl.kv)
-        self.neighbourhood = make_neighbourhood(
-            cfg.neighbourhood.kind, cfg.neighbourhood.knn, self.kin
-        )
+        nbhd = cfg.neighbourhood
+        self.neighbourhood = make_neighbourhood(nbhd.kind, nbhd.knn, self.kin, nbhd.consistency)
         settings = RobotSettings(
             period=1.0 / radio.rate,
             jitter=radio.jitter,

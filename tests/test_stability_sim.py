@@ -250,3 +250,22 @@ def test_stability_command_prints_the_theorys_critical_rate():
     assert float(printed["contraction"]) == pytest.approx(contraction.contraction, rel=1e-5)
     assert int(printed["zero_modes"]) == 3 and int(printed["negative_modes"]) == 0
     assert "stable (rate above the critical rate)" in out.getvalue()
+
+
+if __name__ == "__main__":
+    # The figures quoted in README.md: python tests/test_stability_sim.py
+    print(f"lambda_max = {PRED.lambda_max:.6g} 1/s^2, h* = {H_STAR:.6g} s")
+    print("h/h*   measured   predicted   ratio   (per-period contraction, 80 periods)")
+    for fraction, amplitude in ((0.5, 0.05), (0.7, 0.05), (0.9, 0.05), (1.1, 1e-4)):
+        traj = patch_run(fraction, 80, amplitude, stop_on_divergence=False)
+        measured = per_period_factor(traj.amplitude, start=80 // 3)
+        predicted = theory.predict(LATTICE, EDGES, CTL.k, CTL.c, CTL.kv, h=traj.h).contraction
+        print(f"{fraction:4.2f}   {measured:.5f}    {predicted:.5f}     {measured / predicted:.4f}")
+    for tau_over_h in (0.3, 1.3):
+        h = 0.7 * H_STAR
+        traj = patch_run(0.7, 60, 1e-3, latency=tau_over_h * h, stop_on_divergence=False)
+        measured = per_period_factor(traj.amplitude, start=20)
+        predicted = theory.latency_hold_contraction(STIFFNESS, CTL.kv, h, tau_over_h * h)
+        print(
+            f"0.70, latency {tau_over_h:g} h: measured {measured:.5f}, latency map {predicted:.5f}"
+        )

@@ -194,6 +194,16 @@ class NeighbourhoodConfig(Strict):
     table entries. Default ``pdt``."""
     knn: int = Field(8, ge=1)
     """Number of closest table entries ``pdt_knn`` considers (dimensionless). Default 8."""
+    consistency: Literal["none", "mutual"] = "none"
+    """``mutual``: keep edge i–j only while j's latest packet lists i among its candidates
+    (beacons then carry the sender's candidate list, ``1 + 4 m`` bytes for m candidates);
+    not available with the ``dt`` oracle. Default ``none``."""
+
+    @model_validator(mode="after")
+    def _oracle_needs_no_filter(self):
+        if self.kind == "dt" and self.consistency != "none":
+            raise FieldError(("consistency",), "the dt oracle is consistent already; use none")
+        return self
 
 
 # --- radio --------------------------------------------------------------------------------

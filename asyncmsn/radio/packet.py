@@ -18,6 +18,8 @@ class Packet(NamedTuple):
         vy: Sender's y velocity at send time, m/s.
         stamp: Send time as the sender's own clock reads it, seconds; receivers compute ages
             from it with their own clocks (equal to ``t_send`` with ideal clocks).
+        listed: The sender's candidate neighbours, sent only under mutual consistency
+            (``robot.neighbourhood.MutualConsistency``); empty otherwise.
     """
 
     src: int
@@ -28,3 +30,17 @@ class Packet(NamedTuple):
     vx: float
     vy: float
     stamp: float
+    listed: tuple[int, ...] = ()
+
+
+STORED = 8
+"""The leading fields a neighbour table keeps (``src`` .. ``stamp``): what the compiled
+kernels take."""
+
+LISTED_BYTES_PER_ID = 4
+"""Bytes per id of ``listed`` on the air (32-bit robot ids); one more byte holds its length."""
+
+
+def listed_bytes(packet: Packet) -> int:
+    """Extra bytes on the air for the neighbour list ``packet`` carries (0 when none)."""
+    return 1 + LISTED_BYTES_PER_ID * len(packet.listed) if packet.listed else 0

@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from asyncmsn import kernels
-from asyncmsn.radio.packet import Packet
+from asyncmsn.radio.packet import STORED, Packet
 from asyncmsn.robot.table import TableStore
 
 if TYPE_CHECKING:
@@ -128,6 +128,12 @@ class Fleet:
         params = [settings.timeout, settings.radio_range**2, law.k, law.c, law.kv, knn, gabriel]
         params.append(self.predict)
         self._params = np.array(params, dtype=float)
+        self._heard = getattr(neighbourhood, "heard", None)
+        self._forget = getattr(neighbourhood, "forget", None)
+        self.advertise: Callable[[int], tuple[int, ...]] | None = getattr(
+            neighbourhood, "advertise", None
+        )
+        """What a robot lists in its beacons (mutual consistency), or ``None``."""
         self.reacts = settings.controller_on and settings.update_on_receive
         """Whether an arrival triggers an update (else arrivals only fill tables)."""
 
@@ -150,6 +156,8 @@ class Fleet:
         """Copies of ``packet`` arrive at ``receivers`` now (called by the channel)."""
         if not (self.reacts and self.compiled):
             self.tables.deliver(receivers, packet)
+            if self._heard is not None:
+                self._heard(packet, receivers)
             if self.reacts:
                 self.update(receivers)
             return
@@ -157,9 +165,10 @@ class Fleet:
         kin, index, tables = self.kin, self.index, self.tables
         while True:
             changed = kernels.receive_and_update(
-                receivers, *packet, t, kin.p, kin.v, kin.u, kin.t, index.snapshot, index.bounds,
-                tables.ids, tables.seq, tables.data, tables.size, self.clock, self._drops,
-                self._nbr, self._nbr_count, self._params, self._out_int, self._out_sets,
+                receivers, *packet[:STORED], t, kin.p, kin.v, kin.u, kin.t, index.snapshot,
+                index.bounds, tables.ids, tables.seq, tables.data, tables.size, self.clock,
+                self._drops, self._nbr, self._nbr_count, self._params, self._out_int,
+                self._out_sets,
             )  # fmt: skip
             if changed >= 0:
                 break
@@ -278,6 +287,8 @@ class Fleet:
         if not fresh.all():
             stale = np.flatnonzero(~fresh)
             kernels.note_drops(i, tables.ids_of(i)[stale], self._drops)
+            if self._forget is not None:
+                self._forget(i, tables.ids_of(i)[stale])
             tables.remove_rows(i, stale)
         return np.asarray(ids, dtype=np.int64)
 

@@ -13,6 +13,7 @@ import numpy as np
 
 from asyncmsn.geometry import delaunay_edges, local_delaunay_mask
 from asyncmsn.kernels import gabriel_keep, nearest
+from asyncmsn.radio.packet import Packet
 from asyncmsn.robot.state import Kinematics
 
 
@@ -127,14 +128,72 @@ class GlobalDelaunayOracle:
         return chosen, positions[chosen]
 
 
-def make_neighbourhood(kind: str, knn: int, kinematics: Kinematics) -> Neighbourhood:
-    """Build the strategy a ``neighbourhood.kind`` names."""
+class MutualConsistency:
+    """Keep edge i–j only while j's latest packet lists i (the paper's Section II-B).
+
+    A local strategy run on partial information can give inconsistent edges: i keeps j while
+    j, which knows other robots, does not keep i. The paper removes them "by communicating
+    with neighbours": here every beacon carries the sender's *candidate* set (what the wrapped
+    strategy selected at its last update, before this filter: filtering what is advertised
+    would let an edge that nobody lists yet never appear), and robot i keeps a candidate j
+    only if j's newest packet in i's table lists i. It costs ``1 + 4 m`` bytes per packet for
+    m candidates (``radio.packet.listed_bytes``) and runs on the generic (Python) update path.
+
+    Args:
+        inner: The strategy whose edges are made mutual.
+        n: Number of robots.
+    """
+
+    oracle = False
+    compiled_selection = None
+
+    def __init__(self, inner: Neighbourhood, n: int):
+        if inner.oracle:
+            raise ValueError("the global oracle is consistent already; use it without a filter")
+        self.inner = inner
+        self._candidates: list[tuple[int, ...]] = [()] * n
+        self._heard: list[dict[int, tuple[int, tuple[int, ...]]]] = [{} for _ in range(n)]
+
+    def advertise(self, robot_id: int) -> tuple[int, ...]:
+        """The candidate set robot ``robot_id`` puts in its next packet."""
+        return self._candidates[robot_id]
+
+    def heard(self, packet: Packet, receivers: np.ndarray) -> None:
+        """Note the list each receiver got in ``packet`` unless it holds a newer one."""
+        for r in receivers.tolist():
+            held = self._heard[r].get(packet.src)
+            if held is None or packet.seq > held[0]:
+                self._heard[r][packet.src] = (packet.seq, packet.listed)
+
+    def select(self, robot_id, t, own, ids, pos):
+        """The inner strategy's choice, less the candidates that do not list the robot."""
+        ids, pos = self.inner.select(robot_id, t, own, ids, pos)
+        self._candidates[robot_id] = tuple(ids.tolist())
+        heard = self._heard[robot_id]
+        keep = np.array([robot_id in heard.get(j, (0, ()))[1] for j in ids.tolist()], dtype=bool)
+        return ids[keep], pos[keep]
+
+    def forget(self, robot_id: int, senders: np.ndarray) -> None:
+        """Drop the lists of senders whose packets robot ``robot_id`` no longer holds."""
+        heard = self._heard[robot_id]
+        for sender in senders.tolist():
+            heard.pop(sender, None)
+
+
+def make_neighbourhood(
+    kind: str, knn: int, kinematics: Kinematics, consistency: str = "none"
+) -> Neighbourhood:
+    """Build the strategy a ``neighbourhood`` section names."""
     if kind == "pdt":
-        return PartialDelaunay()
-    if kind == "pdt_knn":
-        return PartialDelaunayKNN(knn)
-    if kind == "local_dt":
-        return LocalDelaunay()
-    if kind == "dt":
-        return GlobalDelaunayOracle(kinematics)
-    raise ValueError(f"unknown neighbourhood kind {kind!r}")
+        strategy = PartialDelaunay()
+    elif kind == "pdt_knn":
+        strategy = PartialDelaunayKNN(knn)
+    elif kind == "local_dt":
+        strategy = LocalDelaunay()
+    elif kind == "dt":
+        strategy = GlobalDelaunayOracle(kinematics)
+    else:
+        raise ValueError(f"unknown neighbourhood kind {kind!r}")
+    if consistency == "mutual":
+        return MutualConsistency(strategy, len(kinematics))
+    return strategy

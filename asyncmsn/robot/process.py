@@ -127,7 +127,9 @@ class Robot:
         kin = self.kin
         x, y, vx, vy = kernels.state_at(self.id, t, kin.p, kin.v, kin.u, kin.t)
         stamp = self.fleet.local_time(self.id, t)
-        packet = Packet(self.id, self.seq, t, x, y, vx, vy, stamp)
+        advertise = self.fleet.advertise
+        listed = advertise(self.id) if advertise is not None else ()
+        packet = Packet(self.id, self.seq, t, x, y, vx, vy, stamp, listed)
         self.seq += 1
         self._last_sent = (stamp, x, y)
         self.channel.broadcast(packet)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from asyncmsn import kernels
-from asyncmsn.radio.packet import Packet
+from asyncmsn.radio.packet import STORED, Packet
 
 COLUMNS = ("stamp", "x", "y", "vx", "vy")
 
@@ -58,7 +58,7 @@ class TableStore:
         start = 0
         while True:
             start = kernels.store_packet(
-                self.ids, self.seq, self.data, self.size, receivers, start, *packet
+                self.ids, self.seq, self.data, self.size, receivers, start, *packet[:STORED]
             )
             if start < 0:
                 return
