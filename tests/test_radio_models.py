@@ -168,6 +168,19 @@ def test_gilbert_elliott_links_are_independent_and_new_links_join():
     np.testing.assert_array_equal(dst, [1, 2, 7, 9])
 
 
+@pytest.mark.parametrize("p", [0.0, 0.3, 1.0])
+def test_independent_keep_draws_exactly_as_the_channel_always_did(p):
+    """The no-MAC hot path: m uniforms against 1 − p, so old results stay bit-identical."""
+    model = IndependentLoss(p)
+    for m in (1, 7, 300):
+        a_rng, b_rng = np.random.default_rng(m), np.random.default_rng(m)
+        b = np.zeros((m, 2))
+        old = a_rng.random(m) < model.delivery_probability(np.zeros(2), b)
+        new = model.keep(0, np.arange(1, m + 1), np.zeros(2), b, 0.0, b_rng)
+        np.testing.assert_array_equal(new, old)
+        assert a_rng.random() == b_rng.random()  # and leave the stream in the same state
+
+
 def test_composite_keeps_only_what_every_component_keeps():
     rng = np.random.default_rng(0)
     always_bad = GilbertElliott(p=1.0, r=1e-12)
