@@ -28,10 +28,10 @@ from tests.test_cli_errors import assert_error_lines, asyncmsn
 AIRTIME = 32 * 8 / 250_000.0  # the default MAC's airtime, 1.024 ms
 
 
-def beacon(src: int, t: float, x: float = 0.0, y: float = 0.0) -> Packet:
+def beacon(src: int, t: float, x: float = 0.0, y: float = 0.0, listed=()) -> Packet:
     """A packet of a robot at rest sent at ``t``, stamped ``t`` (ideal clock)."""
-    values = dict(src=src, seq=0, t_send=t, x=x, y=y, vx=0.0, vy=0.0, stamp=t)
-    return Packet(**{name: values[name] for name in Packet._fields})
+    values = dict(src=src, seq=0, t_send=t, x=x, y=y, vx=0.0, vy=0.0, stamp=t, listed=listed)
+    return Packet(**{name: value for name, value in values.items() if name in Packet._fields})
 
 
 # --- log-distance shadowing -------------------------------------------------------------
@@ -217,8 +217,11 @@ def test_simulated_burst_loss_matches_stationary_loss():
 # --- collisions on hand-built geometries ------------------------------------------------
 
 
-def medium_run(positions, radio_range, mac, schedule, latency=0.0, deferred=False):
-    """Broadcasts of ``(time, src)`` on a static line-up; returns {(src, dst): (status, t)}."""
+def medium_run(positions, radio_range, mac, schedule, latency=0.0, deferred=False, listed=None):
+    """Broadcasts of ``(time, src)`` on a static line-up; returns {(src, dst): (status, t)}.
+
+    ``listed`` maps a sender to the neighbour list its beacons carry.
+    """
     env = simpy.Environment()
     kin = Kinematics(np.array(positions, dtype=float))
     channel = Channel(
@@ -236,7 +239,7 @@ def medium_run(positions, radio_range, mac, schedule, latency=0.0, deferred=Fals
     def send(t, src):
         yield env.timeout(t)
         x, y = kin.p[src]
-        channel.broadcast(beacon(src, t, x, y))
+        channel.broadcast(beacon(src, t, x, y, (listed or {}).get(src, ())))
 
     for t, src in schedule:
         env.process(send(t, src))
@@ -273,6 +276,17 @@ def test_copies_collide_exactly_when_airtimes_overlap(offset, collide, deferred)
     counts = channel.status_counts()
     assert counts["collided"] == (2 if collide else 0)
     assert sum(counts.values()) == channel.broadcasts * 2
+
+
+@pytest.mark.parametrize(("offset", "collide"), [(1.2, True), (1.5, False)])
+def test_a_neighbour_list_lengthens_the_airtime(offset, collide):
+    # Three listed ids add 1 + 3·4 bytes: 45 bytes are on the air for 1.44 ms, not 1.024 ms.
+    airtime = 45 * 8 / 250_000.0
+    mac = Aloha()
+    fates, _ = medium_run(HIDDEN, 60.0, mac, [(0.0, 0), (offset * 1e-3, 2)], listed={0: (1, 2, 3)})
+    assert mac.airtime_of(beacon(0, 0.0, listed=(1, 2, 3))) == airtime
+    assert fates[0, 1] == ("collided" if collide else "delivered", airtime)
+    assert fates[2, 1][1] == pytest.approx(offset * 1e-3 + AIRTIME)
 
 
 @pytest.mark.parametrize(

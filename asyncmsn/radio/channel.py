@@ -138,7 +138,7 @@ class Channel:
         self._order = itertools.count()
         self.broadcasts = 0
         self.mac = mac
-        self.medium = None if mac is None else Medium(n, mac.airtime, mac.capture_threshold_db)
+        self.medium = None if mac is None else Medium(n, mac.capture_threshold_db)
         self.mac_counts_ = dict(beacons=0, busy=0, dropped=0)
         """Beacons offered to the MAC, busy channel assessments, beacons dropped."""
 
@@ -231,10 +231,12 @@ class Channel:
             if mac.capture_threshold_db is not None:
                 powers = np.asarray(mac.rx_power_dbm(d), dtype=float).tolist()
         # The sender's own transmission goes on the air even when nobody is in range.
-        copies = self.medium.transmit(src, now, receivers.tolist(), (now + prop).tolist(), powers)
+        airtime = mac.airtime_of(packet)
+        starts = (now + prop).tolist()
+        copies = self.medium.transmit(src, now, airtime, receivers.tolist(), starts, powers)
         if m == 0:
             return
-        delays = prop + mac.airtime + self.delay.delay(here, there, self.delay_rng)
+        delays = prop + airtime + self.delay.delay(here, there, self.delay_rng)
         counts[CopyStatus.IN_FLIGHT] += m
         constant = self.delay.constant and not mac.propagation
         self._schedule_all(delays, constant, packet, receivers, copies)

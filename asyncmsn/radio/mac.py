@@ -1,7 +1,9 @@
 """Shared-medium contention: airtime, collisions, capture, half duplex, and CSMA.
 
 Without a MAC (``radio.mac: none``) copies never interfere. With one, every transmission
-occupies the air for ``airtime = packet_bytes · 8 / bitrate`` seconds, and:
+occupies the air for ``airtime = (packet_bytes + listed bytes) · 8 / bitrate`` seconds, the
+listed bytes being those of the neighbour list a beacon may carry (``radio.packet.listed_bytes``,
+0 without mutual consistency), and:
 
 * A copy occupies its receiver on ``[start, start + airtime)`` with ``start`` the transmit
   time plus the propagation delay (distance / c when enabled, else 0). It is handed to the
@@ -48,7 +50,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from asyncmsn.radio.packet import Packet
+from asyncmsn.radio.packet import Packet, listed_bytes
 
 if TYPE_CHECKING:
     from asyncmsn.radio.channel import Channel
@@ -82,13 +84,11 @@ class Medium:
 
     Args:
         n: Number of robots.
-        airtime: Duration of one transmission in seconds, > 0.
         capture_threshold_db: Signal-to-interference ratio in dB at which a copy survives an
             overlap; ``None`` for no capture (every overlap loses both). Default ``None``.
     """
 
-    def __init__(self, n: int, airtime: float, capture_threshold_db: float | None = None):
-        self.airtime = float(airtime)
+    def __init__(self, n: int, capture_threshold_db: float | None = None):
         self.capture_threshold_db = capture_threshold_db
         self._air: list[list[Reception]] = [[] for _ in range(n)]
         self._tx_start = [-math.inf] * n
@@ -103,13 +103,20 @@ class Medium:
         return any(c.start <= t for c in air)
 
     def transmit(
-        self, src: int, t: float, receivers: list[int], starts: list[float], powers: list[float]
+        self,
+        src: int,
+        t: float,
+        airtime: float,
+        receivers: list[int],
+        starts: list[float],
+        powers: list[float],
     ) -> list[Reception]:
         """Put a transmission of ``src`` starting at ``t`` on the air.
 
         Args:
             src: Sender id.
             t: Transmit time in seconds (the current time; calls come in time order).
+            airtime: Duration of the transmission in seconds, > 0.
             receivers: Receivers of the copies that exist (in range, kept by the loss model).
             starts: Start of reception at each receiver in seconds, >= ``t``.
             powers: Received power at each receiver in dBm (ignored without capture).
@@ -117,7 +124,6 @@ class Medium:
         Returns:
             The receptions, one per receiver, whose outcome ``lost`` reads at delivery.
         """
-        airtime = self.airtime
         end = t + airtime
         for c in self._air[src]:
             if c.end > t and c.start < end:
@@ -195,11 +201,17 @@ class Aloha:
     ):
         if packet_bytes < 1 or bitrate <= 0:
             raise ValueError("need packet_bytes >= 1 and bitrate > 0")
-        self.airtime = 8.0 * packet_bytes / bitrate
-        """Duration of one transmission in seconds."""
+        self.packet_bytes = int(packet_bytes)
+        self.bitrate = float(bitrate)
+        self.airtime = 8.0 * self.packet_bytes / self.bitrate
+        """Duration in seconds of a beacon without a neighbour list."""
         self.capture_threshold_db = capture_threshold_db
         self.propagation = bool(propagation)
         self.rx_power_dbm = rx_power_dbm or path_loss_power(3.0)
+
+    def airtime_of(self, packet: Packet) -> float:
+        """Duration in seconds of ``packet`` on the air, its neighbour list included."""
+        return 8.0 * (self.packet_bytes + listed_bytes(packet)) / self.bitrate
 
     @property
     def needs_distance(self) -> bool:
