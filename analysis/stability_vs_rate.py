@@ -66,6 +66,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+import matplotlib.ticker
 import numpy as np
 import pandas as pd
 
@@ -148,6 +149,14 @@ print(hex_sweep[columns].to_string(max_rows=24))
 COLOURS = {"converged": "tab:green", "undecided": "tab:orange", "unstable": "tab:red"}
 
 
+def rate_axis(ax) -> None:
+    """A log beacon-rate axis with plain numbers for tick labels."""
+    ax.set_xscale("log")
+    ax.set_xlabel("beacon rate (Hz)")
+    ax.xaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+
+
 def draw_boundaries(ax, tau: float) -> None:
     ax.axvline(boundary[tau], color="k", lw=1.5, label=f"theory, τ = {tau:g} s")
     for m, style in ((1, "--"), (2, ":")):
@@ -167,12 +176,8 @@ for ax, tau in zip(axes[0], LATENCIES, strict=True):
             s=30,
         )
     draw_boundaries(ax, tau)
-    ax.set(
-        xscale="log",
-        xlabel="beacon rate (Hz)",
-        ylabel="loss probability",
-        title=f"hex patch, latency {tau:g} s",
-    )
+    rate_axis(ax)
+    ax.set(ylabel="loss probability", title=f"hex patch, latency {tau:g} s")
 axes[0][0].legend(fontsize=7)
 fig.tight_layout()
 fig.savefig(out / "hex_verdicts.png", dpi=120)
@@ -180,7 +185,8 @@ fig.savefig(out / "hex_verdicts.png", dpi=120)
 # %% [markdown]
 # Measured per-period contraction (from the energy's decay over the final window) against
 # rate, with the theory's spectral radius of the same configuration and latency. Above 1 the
-# patch moves away from its equilibrium.
+# patch moves away from its equilibrium (unstable runs stop once the energy has grown 100×,
+# so far below the boundary the measured factor also carries the nonlinear saturation).
 
 # %%
 fig, axes = plt.subplots(
@@ -194,7 +200,8 @@ for ax, tau in zip(axes[0], LATENCIES, strict=True):
     ax.plot(lossless.index, lossless.to_numpy(), "k-", lw=1, label="theory (no loss)")
     ax.axhline(1.0, color="grey", lw=0.8)
     ax.axvline(boundary[tau], color="k", lw=1, ls="--")
-    ax.set(xscale="log", xlabel="beacon rate (Hz)", title=f"latency {tau:g} s")
+    rate_axis(ax)
+    ax.set(yscale="log", title=f"latency {tau:g} s")
 axes[0][0].set_ylabel("contraction per beacon period")
 axes[0][0].legend(fontsize=7)
 fig.tight_layout()
@@ -263,16 +270,19 @@ dispersal_sweep.to_csv(out / "dispersal_sweep.csv", index=False)
 fig, ax = plt.subplots(figsize=(5.5, 4))
 for loss, rows in dispersal_sweep.groupby("radio.loss"):
     ax.plot(rows["radio.rate"], rows["final_total_energy"], "o-", label=f"loss {loss:g}")
-for _, row in dispersal_sweep.iterrows():
-    ax.annotate(row["verdict"][0], (row["radio.rate"], row["final_total_energy"]), fontsize=7)
+for verdict, rows in dispersal_sweep.groupby("verdict"):
+    ax.scatter(
+        rows["radio.rate"],
+        rows["final_total_energy"],
+        s=70,
+        facecolors="none",
+        edgecolors=COLOURS.get(verdict, "k"),
+        label=verdict,
+        zorder=3,
+    )
 ax.axvline(settled_rate, color="k", ls="--", label="theory (settled deployment)")
-ax.set(
-    xscale="log",
-    yscale="log",
-    xlabel="beacon rate (Hz)",
-    ylabel="final energy (m²/s²)",
-    title="dispersal: c = converged, u = undecided / unstable",
-)
+rate_axis(ax)
+ax.set(yscale="log", ylabel="final energy (m²/s²)", title=f"dispersal, {DISPERSAL_ROBOTS} robots")
 ax.legend(fontsize=7)
 fig.tight_layout()
 fig.savefig(out / "dispersal.png", dpi=120)
@@ -293,21 +303,27 @@ if other_holds:
     hold_sweep = run_sweep(
         [cfg for rate in rates for cfg in hex_configs(rate, hold_grid)], executor
     )
-    hold_sweep["measured_contraction"] = np.exp(
-        -hold_sweep["decay_rate"] / (2 * hold_sweep["radio.rate"])
+    # Per second, so that rates compare: theory's -2 rate log(contraction) is the energy's.
+    hold_sweep["theory_decay_rate"] = (
+        -2 * hold_sweep["radio.rate"] * np.log(hold_sweep["theory_contraction"])
     )
     hold_sweep.to_csv(out / "hold_sweep.csv", index=False)
     fig, ax = plt.subplots(figsize=(5.5, 4))
     for hold, rows in hold_sweep.groupby("controller.hold"):
-        ax.plot(rows["radio.rate"], rows["measured_contraction"], "o-", label=hold)
-    ax.axhline(1.0, color="grey", lw=0.8)
-    ax.axvline(critical_rate, color="k", ls="--", label="theory (zoh)")
-    ax.set(
-        xscale="log",
-        xlabel="beacon rate (Hz)",
-        ylabel="contraction per period",
-        title="hex patch: hold policies",
-    )
+        line = ax.plot(rows["radio.rate"], rows["decay_rate"], "o-", label=f"{hold} (measured)")
+        theory_rows = rows.groupby("radio.rate")["theory_decay_rate"].mean().dropna()
+        if len(theory_rows):
+            ax.plot(
+                theory_rows.index,
+                theory_rows.to_numpy(),
+                "--",
+                color=line[0].get_color(),
+                label=f"{hold} (theory)",
+            )
+    ax.axhline(0.0, color="grey", lw=0.8)
+    ax.axvline(critical_rate, color="k", ls=":", label="critical rate (zoh)")
+    rate_axis(ax)
+    ax.set(ylabel="energy decay rate (1/s)", title="hex patch: hold policies")
     ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(out / "holds.png", dpi=120)
@@ -325,7 +341,8 @@ else:
 # %%
 mac_field = RadioConfig.model_fields.get("mac")
 if mac_field is not None:
-    mac_rates = [critical_rate * f for f in ([1.25, 4.0] if SMALL else [1.0, 1.5, 2.0, 3, 5, 8])]
+    factors = [1.25, 4.0] if SMALL else [0.8, 1.2, 1.6, 2.0, 3.0, 5.0, 8.0]
+    mac_rates = [critical_rate * f for f in factors]
     macs = ["none", {"kind": "aloha", "packet_bytes": 2048}]
     mac_grid = {"radio.jitter": [0.3], "radio.mac": macs}
     mac_sweep = run_sweep(
@@ -334,18 +351,17 @@ if mac_field is not None:
     sent = mac_sweep.filter(like="packets_").sum(axis=1) - mac_sweep["packets_out_of_range"]
     collided = mac_sweep.get("packets_collided", pd.Series(0, index=mac_sweep.index))
     mac_sweep["collided_fraction"] = collided / sent.where(sent > 0)
-    mac_sweep["measured_contraction"] = np.exp(
-        -mac_sweep["decay_rate"] / (2 * mac_sweep["radio.rate"])
-    )
     mac_sweep.to_csv(out / "mac_sweep.csv", index=False)
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
     for mac, rows in mac_sweep.groupby("radio.mac.kind"):
         left.plot(rows["radio.rate"], rows["collided_fraction"], "o-", label=mac)
-        right.plot(rows["radio.rate"], rows["measured_contraction"], "o-", label=mac)
-    right.axhline(1.0, color="grey", lw=0.8)
-    right.axvline(critical_rate, color="k", ls="--", label="theory (no MAC)")
-    left.set(xscale="log", xlabel="beacon rate (Hz)", ylabel="fraction of copies collided")
-    right.set(xscale="log", xlabel="beacon rate (Hz)", ylabel="contraction per period")
+        right.plot(rows["radio.rate"], rows["decay_rate"], "o-", label=mac)
+    right.axhline(0.0, color="grey", lw=0.8)
+    right.axvline(critical_rate, color="k", ls="--", label="critical rate (no MAC)")
+    for ax in (left, right):
+        rate_axis(ax)
+    left.set(ylabel="fraction of in-range copies collided")
+    right.set(ylabel="energy decay rate (1/s)")
     right.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(out / "collisions.png", dpi=120)
