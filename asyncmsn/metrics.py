@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from asyncmsn.control.spring import edge_lengths
+from asyncmsn.geometry.coverage import Region, coverage
 
 
 def used_edges(neighbour_sets: list[np.ndarray], alive: np.ndarray) -> np.ndarray:
@@ -89,6 +90,28 @@ def network_metrics(
         n_alive=n_alive,
         max_speed=float(np.sqrt(speeds2.max())) if len(speeds2) else 0.0,
     )
+
+
+COVERAGE_COLUMNS = ("coverage_area", "hull_area", "cvt_energy", "mean_centroid_distance")
+"""The coverage columns of ``metrics.parquet``, in m², m², m⁴ and m."""
+
+
+def coverage_metrics(
+    positions: np.ndarray, alive: np.ndarray, region: Region, sensing_radius: float
+) -> dict[str, float]:
+    """The coverage columns of one row of ``metrics.parquet``.
+
+    Args:
+        positions: True positions of all robots, (n, 2), metres.
+        alive: Running robots, (n,); only they cover, own cells and span the hull.
+        region: The region cells and covered area are bounded by.
+        sensing_radius: Radius of each sensing disc, metres.
+
+    Returns:
+        ``coverage_area, hull_area, cvt_energy, mean_centroid_distance`` (see
+        ``asyncmsn.geometry.coverage``).
+    """
+    return coverage(positions[alive], region, sensing_radius)._asdict()
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,14 @@ from asyncmsn.config.models import (
 from asyncmsn.control.spring import SpringLaw
 from asyncmsn.faults import FaultInjector
 from asyncmsn.geometry import as_points
-from asyncmsn.metrics import VerdictRule, network_metrics, used_edges
+from asyncmsn.geometry.coverage import Region, as_region
+from asyncmsn.metrics import (
+    COVERAGE_COLUMNS,
+    VerdictRule,
+    coverage_metrics,
+    network_metrics,
+    used_edges,
+)
 from asyncmsn.radio.build import loss_model, mac_model
 from asyncmsn.radio.channel import Channel
 from asyncmsn.radio.delay import ConstantDelay, DelayModel, ExponentialDelay, UniformDelay
@@ -46,6 +53,30 @@ def initial_positions(cfg: ScenarioConfig, streams: Streams) -> np.ndarray:
     xmin, ymin, xmax, ymax = placement.box
     rng = streams.generator(Component.PLACEMENT)
     return rng.uniform((xmin, ymin), (xmax, ymax), size=(cfg.robots.count, 2))
+
+
+def coverage_region(cfg: ScenarioConfig, initial: np.ndarray) -> Region | None:
+    """The region coverage is evaluated in, ``None`` when coverage is off.
+
+    Without an explicit ``coverage.region``: the bounding box of the initial positions, padded
+    by the natural length ``c`` on every side (so one robot, or a line of robots, still gets
+    an area).
+    """
+    if not cfg.coverage.enabled:
+        return None
+    if cfg.coverage.region is not None:
+        return as_region(cfg.coverage.region)
+    pad = cfg.controller.c
+    lo, hi = initial.min(axis=0) - pad, initial.max(axis=0) + pad
+    return as_region((lo[0], lo[1], hi[0], hi[1]))
+
+
+def coverage_summary(last: pd.Series, region: Region | None) -> dict:
+    """The region's area (m²) and the final coverage figures; empty when coverage is off."""
+    if region is None:
+        return {}
+    final = {f"final_{name}": float(last[name]) for name in COVERAGE_COLUMNS}
+    return dict(coverage_region_area=region.area, **final)
 
 
 def robot_clocks(cfg: ScenarioConfig, streams: Streams) -> np.ndarray:
@@ -122,6 +153,8 @@ class Simulation:
         self.env = simpy.Environment()
         streams = Streams(cfg.seed)
         self.initial_positions = initial_positions(cfg, streams)
+        self.coverage_region = coverage_region(cfg, self.initial_positions)
+        """Where coverage is evaluated; ``None`` when ``coverage.enabled`` is false."""
         self.kin = Kinematics(self.initial_positions)
         radio = cfg.radio
         self.index = RangeIndex(self.kin, radio.range)
@@ -213,6 +246,9 @@ class Simulation:
         row = network_metrics(
             t, positions, velocities, kin.alive, edges, degrees, self.table_ages(t), ctl.k, ctl.c
         )
+        if self.coverage_region is not None:
+            radius = self.cfg.coverage.sensing_radius
+            row.update(coverage_metrics(positions, kin.alive, self.coverage_region, radius))
         self.recorder.add_metrics(row)
         return row["total_energy"]
 
@@ -300,6 +336,7 @@ class Simulation:
             decay_rate=decay,
             index_rebuilds=int(self.index.rebuilds),
             **fault_summary(self.recorder.faults_table()),
+            **coverage_summary(last, self.coverage_region),
         )
 
 

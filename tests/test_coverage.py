@@ -25,6 +25,9 @@ from asyncmsn.geometry.coverage import (
     mean_centroid_distance,
     polygon_second_moment,
 )
+from asyncmsn.metrics import COVERAGE_COLUMNS, coverage_metrics
+from asyncmsn.simulation import run
+from tests.helpers import explicit, scenario
 
 FAST = settings(max_examples=int(os.environ.get("COVERAGE_EXAMPLES", 60)), deadline=None)
 SQUARE = (0.0, 0.0, 100.0, 100.0)
@@ -359,3 +362,70 @@ def test_region_orientation_and_box_detection() -> None:
     assert cw.box == (0.0, 0.0, 1.0, 1.0) and cw.area == pytest.approx(1.0)
     tri = as_region(TRIANGLE[::-1])
     assert tri.box is None and tri.area == pytest.approx(5000.0)
+
+
+# --- in the simulation ------------------------------------------------------------------
+
+
+def small_dispersal(**sections):
+    return scenario(
+        duration=sections.pop("duration", 6.0),
+        robots={"count": 12, "placement": {"box": [0.0, 0.0, 30.0, 30.0]}},
+        radio={"rate": 10.0},
+        **sections,
+    )
+
+
+def test_metrics_columns_equal_direct_computation():
+    result = run(small_dispersal(coverage={"sensing_radius": 20.0}))
+    metrics, states = result.tables["metrics"], result.tables["states"]
+    init = result.initial_positions
+    lo, hi = init.min(axis=0) - 40.0, init.max(axis=0) + 40.0
+    region = (lo[0], lo[1], hi[0], hi[1])
+    assert result.summary["coverage_region_area"] == pytest.approx(np.prod(hi - lo))
+    for t in metrics["t"].iloc[[0, len(metrics) // 2, -1]]:
+        rows = states[(states["t"] == t) & states["alive"]].sort_values("robot")
+        direct = coverage(rows[["x", "y"]].to_numpy(), region, 20.0)
+        row = metrics[metrics["t"] == t].iloc[0]
+        for name, value in direct._asdict().items():
+            assert row[name] == pytest.approx(value, rel=1e-12), name
+    last = metrics.iloc[-1]
+    for name in ("coverage_area", "hull_area", "cvt_energy", "mean_centroid_distance"):
+        assert result.summary[f"final_{name}"] == last[name]
+
+
+def test_coverage_can_be_switched_off():
+    result = run(small_dispersal(duration=1.0, coverage={"enabled": False}))
+    assert "coverage_area" not in result.tables["metrics"]
+    assert not any("coverage" in key or "cvt" in key for key in result.summary)
+
+
+def test_explicit_polygon_region():
+    result = run(small_dispersal(duration=1.0, coverage={"region": TRIANGLE}))
+    assert result.summary["coverage_region_area"] == pytest.approx(5000.0)
+    assert (result.tables["metrics"]["coverage_area"] <= 5000.0 + 1e-9).all()
+
+
+def test_dispersal_enlarges_and_congregation_shrinks_the_covered_area():
+    dense = run(small_dispersal(duration=15.0)).tables["metrics"]
+    assert dense["coverage_area"].iloc[-1] > 1.5 * dense["coverage_area"].iloc[0]
+    assert dense["hull_area"].iloc[-1] > 2 * dense["hull_area"].iloc[0]
+    sparse = run(
+        explicit(
+            [[0.0, 0.0], [90.0, 0.0], [0.0, 90.0], [90.0, 90.0], [45.0, 140.0]],
+            duration=20.0,
+            radio={"rate": 10.0, "range": 500.0},
+        )
+    ).tables["metrics"]
+    # Separated discs at the start: the union is five whole discs.
+    assert sparse["coverage_area"].iloc[0] == pytest.approx(5 * math.pi * 30**2)
+    assert sparse["coverage_area"].iloc[-1] < 0.9 * sparse["coverage_area"].iloc[0]
+    assert sparse["hull_area"].iloc[-1] < 0.7 * sparse["hull_area"].iloc[0]
+
+
+def test_only_running_robots_count():
+    pts = np.array([[20.0, 20.0], [80.0, 80.0], [20.0, 80.0]])
+    alive = np.array([True, False, True])
+    row = coverage_metrics(pts, alive, as_region(SQUARE), 10.0)
+    assert row == coverage(pts[alive], SQUARE, 10.0)._asdict()
+    assert set(row) == set(COVERAGE_COLUMNS)

@@ -365,6 +365,39 @@ class CrashFault(Strict):
 Fault = Annotated[Annotated[CrashFault, Tag("crash")], kind_or("crash")]
 
 
+# --- coverage -----------------------------------------------------------------------------
+
+
+class CoverageConfig(Strict):
+    """Coverage evaluation (paper Section IV-A) of the running robots' true positions.
+
+    Every sample adds ``coverage_area``, ``hull_area``, ``cvt_energy`` and
+    ``mean_centroid_distance`` to ``metrics.parquet`` (see ``asyncmsn.geometry.coverage``).
+    """
+
+    enabled: bool = True
+    """Compute the coverage columns; false leaves them out of the metrics and the summary
+    (about 50 ms per sample at 1000 robots, 2 ms at 50). Default true."""
+    region: tuple[float, float, float, float] | list[tuple[float, float]] | None = None
+    """Region the cells and the covered area are bounded by, in metres: a box
+    ``[xmin, ymin, xmax, ymax]`` or the vertices ``[[x, y], ...]`` of a convex polygon.
+    Default none: the bounding box of the initial positions padded by ``controller.c`` on
+    every side."""
+    sensing_radius: float = Field(30.0, gt=0)
+    """Radius of each robot's sensing disc in metres. Default 30."""
+
+    @field_validator("region")
+    @classmethod
+    def _region_is_convex(cls, region):
+        if region is not None:
+            # Imported here so that loading a config does not pull in scipy's spatial module.
+            from asyncmsn.geometry.coverage import as_region
+
+            # GeometryError is a ValueError, so pydantic reports its message for this field.
+            as_region(region)
+        return region
+
+
 # --- the whole scenario -------------------------------------------------------------------
 
 
@@ -387,6 +420,8 @@ class ScenarioConfig(Strict):
     """Recording options. Default: ``LoggingConfig()``."""
     verdict: VerdictConfig = Field(default_factory=VerdictConfig)
     """How the run is judged. Default: ``VerdictConfig()``."""
+    coverage: CoverageConfig = Field(default_factory=CoverageConfig)
+    """Coverage evaluation. Default: ``CoverageConfig()`` (on, 30 m sensing radius)."""
     faults: list[Fault] = Field(default_factory=list)
     """Scheduled failures, e.g. ``[{kind: crash, robots: [3, 7], at: 20}]``. Default none."""
 

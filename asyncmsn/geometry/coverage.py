@@ -148,8 +148,9 @@ def as_region(region: ArrayLike | Region) -> Region:
     edge = np.roll(v, -1, axis=0) - v
     turn = edge[:, 0] * np.roll(edge[:, 1], -1) - edge[:, 1] * np.roll(edge[:, 0], -1)
     if (turn < -_CONVEX_RTOL * extent * extent).any():
+        corner = v[(int(np.argmin(turn)) + 1) % len(v)]
         raise GeometryError(
-            f"the region polygon is not convex (reflex turn at vertex {int(np.argmin(turn)) + 1})"
+            f"the region polygon is not convex (reflex turn at [{corner[0]:g}, {corner[1]:g}])"
         )
     v = np.ascontiguousarray(v)
     lo, hi = v.min(axis=0), v.max(axis=0)
