@@ -18,7 +18,7 @@ from asyncmsn.radio.channel import Channel, CopyStatus, PacketLog
 from asyncmsn.radio.delay import ConstantDelay
 from asyncmsn.radio.index import RangeIndex
 from asyncmsn.radio.loss import CompositeLoss, GilbertElliott, IndependentLoss, LogDistanceShadowing
-from asyncmsn.radio.mac import SPEED_OF_LIGHT, Aloha, Csma
+from asyncmsn.radio.mac import SPEED_OF_LIGHT, Aloha, Csma, aloha_spoiled_fraction
 from asyncmsn.radio.packet import Packet
 from asyncmsn.robot.state import Kinematics
 from asyncmsn.simulation import Simulation, run
@@ -417,6 +417,7 @@ def test_aloha_collisions_match_the_pure_aloha_formula(rate):
     n = 20
     spoiled, summary = clique_run("aloha", rate, n=n)
     expected = 1 - (1 - 2 * AIRTIME * rate) ** (n - 1)
+    assert aloha_spoiled_fraction(n - 1, rate, AIRTIME) == pytest.approx(expected, rel=1e-12)
     # All copies of a transmission share its fate, so the sample is the transmissions; they
     # are spoiled in pairs, which doubles the binomial variance.
     tx = summary["broadcasts"]

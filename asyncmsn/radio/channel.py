@@ -139,8 +139,8 @@ class Channel:
         self.broadcasts = 0
         self.mac = mac
         self.medium = None if mac is None else Medium(n, mac.capture_threshold_db)
-        self.mac_counts_ = dict(beacons=0, busy=0, dropped=0)
-        """Beacons offered to the MAC, busy channel assessments, beacons dropped."""
+        self.beacons = 0
+        """Beacons offered to the MAC (with one, ``broadcasts`` counts transmissions)."""
 
     def set_listening(self, robot_id: int, listening: bool) -> None:
         """Let robot ``robot_id`` take copies or not (failures, deaf receivers)."""
@@ -172,7 +172,7 @@ class Channel:
     def broadcast(self, packet: Packet) -> None:
         """Offer ``packet`` to every other robot at the current time (through the MAC if any)."""
         if self.mac is not None:
-            self.mac_counts_["beacons"] += 1
+            self.beacons += 1
             self.mac.access(self, packet)
             return
         self.broadcasts += 1
@@ -321,12 +321,15 @@ class Channel:
 
         Without a MAC every beacon is transmitted at once and the other counts are 0.
         """
-        counts = self.mac_counts_
-        offered = counts["beacons"] if self.mac is not None else self.broadcasts
+        mac = self.mac
+        if mac is None:
+            return dict(
+                beacons=self.broadcasts, transmitted=self.broadcasts, dropped=0, waiting=0, busy=0
+            )
         return dict(
-            beacons=offered,
+            beacons=self.beacons,
             transmitted=self.broadcasts,
-            dropped=counts["dropped"],
-            waiting=offered - self.broadcasts - counts["dropped"],
-            busy=counts["busy"],
+            dropped=mac.dropped,
+            waiting=self.beacons - self.broadcasts - mac.dropped,
+            busy=mac.busy,
         )

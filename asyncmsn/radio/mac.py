@@ -177,6 +177,24 @@ def path_loss_power(exponent: float) -> Callable[[np.ndarray], np.ndarray]:
     return power
 
 
+def aloha_spoiled_fraction(others: int, rate: float, airtime: float) -> float:
+    """Expected fraction of transmissions spoiled under pure ALOHA in a clique.
+
+    A transmission is clean iff none of the ``others`` robots (every other robot of the clique,
+    its receivers included by half duplex) starts within ±airtime of it; with independent
+    random beacon phases each does so with probability 2·airtime·rate.
+
+    Args:
+        others: Number of other robots in the clique (dimensionless).
+        rate: Beacons per second per robot in Hz.
+        airtime: Seconds on the air per beacon.
+
+    Returns:
+        1 − (1 − 2·airtime·rate)^others.
+    """
+    return 1.0 - (1.0 - min(2.0 * airtime * rate, 1.0)) ** others
+
+
 class Aloha:
     """Pure ALOHA on a shared medium: a beacon goes on the air the moment it is created.
 
@@ -208,6 +226,10 @@ class Aloha:
         self.capture_threshold_db = capture_threshold_db
         self.propagation = bool(propagation)
         self.rx_power_dbm = rx_power_dbm or path_loss_power(3.0)
+        self.busy = 0
+        """Busy channel assessments so far (CSMA only)."""
+        self.dropped = 0
+        """Beacons dropped after too many busy assessments so far (CSMA only)."""
 
     def airtime_of(self, packet: Packet) -> float:
         """Duration in seconds of ``packet`` on the air, its neighbour list included."""
@@ -274,9 +296,9 @@ class Csma(Aloha):
 
     def _assess(self, channel: Channel, packet: Packet, nb: int) -> None:
         if channel.medium.busy(packet.src, channel.env.now):
-            channel.mac_counts_["busy"] += 1
+            self.busy += 1
             if nb >= self.max_backoffs:
-                channel.mac_counts_["dropped"] += 1
+                self.dropped += 1
                 return
             self._backoff(channel, packet, nb + 1)
         elif self.turnaround > 0:
