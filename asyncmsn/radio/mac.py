@@ -18,11 +18,11 @@ listed bytes being those of the neighbour list a beacon may carry (``radio.packe
   when the other starts does not overlap) collide, and both end ``collided``. With a capture
   threshold θ in dB, a copy survives iff its power exceeds the summed power of every copy
   overlapping it by θ or more (signal-to-interference ratio >= θ, noise ignored). Powers are
-  the shadowing model's mean received power when that model is in use, else
-  −10 η log10(max(d, 1 m)) (only differences matter).
+  the shadowing model's mean received power when that model is in use (its per-copy draw only
+  decides whether the copy exists), else −10 η log10(max(d, 1 m)) (only differences matter).
 * Half duplex: a robot cannot receive while it transmits; a copy overlapping its receiver's
   own transmission ends ``collided`` whatever its power, and the robot's own transmission is
-  not affected.
+  not affected. A spoiled copy ends ``collided`` even if its receiver is also down.
 * A copy's outcome is final at the end of its reception, since every copy that could overlap
   it was sent before then. The delivery (eager event or deferred ``flush``) only reads it, so
   both arrival modes of the channel give the same tables.
