@@ -344,6 +344,7 @@ def test_non_finite_positions_raise(bad: float) -> None:
         ([[0, 0], [1, 1], [2, 2]], "no area"),
         ([[0, 0], [2, 0], [1, 0.2], [1, 2]], "not convex"),
         ([[0, 0], [1, 0], [math.nan, 1]], "NaN"),
+        ([[math.cos(a), math.sin(a)] for a in np.arange(5) * 4 * math.pi / 5], "winds 2"),
     ],
 )
 def test_bad_regions_raise(region, message: str) -> None:
@@ -429,3 +430,10 @@ def test_only_running_robots_count():
     row = coverage_metrics(pts, alive, as_region(SQUARE), 10.0)
     assert row == coverage(pts[alive], SQUARE, 10.0)._asdict()
     assert set(row) == set(COVERAGE_COLUMNS)
+
+
+def test_config_rejects_a_bad_region():
+    with pytest.raises(ValueError, match=r"coverage\.region[\s\S]*not convex"):
+        scenario(coverage={"region": [[0, 0], [10, 0], [5, 1], [5, 10]]})
+    with pytest.raises(ValueError, match=r"coverage\.sensing_radius"):
+        scenario(coverage={"sensing_radius": 0})

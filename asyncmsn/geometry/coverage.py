@@ -152,6 +152,10 @@ def as_region(region: ArrayLike | Region) -> Region:
         raise GeometryError(
             f"the region polygon is not convex (reflex turn at [{corner[0]:g}, {corner[1]:g}])"
         )
+    # Left turns everywhere still allow a star that winds twice; a convex polygon turns once.
+    winding = np.arctan2(turn, (edge * np.roll(edge, -1, axis=0)).sum(axis=1)).sum() / (2 * np.pi)
+    if round(winding) != 1:
+        raise GeometryError(f"the region polygon is not convex (it winds {winding:.0f} times)")
     v = np.ascontiguousarray(v)
     lo, hi = v.min(axis=0), v.max(axis=0)
     on_box = ((v == lo) | (v == hi)).any(axis=1).all()
