@@ -437,3 +437,27 @@ def test_config_rejects_a_bad_region():
         scenario(coverage={"region": [[0, 0], [10, 0], [5, 1], [5, 10]]})
     with pytest.raises(ValueError, match=r"coverage\.sensing_radius"):
         scenario(coverage={"sensing_radius": 0})
+
+
+@pytest.mark.parametrize("region", [SQUARE, HEXAGON])
+def test_energy_and_centroids_against_monte_carlo(region) -> None:
+    # H is the integral over the region of the squared distance to the nearest robot, and
+    # each centroid the mean of the points nearest to its robot.
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(-70, 110, size=(12, 2))
+    reg = as_region(region)
+    xmin, ymin, xmax, ymax = reg.bounds
+    q = np.random.default_rng(4).uniform((xmin, ymin), (xmax, ymax), size=(400_000, 2))
+    q = q[reg.contains(q)]
+    d, nearest = cKDTree(pts).query(q)
+    d2 = d * d
+    h_mc = d2.mean() * reg.area
+    h_se = d2.std() / math.sqrt(len(q)) * reg.area
+    assert abs(cvt_energy(pts, region) - h_mc) <= 5 * h_se
+    cents = cell_centroids(pts, region)
+    for i in range(len(pts)):
+        mine = q[nearest == i]
+        if len(mine) < 1000:
+            continue
+        se = mine.std(axis=0) / math.sqrt(len(mine))
+        assert (np.abs(cents[i] - mine.mean(axis=0)) <= 5 * se + 1e-9).all()
