@@ -554,6 +554,7 @@ def bad_radio(tmp_path):
             "    - kind: gilbert_elliott\n      r: 0\n    - 1.5\n"
         ),
         "loss_number.yaml": "radio:\n  loss: 1.5\n",
+        "loss_typo.yaml": "radio:\n  loss:\n    - 0.1\n    - kind: shadowing\n      sigma: 2\n",
     }
     for name, text in files.items():
         (tmp_path / name).write_text(text)
@@ -578,6 +579,11 @@ def bad_radio(tmp_path):
             "less than or equal to 1",
         ),
         ("loss_number.yaml", ["loss_number.yaml:2: radio.loss"], "(got 1.5)"),
+        (
+            "loss_typo.yaml",
+            ["loss_typo.yaml:5: radio.loss.1.sigma"],
+            "unknown key 'sigma'; did you mean 'sigma_db'?\n",
+        ),
     ],
 )
 def test_bad_radio_settings_exit_2_with_file_line_key(bad_radio, name, expected, message):

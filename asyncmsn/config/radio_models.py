@@ -10,6 +10,7 @@ are in its docstring; ``asyncmsn.radio.build`` turns these settings into models.
 from __future__ import annotations
 
 import difflib
+from collections.abc import Sequence
 from typing import Annotated, Any, Literal
 
 from pydantic import (
@@ -82,7 +83,12 @@ class GilbertElliottLossConfig(Strict):
 
 
 LossModelConfig = IndependentLossConfig | ShadowingLossConfig | GilbertElliottLossConfig
-_LOSS_KINDS = ("independent", "shadowing", "gilbert_elliott")
+_MODELS = {
+    "independent": IndependentLossConfig,
+    "shadowing": ShadowingLossConfig,
+    "gilbert_elliott": GilbertElliottLossConfig,
+}
+_LOSS_KINDS = tuple(_MODELS)
 _one_loss = TypeAdapter(
     Annotated[
         Annotated[IndependentLossConfig, Tag("independent")]
@@ -132,24 +138,37 @@ def _one_spec(value: Any) -> LossModelConfig:
     kind = value.get("kind", "independent")
     if kind not in _LOSS_KINDS:
         expected = ", ".join(repr(k) for k in _LOSS_KINDS)
-        close = difflib.get_close_matches(str(kind), _LOSS_KINDS, n=1, cutoff=0.6)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
-        message = f"unknown kind {kind!r}; expected one of {expected}{hint}"
+        message = f"unknown kind {kind!r}; expected one of {expected}" + _hint(kind, _LOSS_KINDS)
         error = PydanticCustomError("loss_kind", message)
         raise _SpecError([InitErrorDetails(type=error, loc=("kind",), input=value)])
     try:
         return _one_loss.validate_python(value)
     except ValidationError as exc:
-        raise _SpecError(_details(exc)) from None
+        raise _SpecError(_details(exc, list(_MODELS[kind].model_fields))) from None
 
 
-def _details(exc: ValidationError) -> list[InitErrorDetails]:
-    """The errors of ``exc``, without pydantic's union tag in their keys."""
+def _hint(word: Any, candidates: Sequence[str]) -> str:
+    close = difflib.get_close_matches(str(word), candidates, n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else ""
+
+
+def _details(exc: ValidationError, fields: Sequence[str] = ()) -> list[InitErrorDetails]:
+    """The errors of ``exc``, without pydantic's union tag in their keys.
+
+    Unknown keys get their did-you-mean from the chosen model's ``fields`` here: inside a list
+    the loader cannot tell which model an item is.
+    """
     details = []
     for err in exc.errors():
         loc = tuple(err["loc"])
         if loc and loc[0] in _LOSS_KINDS:
             loc = loc[1:]
+        if err["type"] == "extra_forbidden" and loc:
+            message = f"unknown key {loc[-1]!r}" + _hint(loc[-1], fields)
+            error = PydanticCustomError("unknown_key", message)
+            # A mapping as input keeps the loader from appending "(got ...)".
+            details.append(InitErrorDetails(type=error, loc=loc, input={}))
+            continue
         detail = InitErrorDetails(type=err["type"], loc=loc, input=err["input"])
         if "ctx" in err:
             detail["ctx"] = err["ctx"]
