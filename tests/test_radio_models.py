@@ -349,7 +349,8 @@ CLIQUE = [[0.0, 0.0], [20.0, 0.0], [0.0, 20.0]]
 def test_csma_drops_a_beacon_after_max_backoffs():
     csma = Csma(np.random.default_rng(0), min_exponent=0, max_backoffs=0, turnaround=0.0)
     fates, channel = medium_run(CLIQUE, 50.0, csma, [(0.0, 0), (0.5 * AIRTIME, 1)])
-    assert channel.mac_counts() == dict(beacons=2, transmitted=1, dropped=1, waiting=0, busy=1)
+    expected = dict(beacons=2, transmitted=1, dropped=1, abandoned=0, waiting=0, busy=1)
+    assert channel.mac_counts() == expected
     assert fates == {(0, 1): ("delivered", AIRTIME), (0, 2): ("delivered", AIRTIME)}
 
 
@@ -387,7 +388,7 @@ def test_csma_beacon_of_a_robot_that_fails_while_waiting_is_never_sent():
     kin.alive[0] = False
     env.run()
     assert channel.broadcasts == 0 and sum(channel.status_counts().values()) == 0
-    assert channel.mac_counts()["beacons"] == 1
+    assert channel.mac_counts()["beacons"] == channel.mac_counts()["abandoned"] == 1
 
 
 # --- contention in whole runs -----------------------------------------------------------
@@ -440,6 +441,7 @@ def test_csma_collides_less_than_aloha_at_the_same_load(rate):
     mac = summary["mac"]
     assert mac["busy"] > 0
     assert mac["beacons"] == mac["transmitted"] + mac["dropped"] + mac["waiting"]
+    assert mac["abandoned"] == 0 and mac["waiting"] >= 0
 
 
 @pytest.mark.parametrize(
@@ -496,12 +498,16 @@ def test_mac_runs_account_for_every_copy():
             "mac": "csma",
             "loss": {"kind": "shadowing"},
         },
+        faults=[{"kind": "crash", "robots": [3, 11], "at": 2.0}],
         logging={"packets": True},
         duration=4.0,
     )
     result = run(cfg)
     summary = result.summary
     assert sum(summary["packets"].values()) == summary["broadcasts"] * (summary["robots"] - 1)
+    assert summary["packets"]["receiver_down"] > 0  # copies to the crashed robots
+    mac = summary["mac"]
+    assert mac["beacons"] == sum(mac[k] for k in ("transmitted", "dropped", "abandoned", "waiting"))
     packets = result.tables["packets"]
     delivered = packets[packets["status"] == "delivered"]
     # Age at delivery is at least the airtime: MAC waiting and airtime show up in ages.

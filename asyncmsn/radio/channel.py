@@ -141,6 +141,8 @@ class Channel:
         self.medium = None if mac is None else Medium(n, mac.capture_threshold_db)
         self.beacons = 0
         """Beacons offered to the MAC (with one, ``broadcasts`` counts transmissions)."""
+        self.abandoned = 0
+        """Beacons whose sender failed while they waited for the medium."""
 
     def set_listening(self, robot_id: int, listening: bool) -> None:
         """Let robot ``robot_id`` take copies or not (failures, deaf receivers)."""
@@ -211,7 +213,8 @@ class Channel:
         now, src = self.env.now, packet.src
         kin = self.index.kin
         if not kin.alive[src]:
-            return  # failed while its beacon waited for the medium
+            self.abandoned += 1
+            return
         self.broadcasts += 1
         # The sender may have moved while waiting: its true position now, not the packet's.
         x, y = kernels.state_at(src, now, kin.p, kin.v, kin.u, kin.t)[:2]
@@ -317,19 +320,20 @@ class Channel:
         return {name: int(count) for name, count in zip(STATUS_NAMES, self.counts, strict=True)}
 
     def mac_counts(self) -> dict[str, int]:
-        """Beacons offered to the MAC, transmitted, waiting, dropped; busy assessments.
+        """Beacons by fate at the MAC, and busy channel assessments.
 
-        Without a MAC every beacon is transmitted at once and the other counts are 0.
+        ``beacons`` = ``transmitted`` + ``dropped`` (too many busy assessments) + ``abandoned``
+        (the sender failed while waiting) + ``waiting`` (still backing off at the end). Without
+        a MAC every beacon is transmitted at once.
         """
         mac = self.mac
-        if mac is None:
-            return dict(
-                beacons=self.broadcasts, transmitted=self.broadcasts, dropped=0, waiting=0, busy=0
-            )
+        offered = self.broadcasts if mac is None else self.beacons
+        dropped = 0 if mac is None else mac.dropped
         return dict(
-            beacons=self.beacons,
+            beacons=offered,
             transmitted=self.broadcasts,
-            dropped=mac.dropped,
-            waiting=self.beacons - self.broadcasts - mac.dropped,
-            busy=mac.busy,
+            dropped=dropped,
+            abandoned=self.abandoned,
+            waiting=offered - self.broadcasts - dropped - self.abandoned,
+            busy=0 if mac is None else mac.busy,
         )
