@@ -24,8 +24,9 @@ event-driven delivery gives (tested bit for bit); it halves the events of a broa
 
 With a MAC (``mac``), ``broadcast`` hands the beacon to the access policy, which calls
 ``transmit`` when it goes on the air (at once for ALOHA, after backoff for CSMA, through engine
-timeouts). ``broadcasts`` then counts transmissions, and ``mac_counts`` the beacons offered,
-busy assessments and beacons dropped. Without one, the path is the original one.
+timeouts); range, loss and positions are then those at transmit time. ``broadcasts`` counts
+transmissions, and ``mac_counts`` the beacons by fate (transmitted, dropped, abandoned,
+waiting) and the busy assessments. Without a MAC the path is the original one.
 """
 
 from __future__ import annotations
