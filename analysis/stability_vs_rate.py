@@ -45,6 +45,7 @@ if SMALL:
     LOSSES = [0.0, 0.3]
     REPLICATIONS = 1
     PERIODS = 20  # beacon periods per hex run
+    MIN_DURATION = 0.0  # seconds, at least, per hex run
     DISPERSAL_ROBOTS, DISPERSAL_RATES, DISPERSAL_DURATION = 8, [1.0, 4.0], 15.0
     WORKERS = None  # serial
 else:
@@ -53,6 +54,7 @@ else:
     LOSSES = [0.0, 0.2, 0.5]
     REPLICATIONS = 2
     PERIODS = 60
+    MIN_DURATION = 60.0  # at high rates 60 periods are too short for the slowest mode
     DISPERSAL_ROBOTS, DISPERSAL_RATES, DISPERSAL_DURATION = 30, [0.25, 0.5, 1.0, 2.0, 5.0], 90.0
     WORKERS = 2
 
@@ -118,7 +120,7 @@ def hex_configs(rate: float, grid: dict) -> list[ScenarioConfig]:
     data = hex_base.model_dump()
     data["radio"]["rate"] = rate
     data["logging"]["interval"] = 1.0 / rate
-    data["duration"] = PERIODS / rate
+    data["duration"] = max(PERIODS / rate, MIN_DURATION)
     data["verdict"]["window"] = 0.5  # the decay rate over the second half: transients gone
     base = perturbed(ScenarioConfig.model_validate(data), AMPLITUDE)
     return expand(base, grid, REPLICATIONS)
@@ -336,7 +338,10 @@ else:
 # A higher rate shortens the hold but loads the medium: with pure ALOHA every overlap at a
 # receiver loses both copies, so past some rate collisions stretch the effective hold again.
 # Beacons are jittered here (synchronous beacons would all collide) and packets are long so
-# that the medium saturates at the rates of the patch.
+# that the medium saturates at the rates of the patch. Note that jittered beacons with
+# `on_receive` updates are not the synchronous system of the theory: each robot updates at
+# every arrival, spread over the period, so it is stable even somewhat below the synchronous
+# critical rate; the synchronous patch is the worst case.
 
 # %%
 mac_field = RadioConfig.model_fields.get("mac")
