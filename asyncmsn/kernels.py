@@ -286,23 +286,23 @@ def spring_update(
     note_change(i, p, v, u, snapshot, bounds)
     stale = np.flatnonzero(~fresh)
     if stale.shape[0]:
-        note_drops(i, ids[i, stale], drops)
+        note_drops(i, ids[i, stale], table[stale, 0], drops)
         remove_rows(i, stale, ids, seq, data, size)
     return np.sort(chosen)
 
 
 @njit(cache=True)
-def note_drops(i, senders, drops):  # pragma: no cover - compiled
-    """Append ``(i, sender)`` rows to ``drops``: row 0 holds the count, rows 1.. the pairs.
+def note_drops(i, senders, stamps, drops):  # pragma: no cover - compiled
+    """Append ``(i, sender, stamp)`` rows to ``drops`` (float); row 0 holds the count.
 
-    Whoever reads them (failure detection) resets the count; rows past the buffer's end are
-    counted but not stored, so the reader can tell that it must grow the buffer.
+    ``stamp`` is that of the forgotten packet. Whoever reads the rows (failure detection)
+    resets the count; the buffer holds the most one compiled call can drop.
     """
     for q in range(senders.shape[0]):
-        row = drops[0, 0] + 1
-        if row < drops.shape[0]:
-            drops[row, 0] = i
-            drops[row, 1] = senders[q]
+        row = np.int64(drops[0, 0]) + 1
+        drops[row, 0] = i
+        drops[row, 1] = senders[q]
+        drops[row, 2] = stamps[q]
         drops[0, 0] += 1
 
 

@@ -38,7 +38,6 @@ from asyncmsn.radio.channel import Channel
 from asyncmsn.radio.delay import ConstantDelay, DelayModel, ExponentialDelay, UniformDelay
 from asyncmsn.radio.index import RangeIndex
 from asyncmsn.recording.recorder import Recorder
-from asyncmsn.recovery import recovery_summary
 from asyncmsn.robot.fleet import Fleet, RobotSettings
 from asyncmsn.robot.neighbourhood import make_neighbourhood
 from asyncmsn.robot.process import BeaconTrigger, ControlLoop, Robot
@@ -211,7 +210,16 @@ class Simulation:
             )
             for i in range(len(self.kin))
         ]
-        self.faults = FaultInjector(self.env, self.robots, self.fleet, cfg.faults, self.recorder)
+        self.faults = FaultInjector(
+            self.env,
+            self.robots,
+            self.fleet,
+            self.channel,
+            cfg.faults,
+            self.recorder,
+            streams,
+            cfg.robust,
+        )
         self.control_loop = None
         if ctl.enabled and ctl.hold != "zoh":
             self.control_loop = ControlLoop(self.env, self.fleet, self.channel, ctl.control_rate)
@@ -337,10 +345,8 @@ class Simulation:
             decay_rate=decay,
             index_rebuilds=int(self.index.rebuilds),
             **fault_summary(self.recorder.faults_table()),
+            muted_beacons=int(self.fleet.muted_beacons),
             **coverage_summary(last, self.coverage_region),
-            **recovery_summary(
-                metrics, self.recorder.faults_table(), self.recorder.packets_table, self.cfg.faults
-            ),
         )
 
 
@@ -350,6 +356,7 @@ def fault_summary(faults: pd.DataFrame) -> dict:
     delays = detected["delay"].to_numpy()
     return dict(
         faults_injected=int((faults["event"] == "injected").sum()),
+        packets_rejected=int((faults["event"] == "rejected").sum()),
         fault_detections=len(detected),
         mean_detection_delay=float(delays.mean()) if len(delays) else None,
         max_detection_delay=float(delays.max()) if len(delays) else None,

@@ -11,48 +11,15 @@ import math
 from typing import Annotated, Literal
 
 from pydantic import (
-    BaseModel,
-    ConfigDict,
-    Discriminator,
     Field,
     Tag,
     field_validator,
     model_validator,
 )
 
-
-def kind_or(default: str):
-    """Discriminator reading ``kind``, with ``default`` when the mapping leaves it out."""
-
-    def kind(value) -> str:
-        if isinstance(value, dict):
-            return value.get("kind", default)
-        return getattr(value, "kind", default)
-
-    return Discriminator(kind)
-
-
-class FieldError(ValueError):
-    """A check of a whole model that blames one of its fields, so errors point at its line.
-
-    Args:
-        loc: Path of the blamed field relative to the model, e.g. ``("faults", 0, "robots")``.
-        message: What is wrong.
-    """
-
-    def __init__(self, loc: tuple[str | int, ...], message: str):
-        super().__init__(message)
-        self.loc = tuple(loc)
-
-
-class Strict(BaseModel):
-    """Base of every config section: unknown keys are rejected, docstrings describe fields."""
-
-    model_config = ConfigDict(extra="forbid", use_attribute_docstrings=True, frozen=True)
-
-
-# The radio's loss and MAC models build on Strict and kind_or, hence this late import.
-from asyncmsn.config.radio_models import LossSetting, MacSetting, NoMacConfig  # noqa: E402
+from asyncmsn.config.base import FieldError, Strict, kind_or
+from asyncmsn.config.fault_models import ROBOT_FAULTS, Fault, PartitionFault, RobustConfig
+from asyncmsn.config.radio_models import LossSetting, MacSetting, NoMacConfig
 
 # --- robots -----------------------------------------------------------------------------
 
@@ -344,27 +311,6 @@ class VerdictConfig(Strict):
 # --- faults -------------------------------------------------------------------------------
 
 
-class CrashFault(Strict):
-    """Crash-stop: at ``at`` the robots stop moving and transmitting for good."""
-
-    kind: Literal["crash"] = "crash"
-    """Selects this fault (``crash``). Default ``crash`` when omitted."""
-    robots: list[int] = Field(min_length=1)
-    """Ids of the robots that crash (dimensionless, 0-based). No default."""
-    at: float = Field(ge=0)
-    """Time of the crash in simulated seconds. No default."""
-
-    @field_validator("robots")
-    @classmethod
-    def _distinct(cls, robots: list[int]):
-        if len(set(robots)) != len(robots):
-            raise ValueError("robot ids must not repeat")
-        return robots
-
-
-Fault = Annotated[Annotated[CrashFault, Tag("crash")], kind_or("crash")]
-
-
 # --- coverage -----------------------------------------------------------------------------
 
 
@@ -423,21 +369,31 @@ class ScenarioConfig(Strict):
     coverage: CoverageConfig = Field(default_factory=CoverageConfig)
     """Coverage evaluation. Default: ``CoverageConfig()`` (on, 30 m sensing radius)."""
     faults: list[Fault] = Field(default_factory=list)
-    """Scheduled failures, e.g. ``[{kind: crash, robots: [3, 7], at: 20}]``. Default none."""
+    """Scheduled failures, e.g. ``[{kind: crash, robots: [3, 7], at: 20}]``; the kinds are in
+    ``asyncmsn.config.fault_models``. Default none."""
+    robust: RobustConfig = Field(default_factory=RobustConfig)
+    """Receivers' plausibility checks against false positions. Default: off."""
 
     @model_validator(mode="after")
     def _faults_fit_the_scenario(self):
+        n = self.robots.count
         for row, fault in enumerate(self.faults):
-            unknown = [r for r in fault.robots if not 0 <= r < self.robots.count]
+            if isinstance(fault, ROBOT_FAULTS) and fault.robots is not None:
+                named, where = fault.robots, "robots"
+            elif isinstance(fault, PartitionFault):
+                named, where = [*fault.groups[0], *fault.groups[1]], "groups"
+            else:
+                named, where = [], ""
+            unknown = [r for r in named if not 0 <= r < n]
             if unknown:
                 raise FieldError(
-                    ("faults", row, "robots"),
-                    f"robot ids {unknown} do not exist (robots.count is {self.robots.count})",
+                    ("faults", row, where),
+                    f"robot ids {unknown} do not exist (robots.count is {n})",
                 )
-            if fault.at >= self.duration:
+            at = getattr(fault, "at", None)
+            if at is not None and at >= self.duration:
                 raise FieldError(
                     ("faults", row, "at"),
-                    f"{fault.at:g} s is not before the end of the run "
-                    f"(duration {self.duration:g} s)",
+                    f"{at:g} s is not before the end of the run (duration {self.duration:g} s)",
                 )
         return self

@@ -24,7 +24,7 @@ from pydantic import (
 )
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
-from asyncmsn.config.models import Strict, kind_or
+from asyncmsn.config.base import Strict, kind_or
 
 # --- loss -------------------------------------------------------------------------------
 

@@ -8,7 +8,9 @@ A broadcast is offered to every other robot. Each copy ends in exactly one statu
 * ``delivered``: handed to the receiver's ``receive`` at ``t_send + delay``;
 * ``in_flight``: still travelling when the run ended;
 * ``collided``: spoiled on the shared medium (overlap, or the receiver was transmitting); only
-  with a MAC (``asyncmsn.radio.mac``).
+  with a MAC (``asyncmsn.radio.mac``);
+* ``blocked``: in range and not lost, but cut by an active link fault (``impairments``: a
+  partition, a jammed region, a loss burst; see ``asyncmsn.faults``).
 
 Copies that share an arrival time are delivered together; with a constant delay a whole
 broadcast costs one engine event, whatever the number of receivers.
@@ -35,6 +37,7 @@ import heapq
 import itertools
 from collections.abc import Callable
 from enum import IntEnum
+from typing import Protocol
 
 import numpy as np
 import simpy
@@ -57,6 +60,7 @@ class CopyStatus(IntEnum):
     RECEIVER_DOWN = 3
     IN_FLIGHT = 4
     COLLIDED = 5
+    BLOCKED = 6
 
 
 STATUS_NAMES = [status.name.lower() for status in CopyStatus]
@@ -90,6 +94,14 @@ class PacketLog:
             dst=np.concatenate([chunk[3] for chunk in self.chunks]).astype(np.int64),
             status=repeat(4, np.int64),
         )
+
+
+class Impairment(Protocol):
+    """A link fault: which copies of a broadcast it blocks (``faults`` module)."""
+
+    def blocks(self, src: int, receivers: np.ndarray, there: np.ndarray) -> np.ndarray:
+        """Boolean mask over ``receivers`` (at positions ``there``, (m, 2), metres)."""
+        ...
 
 
 class Channel:
@@ -144,6 +156,10 @@ class Channel:
         """Beacons offered to the MAC (with one, ``broadcasts`` counts transmissions)."""
         self.abandoned = 0
         """Beacons whose sender failed while they waited for the medium."""
+        self.impairments: list[Impairment] = []
+        """Active link faults; a copy any of them blocks ends as ``blocked``."""
+        self.extra_delay = 0.0
+        """Seconds added to every copy sent now (latency spikes)."""
 
     def set_listening(self, robot_id: int, listening: bool) -> None:
         """Let robot ``robot_id`` take copies or not (failures, deaf receivers)."""
@@ -190,23 +206,42 @@ class Channel:
         if len(receivers) == 0:
             return
         delays = self.delay.delay(here, there, self.delay_rng)
+        if self.extra_delay:
+            delays = delays + self.extra_delay
         counts[CopyStatus.IN_FLIGHT] += len(receivers)
         self._schedule_all(delays, self.delay.constant, packet, receivers, None)
 
     def _survivors(
         self, packet: Packet, here: np.ndarray, receivers: np.ndarray, there: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """The receivers (and positions) whose copies the loss model keeps; counts the rest."""
+        """The receivers (and positions) the loss model keeps and no link fault blocks.
+
+        The copies dropped are counted, and logged when packets are.
+        """
         kept = self.loss.keep(packet.src, receivers, here, there, self.env.now, self.loss_rng)
-        n_lost = len(receivers) - int(np.count_nonzero(kept))
-        if n_lost == 0:
+        receivers, there = self._drop(packet, receivers, there, kept, CopyStatus.LOST)
+        for impairment in self.impairments:
+            if len(receivers) == 0:
+                break
+            blocked = impairment.blocks(packet.src, receivers, there)
+            receivers, there = self._drop(packet, receivers, there, ~blocked, CopyStatus.BLOCKED)
+        return receivers, there
+
+    def _drop(
+        self,
+        packet: Packet,
+        receivers: np.ndarray,
+        there: np.ndarray,
+        kept: np.ndarray,
+        status: CopyStatus,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        n_dropped = len(receivers) - int(np.count_nonzero(kept))
+        if n_dropped == 0:
             return receivers, there
-        self.counts[CopyStatus.LOST] += n_lost
+        self.counts[status] += n_dropped
         if self.log is not None:
-            lost = receivers[~kept]
-            self.log.add(
-                packet.t_send, np.full(len(lost), np.nan), packet.src, lost, CopyStatus.LOST
-            )
+            dropped = receivers[~kept]
+            self.log.add(packet.t_send, np.full(len(dropped), np.nan), packet.src, dropped, status)
         return receivers[kept], there[kept]
 
     def transmit(self, packet: Packet) -> None:
@@ -241,6 +276,8 @@ class Channel:
         if m == 0:
             return
         delays = prop + airtime + self.delay.delay(here, there, self.delay_rng)
+        if self.extra_delay:
+            delays = delays + self.extra_delay
         counts[CopyStatus.IN_FLIGHT] += m
         constant = self.delay.constant and not mac.propagation
         self._schedule_all(delays, constant, packet, receivers, copies)

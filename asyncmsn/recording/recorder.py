@@ -6,6 +6,8 @@ flat, typed record set that becomes a DataFrame in one call.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pandas as pd
 
@@ -13,7 +15,7 @@ from asyncmsn.kernels import sorted_difference
 from asyncmsn.radio.channel import STATUS_NAMES, PacketLog
 
 TOPOLOGY_EVENTS = ["gained", "lost"]
-FAULT_EVENTS = ["injected", "detected"]
+FAULT_EVENTS = ["injected", "ended", "detected", "rejected"]
 
 
 class Recorder:
@@ -30,7 +32,7 @@ class Recorder:
         self._states: list[dict[str, np.ndarray]] = []
         self._metrics: list[dict[str, float]] = []
         self._topology: list[tuple[float, int, np.ndarray, int]] = []
-        self._faults: list[tuple[float, str, int, int, str, float]] = []
+        self._faults: list[tuple[float, str, int, int, str, float, float]] = []
         self.topology_events = 0
 
     def sample_states(
@@ -77,15 +79,22 @@ class Recorder:
                 self._topology.append((t, robot, lost, 1))
 
     def fault(
-        self, t: float, kind: str, robot: int, detector: int, event: str, delay: float
+        self,
+        t: float,
+        kind: str,
+        robot: int,
+        detector: int,
+        event: str,
+        delay: float,
+        age: float = math.nan,
     ) -> None:
-        """Record a fault's injection (``detector`` -1) or its detection by ``detector``."""
-        self._faults.append((t, kind, robot, detector, event, delay))
+        """Record a fault's injection or end (``detector`` -1), detection, or a rejection."""
+        self._faults.append((t, kind, robot, detector, event, delay, age))
 
     # --- tables ---------------------------------------------------------------------------
 
     def faults_table(self) -> pd.DataFrame:
-        """``t, kind, robot, detector, event, delay``, one row per injection or detection."""
+        """``t, kind, robot, detector, event, delay, age``: see ``asyncmsn.faults``."""
         rows = self._faults
         frame = pd.DataFrame(
             dict(
@@ -97,6 +106,7 @@ class Recorder:
         )
         frame["event"] = pd.Categorical([r[4] for r in rows], categories=FAULT_EVENTS)
         frame["delay"] = np.array([r[5] for r in rows], dtype=float)
+        frame["age"] = np.array([r[6] for r in rows], dtype=float)
         return frame
 
     def states_table(self) -> pd.DataFrame:

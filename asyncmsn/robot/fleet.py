@@ -111,16 +111,23 @@ class Fleet:
         self._out_sets = np.zeros((2, n, self.tables.capacity), dtype=np.int64)
         # Senders whose rows timed out during one compiled call (kernels.note_drops): one row
         # per table row of every robot, the most a single call can drop.
-        self._drops = np.zeros((1 + n * self.tables.capacity, 2), dtype=np.int64)
-        self.on_drop: Callable[[float, int, int], None] | None = None
-        """Called as ``on_drop(t, robot, sender)`` when a robot forgets a sender whose packets
-        have timed out (how failure detection learns of it); ``None``: nobody listens."""
+        self._drops = np.zeros((1 + n * self.tables.capacity, 3))
+        self.on_drop: Callable[[float, int, int, float], None] | None = None
+        """Called as ``on_drop(t, robot, sender, stamp)`` when a robot forgets a sender whose
+        packets have timed out, ``stamp`` being that of the last one it held (how failure
+        detection learns of it); ``None``: nobody listens."""
         self.last_update = np.full(n, -np.inf)
         """Time of each robot's last update (selection and control), seconds."""
         self.updates = 0
         """Control updates so far, all robots together."""
         self.suppressed = 0
         """Beacon instants at which an event-triggered robot stayed silent."""
+        self.muted_beacons = 0
+        """Beacon instants that passed while a robot's transmitter was dead."""
+        self.frozen = np.zeros(n, dtype=bool)
+        """Robots whose actuators are stuck: their input stays zero whatever they compute."""
+        self.accept: Callable[[Packet, np.ndarray], np.ndarray] | None = None
+        """Receiver-side plausibility check: returns the receivers that accept the packet."""
         selection = neighbourhood.compiled_selection
         self.compiled = selection is not None and getattr(law, "compiled", False)
         """Whether updates run the fused compiled kernel (tests switch it off)."""
@@ -154,6 +161,10 @@ class Fleet:
 
     def receive(self, packet: Packet, receivers: np.ndarray) -> None:
         """Copies of ``packet`` arrive at ``receivers`` now (called by the channel)."""
+        if self.accept is not None:
+            receivers = self.accept(packet, receivers)
+            if len(receivers) == 0:
+                return
         if not (self.reacts and self.compiled):
             self.tables.deliver(receivers, packet)
             if self._heard is not None:
@@ -189,7 +200,7 @@ class Fleet:
             grown[:, :width] = self._nbr
             self._nbr = grown
             self._out_sets = np.zeros((2, len(self._nbr), size), dtype=np.int64)
-            self._drops = np.zeros((1 + len(self._nbr) * size, 2), dtype=np.int64)
+            self._drops = np.zeros((1 + len(self._nbr) * size, 3))
 
     def update(self, robots: np.ndarray) -> None:
         """Recompute and hold the control input of each of ``robots`` from what it knows."""
@@ -210,6 +221,7 @@ class Fleet:
         self._after_update(t, robots, changed)
 
     def _after_update(self, t: float, robots: np.ndarray, changed: int) -> None:
+        self._hold_frozen()
         if changed:
             self._record_changes(t, changed)
         if self._drops[0, 0]:
@@ -217,13 +229,37 @@ class Fleet:
         self.last_update[robots] = t
         self.updates += len(robots)
 
+    def _hold_frozen(self) -> None:
+        # A stuck robot computes its command but cannot act on it; nothing moved meanwhile,
+        # since its input was zero and its velocity too (``freeze`` stops it).
+        if self.frozen.any():
+            self.kin.u[self.frozen] = 0.0
+
+    def freeze(self, i: int, t: float, stuck: bool) -> None:
+        """Stick robot ``i``'s actuators at ``t`` (it stops where it is), or free them."""
+        if stuck:
+            self.kin.stop(i, t)
+            self.index.note_change(i, t)
+        self.frozen[i] = stuck
+
+    def forget_all(self, i: int, t: float) -> None:
+        """Empty robot ``i``'s table and neighbour set (a reboot), recording the loss."""
+        self.tables.clear(i)
+        old = self.neighbours_of(i).copy()
+        if len(old):
+            self.recorder.topology_change(t, i, old, np.zeros(0, dtype=np.int64))
+        self._nbr_count[i] = 0
+        self.last_update[i] = t
+        if self._forget is not None:
+            self._forget(i, old)
+
     def _report_drops(self, t: float) -> None:
         drops = self._drops
         count = int(drops[0, 0])
         drops[0, 0] = 0
         if self.on_drop is not None:
-            for robot, sender in drops[1 : 1 + count].tolist():
-                self.on_drop(t, robot, sender)
+            for robot, sender, stamp in drops[1 : 1 + count].tolist():
+                self.on_drop(t, int(robot), int(sender), stamp)
 
     def hold(self, robots: np.ndarray) -> None:
         """Re-evaluate u of ``robots`` from their own state now and their held neighbours.
@@ -239,6 +275,7 @@ class Fleet:
                 tables.ids, tables.data, tables.size, self.clock, self._nbr, self._nbr_count,
                 self._params,
             )  # fmt: skip
+            self._hold_frozen()
             return
         for i in robots.tolist():
             kin.advance(i, t)
@@ -255,6 +292,18 @@ class Fleet:
             pos = self._positions(data[rows], now)
             kin.u[i] = self.law.control(i, kin.p[i].copy(), kin.v[i], table_ids[rows], pos)
             self.index.note_change(i, t)
+        self._hold_frozen()
+
+    def skew_clock(self, i: int, t: float, jump: float, drift_ppm: float) -> None:
+        """At ``t``, step robot ``i``'s clock by ``jump`` s and change its drift by ``drift_ppm``.
+
+        The offset is adjusted so that the drift change alone leaves the reading continuous.
+        """
+        offset, rate = self.clock[i]
+        new_rate = rate + 1e-6 * drift_ppm
+        if new_rate <= 0:
+            raise ValueError(f"robot {i}'s clock would stop or run backwards")
+        self.clock[i] = (offset + (rate - new_rate) * t + jump, new_rate)
 
     def local_time(self, i: int, t: float) -> float:
         """Robot ``i``'s clock reading at true time ``t``, seconds."""
@@ -286,7 +335,7 @@ class Fleet:
         self.index.note_change(i, t)
         if not fresh.all():
             stale = np.flatnonzero(~fresh)
-            kernels.note_drops(i, tables.ids_of(i)[stale], self._drops)
+            kernels.note_drops(i, tables.ids_of(i)[stale], data[stale, 0], self._drops)
             if self._forget is not None:
                 self._forget(i, tables.ids_of(i)[stale])
             tables.remove_rows(i, stale)

@@ -20,7 +20,7 @@ stays silent are counted in ``Fleet.suppressed``.
 from __future__ import annotations
 
 import math
-from collections.abc import Generator
+from collections.abc import Callable, Generator
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -79,6 +79,10 @@ class Robot:
         self.rng = rng
         self.trigger = trigger
         self.seq = 0
+        self.muted = False
+        """A dead transmitter: beacon instants pass without a packet."""
+        self.lie: Callable[[float, float, float, float], tuple[float, ...]] | None = None
+        """What a byzantine robot reports instead of ``(x, y, vx, vy)``; ``None``: the truth."""
         self._last_sent: tuple[float, float, float] | None = None
         self._me = np.array([robot_id], dtype=np.int64)
         self.process = env.process(self.run())
@@ -97,7 +101,9 @@ class Robot:
             # the urgent arrivals due at the same instant (see radio.channel).
             yield self.env.timeout(self.rng.uniform(0.0, period) if jitter > 0 else 0.0)
             while True:
-                if self.trigger is None or self._news():
+                if self.muted:
+                    self.fleet.muted_beacons += 1
+                elif self.trigger is None or self._news():
                     self.beacon()
                 else:
                     self.fleet.suppressed += 1
@@ -126,6 +132,8 @@ class Robot:
         t = self.env.now
         kin = self.kin
         x, y, vx, vy = kernels.state_at(self.id, t, kin.p, kin.v, kin.u, kin.t)
+        if self.lie is not None:
+            x, y, vx, vy = self.lie(x, y, vx, vy)
         stamp = self.fleet.local_time(self.id, t)
         advertise = self.fleet.advertise
         listed = advertise(self.id) if advertise is not None else ()
@@ -143,6 +151,21 @@ class Robot:
         self.fleet.index.note_change(self.id, now)
         if self.process.is_alive:
             self.process.interrupt(cause)
+
+    def restart(self) -> None:
+        """Come back after a crash with an empty neighbour table, and beacon again.
+
+        The sequence counter survives the reboot (kept in non-volatile memory): receivers that
+        still hold an older packet of this robot must take the new ones as newer.
+        """
+        now = self.env.now
+        self.kin.alive[self.id] = True
+        self.kin.t[self.id] = now
+        self.fleet.forget_all(self.id, now)
+        self.channel.set_listening(self.id, True)
+        self.fleet.index.note_change(self.id, now)
+        self._last_sent = None
+        self.process = self.env.process(self.run())
 
 
 class ControlLoop:
