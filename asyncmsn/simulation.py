@@ -38,6 +38,7 @@ from asyncmsn.radio.channel import Channel
 from asyncmsn.radio.delay import ConstantDelay, DelayModel, ExponentialDelay, UniformDelay
 from asyncmsn.radio.index import RangeIndex
 from asyncmsn.recording.recorder import Recorder
+from asyncmsn.recovery import recovery_summary
 from asyncmsn.robot.fleet import Fleet, RobotSettings
 from asyncmsn.robot.neighbourhood import make_neighbourhood
 from asyncmsn.robot.process import BeaconTrigger, ControlLoop, Robot
@@ -347,6 +348,9 @@ class Simulation:
             **fault_summary(self.recorder.faults_table()),
             muted_beacons=int(self.fleet.muted_beacons),
             **coverage_summary(last, self.coverage_region),
+            **recovery_summary(
+                metrics, self.recorder.faults_table(), self.recorder.packets_table, self.cfg.faults
+            ),
         )
 
 
