@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial import cKDTree
 
-from asyncmsn.geometry import GeometryError, polygon_area
+from asyncmsn.geometry import GeometryError, polygon_area, voronoi_cells
 from asyncmsn.geometry.coverage import (
     as_region,
     bounded_voronoi_cells,
@@ -461,3 +461,25 @@ def test_energy_and_centroids_against_monte_carlo(region) -> None:
             continue
         se = mine.std(axis=0) / math.sqrt(len(mine))
         assert (np.abs(cents[i] - mine.mean(axis=0)) <= 5 * se + 1e-9).all()
+
+
+@pytest.mark.parametrize("layout", ["uniform", "middle", "corner", "sides"])
+def test_box_cells_with_partial_mirroring_equal_half_plane_cells(layout: str) -> None:
+    # voronoi_cells mirrors only the sites that can reach each side; the half-plane
+    # construction needs no mirrors, so the two must agree cell by cell.
+    from asyncmsn.geometry.voronoi import _box_polygon, _cell_by_halfplanes
+
+    rng = np.random.default_rng(11)
+    unit = {
+        "uniform": rng.random((300, 2)),
+        "middle": 0.45 + 0.1 * rng.random((300, 2)),
+        "corner": np.clip(rng.normal(0.1, 0.05, (300, 2)), 0, 1),
+        "sides": rng.beta(0.2, 0.2, (300, 2)),
+    }[layout]
+    pts = unit * 100.0
+    box_poly = _box_polygon((-50.0, -50.0, 50.0, 50.0))
+    for i, cell in enumerate(voronoi_cells(pts, SQUARE)):
+        exact = _cell_by_halfplanes(i, pts - 50.0, box_poly) + 50.0
+        assert polygon_area(cell) == pytest.approx(polygon_area(exact), rel=1e-9, abs=1e-12)
+        gap = np.abs(cell[:, None, :] - exact[None, :, :]).max(axis=2).min(axis=1)
+        assert gap.max() <= 1e-7

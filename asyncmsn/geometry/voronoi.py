@@ -1,9 +1,12 @@
 """Voronoi cells clipped to an axis-aligned box, and polygon area and centroid.
 
 The cells come from the reflection trick: the points are mirrored across the four sides of the
-box and :class:`scipy.spatial.Voronoi` is computed for all ``5n`` points. For a point inside the
-box its mirror images are never closer to a location inside the box than the point itself, so
-the cells of the original points are bounded, lie in the box and are exactly the clipped cells.
+box and :class:`scipy.spatial.Voronoi` is computed for the points and their mirror images. For a
+point inside the box its mirror images are never closer to a location inside the box than the
+point itself, so the cells of the original points are bounded, lie in the box and are exactly
+the clipped cells. Only the points whose cells can reach a side are mirrored across it (see
+:func:`_mirror_images`), which for spread-out points leaves about ``n + O(√n)`` points for Qhull
+instead of ``5n``.
 
 Cells that Qhull cannot deliver that way (a point on a side coincides with its own mirror image,
 Qhull merges near-coincident points into one region, or near-coincident points make its
@@ -260,6 +263,43 @@ def _box_frame(
     return centre, half
 
 
+def _mirror_images(s: NDArray[np.float64], half: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Mirror images, across each side of the box, of the sites whose cells can reach that side.
+
+    A cell reaches a side only at points of the side that are nearest to its site, so only sites
+    within ``D`` of the side need mirroring across it, where ``D`` bounds the distance from any
+    point of the side to its nearest site. That distance is 1-Lipschitz along the side, so its
+    maximum over samples ``h`` apart, plus ``h/2``, is such a bound. Each cell is still cut by
+    its own site's mirror across every side it reaches, which keeps it inside the box, and the
+    mirrors left out are never nearest inside the box, so no cell changes.
+
+    Args:
+        s: Distinct sites relative to the centre of the box, shape ``(k, 2)``.
+        half: Half-widths ``(hx, hy)`` of the box.
+
+    Returns:
+        The mirror images, shape ``(m, 2)``, ``m <= 4k``.
+    """
+    tree = cKDTree(s)
+    samples = max(2, int(4 * np.sqrt(len(s))))
+    # A margin far above rounding, so that a site the bound only just admits is not lost.
+    margin = 1e-9 * float(np.hypot(*half))
+    images = []
+    for axis in (0, 1):
+        along = 1 - axis
+        t = np.linspace(-half[along], half[along], samples)
+        for side in (-half[axis], half[axis]):
+            points = np.empty((samples, 2))
+            points[:, axis] = side
+            points[:, along] = t
+            reach = tree.query(points)[0].max() + 0.5 * (t[1] - t[0]) + margin
+            near = s[np.abs(side - s[:, axis]) <= reach]
+            image = near.copy()
+            image[:, axis] = 2 * side - near[:, axis]
+            images.append(image)
+    return np.vstack(images)
+
+
 def _site_cells(
     s: NDArray[np.float64], box: tuple[float, float, float, float]
 ) -> list[NDArray[np.float64]]:
@@ -275,14 +315,8 @@ def _site_cells(
     centre, half = _box_frame(box)
     hx, hy = half
     k = len(s)
-    mirrors = [
-        np.c_[-2 * hx - s[:, 0], s[:, 1]],
-        np.c_[2 * hx - s[:, 0], s[:, 1]],
-        np.c_[s[:, 0], -2 * hy - s[:, 1]],
-        np.c_[s[:, 0], 2 * hy - s[:, 1]],
-    ]
     try:
-        vor = Voronoi(np.vstack([s, *mirrors]))
+        vor = Voronoi(np.vstack([s, _mirror_images(s, half)]))
     except QhullError:
         good = np.zeros(k, dtype=bool)
     else:
