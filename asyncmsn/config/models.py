@@ -323,7 +323,7 @@ class CoverageConfig(Strict):
 
     enabled: bool = True
     """Compute the coverage columns; false leaves them out of the metrics and the summary
-    (about 50 ms per sample at 1000 robots, 2 ms at 50). Default true."""
+    (about 1.5 ms per sample at 50 robots, 12 ms at 1000, 130 ms at 10 000). Default true."""
     region: tuple[float, float, float, float] | list[tuple[float, float]] | None = None
     """Region the cells and the covered area are bounded by, in metres: a box
     ``[xmin, ymin, xmax, ymax]`` or the vertices ``[[x, y], ...]`` of a convex polygon.
