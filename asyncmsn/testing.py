@@ -31,7 +31,7 @@ from scipy.spatial import cKDTree
 
 from asyncmsn.config.models import ScenarioConfig
 from asyncmsn.experiments.sweep import _set_dotted
-from asyncmsn.recovery import Episode, episodes, reconnection
+from asyncmsn.recovery import ATOL, HOLD, RTOL, Episode, episodes, reconnection, result_recovery
 from asyncmsn.simulation import Result, run
 
 __all__ = [
@@ -40,6 +40,7 @@ __all__ = [
     "assert_detected",
     "assert_no_collisions",
     "assert_reconnects",
+    "assert_settles",
     "blackout",
     "byzantine",
     "clock_skew",
@@ -411,6 +412,55 @@ def _fastest_at_end(result: Result) -> str:
     return "no robot running" if robot < 0 else f"robot {robot} is fastest at {speed:.3g} m/s"
 
 
+def assert_settles(
+    result: Result, within: float, *, rtol: float = RTOL, atol: float = ATOL, hold: float = HOLD
+) -> None:
+    """Assert the total energy settles again within ``within`` s of every fault.
+
+    Settling is the rule of ``asyncmsn.recovery``: from some sample on, the energy never
+    rises above its value there (by more than ``rtol`` and ``atol``) up to the next fault or
+    the end, and that lasts at least ``hold`` s.
+
+    Args:
+        result: A finished run.
+        within: Largest time to settle allowed, s.
+        rtol: Relative energy rise tolerated (dimensionless).
+        atol: Absolute energy rise tolerated, m²/s².
+        hold: Seconds the settled state must last.
+
+    Raises:
+        AssertionError: Naming the fault, how long settling took or the last rise.
+    """
+    __tracebackhide__ = True
+    table = result_recovery(result, rtol=rtol, atol=atol, hold=hold)
+    if len(table) == 0:
+        _fail(
+            f"fault injections to settle from within {_fmt(within)}",
+            "faults.parquet has no injection",
+            "result.tables['faults'] and the scenario's faults list",
+        )
+    metrics = result.tables["metrics"]
+    for found, row in zip(_episodes(result), table.itertuples(), strict=True):
+        if row.energy_settled and row.time_to_settle <= within:
+            continue
+        t = metrics["t"]
+        window = metrics[(t >= found.t) & (t <= found.window_end)]
+        peak = window.loc[window["total_energy"].idxmax()]
+        before = "" if row.energy_before is None else f" from {row.energy_before:.4g}"
+        rise = f"(peak {peak['total_energy']:.4g}{before} m²/s² at t = {_fmt(float(peak['t']))})"
+        happened = (
+            f"it took {_fmt(row.time_to_settle)} {rise}"
+            if row.energy_settled
+            else f"it never did before t = {_fmt(found.window_end)} {rise}"
+        )
+        _fail(
+            f"the total energy settled (never rising again by more than {rtol:g} relative) "
+            f"within {_fmt(within)} of the {describe(found)}",
+            happened,
+            f"metrics total_energy from t = {_fmt(found.t)}, and topology events where it rises",
+        )
+
+
 def assert_no_collisions(
     result: Result, min_distance: float = 1.0, *, include_stopped: bool = False
 ) -> None:
@@ -468,28 +518,31 @@ def assert_no_collisions(
 
 
 def detections(result: Result) -> pd.DataFrame:
-    """The ``detected`` rows of ``faults.parquet`` with the last packet each detector heard.
+    """The ``detected`` rows of ``faults.parquet``, with when each detector last heard.
 
     Returns:
-        ``t, kind, robot, detector, delay`` (s since the injection) and, when packets are
-        logged, ``last_heard`` (send time of the last copy of ``robot`` delivered to
-        ``detector`` before the detection, s) and ``since_heard`` (``t - last_heard``, s:
-        what the neighbour timeout bounds); NaN where no copy was delivered.
+        ``t, kind, robot, detector, delay`` (s since the injection), ``since_heard`` (age of
+        the forgotten packet, s: what the neighbour timeout bounds) and ``last_heard``
+        (``t - since_heard``). The age is the ``age`` column of the faults table when it has
+        one (on the detector's clock), else the send time of the last copy of ``robot``
+        delivered to ``detector`` (needs the packets table; NaN without it).
     """
     faults = result.tables["faults"]
-    rows = faults[faults["event"] == "detected"][["t", "kind", "robot", "detector", "delay"]]
-    rows = rows.reset_index(drop=True)
+    rows = faults[faults["event"] == "detected"].reset_index(drop=True)
     packets = result.tables.get("packets")
-    if packets is None:
-        return rows
-    got = packets[packets["status"] == "delivered"]
-    heard = []
-    for t, robot, detector in zip(rows["t"], rows["robot"], rows["detector"], strict=True):
-        copies = got[(got["src"] == robot) & (got["dst"] == detector) & (got["t_recv"] <= t)]
-        heard.append(float(copies["t_send"].max()) if len(copies) else math.nan)
-    rows["last_heard"] = heard
-    rows["since_heard"] = rows["t"] - rows["last_heard"]
-    return rows
+    if "age" in rows:
+        rows["since_heard"] = rows["age"].astype(float)
+    elif packets is not None:
+        got = packets[packets["status"] == "delivered"]
+        heard = []
+        for t, robot, detector in zip(rows["t"], rows["robot"], rows["detector"], strict=True):
+            copies = got[(got["src"] == robot) & (got["dst"] == detector) & (got["t_recv"] <= t)]
+            heard.append(t - float(copies["t_send"].max()) if len(copies) else math.nan)
+        rows["since_heard"] = heard
+    else:
+        rows["since_heard"] = math.nan
+    rows["last_heard"] = rows["t"] - rows["since_heard"]
+    return rows[["t", "kind", "robot", "detector", "delay", "since_heard", "last_heard"]]
 
 
 def assert_detected(
@@ -506,9 +559,9 @@ def assert_detected(
     Uses the ``detected`` rows of ``faults.parquet`` (``detections``). Without ``by``, some
     robot must have detected ``robot`` within ``within`` s; with ``by`` (an id or several),
     each of them must have. Delays count from the injection, or with
-    ``since="last_heard"`` from the last packet of ``robot`` each detector got (needs
-    ``logging.packets``): that is the delay the neighbour timeout bounds, since a robot far
-    away may have last heard the faulty one long before the fault.
+    ``since="last_heard"`` from the last packet of ``robot`` each detector got: that is the
+    delay the neighbour timeout bounds (a robot far away may have last heard the faulty one
+    long before the fault, or a lost packet may leave a gap).
 
     Args:
         result: A finished run.
@@ -534,8 +587,9 @@ def assert_detected(
     kind, t0 = str(injected["kind"].iloc[0]), float(injected["t"].iloc[0])
     if since not in ("injection", "last_heard"):
         raise ValueError(f"since must be 'injection' or 'last_heard', got {since!r}")
-    if since == "last_heard" and "packets" not in result.tables:
-        raise ValueError("since='last_heard' needs the packets table (logging.packets: true)")
+    columns = result.tables["faults"].columns
+    if since == "last_heard" and "age" not in columns and "packets" not in result.tables:
+        raise ValueError("since='last_heard' needs the faults' age column or the packets table")
     rows = detections(result)
     rows = rows[rows["robot"] == robot]
     column = "delay" if since == "injection" else "since_heard"

@@ -14,6 +14,7 @@ from asyncmsn.testing import (
     assert_detected,
     assert_no_collisions,
     assert_reconnects,
+    assert_settles,
     crash,
     detections,
     fault,
@@ -160,6 +161,27 @@ def test_assert_converges_within_names_the_first_robot_still_moving(chain):
     assert f"Look at: states of robot {int(fastest['robot'])} from t = 10 s" in message
 
 
+# --- assert_settles -----------------------------------------------------------------------
+
+
+def test_assert_settles_passes_and_says_how_long_it_took(chain):
+    assert_settles(chain, within=TIMEOUT + PERIOD + 0.5)
+    message = failure(assert_settles, chain, within=0.05)
+    assert "expected the total energy settled (never rising again by more than 0.01 relative)" in (
+        message
+    )
+    assert "within 0.05 s of the crash of robot 2 at t = 10 s" in message
+    assert "but it took 1 s (peak " in message
+
+
+def test_assert_settles_says_when_the_energy_never_stopped_rising(chain):
+    metrics = chain.tables["metrics"].assign(total_energy=lambda m: m["t"])
+    rising = replace(chain, tables={**chain.tables, "metrics": metrics})
+    message = failure(assert_settles, rising, within=10)
+    assert "but it never did before t = 30 s (peak 30 from 9.5 m²/s² at t = 30 s)" in message
+    assert "Look at: metrics total_energy from t = 10 s" in message
+
+
 # --- assert_no_collisions -----------------------------------------------------------------
 
 
@@ -265,3 +287,13 @@ def test_a_failing_test_reports_its_runs_and_writes_them_with_msn_out(pytester):
         ]
     )
     assert list(pytester.path.glob("runs/*/1/summary.json"))
+
+
+def test_detections_fall_back_on_the_packets_for_the_age(chain):
+    without_age = chain.tables["faults"].drop(columns="age")
+    bare = replace(chain, tables={**chain.tables, "faults": without_age})
+    assert np.allclose(detections(bare)["since_heard"], detections(chain)["since_heard"])
+    none = replace(bare, tables={"faults": without_age})
+    assert detections(none)["since_heard"].isna().all()
+    with pytest.raises(ValueError, match="age column or the packets"):
+        assert_detected(none, 2, within=2, since="last_heard")
