@@ -109,9 +109,14 @@ def coverage_metrics(
 
     Returns:
         ``coverage_area, hull_area, cvt_energy, mean_centroid_distance`` (see
-        ``asyncmsn.geometry.coverage``).
+        ``asyncmsn.geometry.coverage``); all NaN if a running robot's position is not finite.
     """
-    return coverage(positions[alive], region, sensing_radius)._asdict()
+    running = positions[alive]
+    if not np.isfinite(running).all():
+        # A diverged run: its energy is non-finite too and the verdict says so; raising here
+        # would end the run before it could.
+        return dict.fromkeys(COVERAGE_COLUMNS, math.nan)
+    return coverage(running, region, sensing_radius)._asdict()
 
 
 @dataclass(frozen=True)

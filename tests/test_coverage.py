@@ -215,6 +215,11 @@ def test_hull_degenerate() -> None:
     assert convex_hull_area([[0, 0], [1, 1], [2, 2], [5, 5]]) == 0.0
     assert convex_hull_area([[3, 3]] * 5) == 0.0
     assert convex_hull_area([[0, 0], [1, 0], [0, 1], [0, 1]]) == pytest.approx(0.5)
+    # Too thin for Qhull (a robot flown off far away): the monotone chain still gets it.
+    assert convex_hull_area([[0, 0], [1e12, 0], [0, 1e-3], [5, 1e-4]]) == pytest.approx(5e8)
+    assert convex_hull_area([[0, 0], [1e20, -1e20 / 3], [50, 50]]) == pytest.approx(
+        0.5 * abs(1e20 * 50 + 1e20 / 3 * 50), rel=1e-12
+    )
 
 
 # --- degenerate inputs ------------------------------------------------------------------
@@ -310,6 +315,14 @@ def test_robots_outside_the_region() -> None:
     assert len(bounded_voronoi_cells(pts, SQUARE)[1]) == 0
     cells = bounded_voronoi_cells([[50.0, 50.0], [110.0, 50.0]], SQUARE)
     assert polygon_area(cells[1]) == pytest.approx(100 * 20)
+    # A robot flown off very far owns nothing and does not blur the others' cells.
+    near = np.array([[10.0, 10.0], [50.0, 50.0], [30.0, 80.0]])
+    for far in (1e8, 1e20, 1e300):
+        with_far = coverage(np.vstack([near, [[far, -far / 3]]]), SQUARE, 10.0)
+        alone = coverage(near, SQUARE, 10.0)
+        assert with_far.cvt_energy == pytest.approx(alone.cvt_energy, rel=1e-12)
+        assert with_far.coverage_area == pytest.approx(alone.coverage_area, rel=1e-12)
+        assert with_far.mean_centroid_distance == pytest.approx(alone.mean_centroid_distance)
     # Everyone outside: the region is still partitioned.
     far = np.array([[-10.0, -10.0], [110.0, 110.0]])
     assert sum(polygon_area(c) for c in bounded_voronoi_cells(far, SQUARE)) == pytest.approx(1e4)
@@ -430,6 +443,13 @@ def test_only_running_robots_count():
     row = coverage_metrics(pts, alive, as_region(SQUARE), 10.0)
     assert row == coverage(pts[alive], SQUARE, 10.0)._asdict()
     assert set(row) == set(COVERAGE_COLUMNS)
+    # A diverged robot makes the row NaN instead of raising, so the verdict can report it.
+    pts[2] = (math.inf, 0.0)
+    row = coverage_metrics(pts, alive, as_region(SQUARE), 10.0)
+    assert all(math.isnan(row[name]) for name in COVERAGE_COLUMNS)
+    pts[2] = (math.nan, 0.0)
+    alive[2] = False
+    assert math.isfinite(coverage_metrics(pts, alive, as_region(SQUARE), 10.0)["coverage_area"])
 
 
 def test_config_rejects_a_bad_region():

@@ -27,6 +27,7 @@ centroid. No robots give zero areas and NaN energy and distance.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from fractions import Fraction
 from typing import NamedTuple
 
 import numpy as np
@@ -194,15 +195,36 @@ def _clip_to(cell: NDArray[np.float64], region: Region) -> NDArray[np.float64]:
     return cell
 
 
+def _may_own(points: NDArray[np.float64], reg: Region) -> NDArray[np.bool_]:
+    """Which points can own part of the region (a superset of those that do).
+
+    Every point of the region is within ``U = min_i max_v ‖v − p_i‖`` of some robot (a convex
+    region's farthest point from a robot is a vertex), so a robot farther than ``U`` from the
+    region owns none of it; its largest signed distance to the region's edge lines is a lower
+    bound on its distance. Leaving such robots out keeps the box of the Voronoi computation,
+    and with it the rounding, on the scale of the region when a few robots are far away.
+    """
+    if len(points) == 0:
+        return np.zeros(0, dtype=bool)
+    v = reg.vertices
+    reach = np.hypot(points[:, None, 0] - v[:, 0], points[:, None, 1] - v[:, 1]).max(axis=1).min()
+    normals, offsets = _half_planes(v)
+    gap = ((points @ normals.T - offsets) / np.hypot(normals[:, 0], normals[:, 1])).max(axis=1)
+    # The margin only guards the comparison against rounding; a robot it admits owns nothing.
+    return gap <= reach * (1 + 1e-9)
+
+
 def _region_cells(points: ArrayLike, region: ArrayLike | Region) -> tuple[_Cells, Region]:
     """Voronoi cells of the distinct positions, bounded by the region, flattened."""
     pts = as_points(points)
     reg = as_region(region)
+    may_own = _may_own(pts, reg)
     xmin, ymin, xmax, ymax = reg.bounds
-    if len(pts):
-        # Voronoi cells need a box holding every robot; the region then cuts them.
-        xmin, ymin = min(xmin, pts[:, 0].min()), min(ymin, pts[:, 1].min())
-        xmax, ymax = max(xmax, pts[:, 0].max()), max(ymax, pts[:, 1].max())
+    if may_own.any():
+        # Voronoi cells need a box holding every robot that matters; the region then cuts them.
+        near = pts[may_own]
+        xmin, ymin = min(xmin, near[:, 0].min()), min(ymin, near[:, 1].min())
+        xmax, ymax = max(xmax, near[:, 0].max()), max(ymax, near[:, 1].max())
     box = (float(xmin), float(ymin), float(xmax), float(ymax))
     if len(pts) == 0:
         first, group = np.zeros(0, np.int64), np.zeros(0, np.int64)
@@ -210,7 +232,10 @@ def _region_cells(points: ArrayLike, region: ArrayLike | Region) -> tuple[_Cells
         # The same translation voronoi_cells applies, so that its coincidences are ours.
         first, group = _coincidence_groups(pts - _box_frame(box)[0])
     sites = pts[first]
-    cells = voronoi_cells(sites, box) if len(sites) else []
+    owners = np.flatnonzero(may_own[first])
+    cells = [np.empty((0, 2), dtype=np.float64) for _ in range(len(sites))]
+    for g, cell in zip(owners, voronoi_cells(sites[owners], box), strict=True):
+        cells[g] = cell
     if box != reg.box:
         # Only the cells that stick out of the region need clipping.
         sizes = [len(c) for c in cells]
@@ -475,6 +500,37 @@ def disc_union_area(points: ArrayLike, radius: float, region: ArrayLike | Region
     return _union_area(cells, r)
 
 
+def _chain_hull_area(points: NDArray[np.float64]) -> float:
+    """Hull area by Andrew's monotone chain in exact rational arithmetic.
+
+    For sets too thin for Qhull, e.g. a robot that has flown off far beyond the others, where
+    floating-point turns seen from the far robot cancel catastrophically. Slow (Python
+    fractions), so only the fallback.
+    """
+    p = np.unique(points, axis=0)
+    if len(p) < 3:
+        return 0.0
+    rows = [(Fraction(x), Fraction(y)) for x, y in p.tolist()]
+
+    def chain(seq: list[tuple[Fraction, Fraction]]) -> list[tuple[Fraction, Fraction]]:
+        out: list[tuple[Fraction, Fraction]] = []
+        for x, y in seq:
+            while len(out) >= 2:
+                (ax, ay), (bx, by) = out[-2], out[-1]
+                if (bx - ax) * (y - ay) - (by - ay) * (x - ax) > 0:
+                    break
+                out.pop()
+            out.append((x, y))
+        return out
+
+    hull = chain(rows)[:-1] + chain(rows[::-1])[:-1]
+    twice = sum(
+        (ax * by - bx * ay for (ax, ay), (bx, by) in zip(hull, hull[1:] + hull[:1], strict=True)),
+        Fraction(0),
+    )
+    return float(abs(twice) / 2)
+
+
 def convex_hull_area(points: ArrayLike) -> float:
     """Area of the convex hull of the points.
 
@@ -482,8 +538,7 @@ def convex_hull_area(points: ArrayLike) -> float:
         points: Shape ``(n, 2)``.
 
     Returns:
-        The area; 0.0 for fewer than three points or collinear (or coincident) ones, where the
-        test is the same rank test as the Delaunay triangulation's (``COLLINEAR_RTOL``).
+        The area; 0.0 for fewer than three points or collinear (or coincident) ones.
 
     Raises:
         GeometryError: If ``points`` is malformed.
@@ -493,13 +548,16 @@ def convex_hull_area(points: ArrayLike) -> float:
         return 0.0
     centred = pts - pts.mean(axis=0)
     sv = np.linalg.svd(centred, compute_uv=False)
-    if sv[0] == 0 or sv[1] <= COLLINEAR_RTOL * sv[0]:
+    if sv[0] == 0:
         return 0.0
+    # Below COLLINEAR_RTOL Qhull fails or errs, as in the Delaunay triangulation.
+    if not sv[1] > COLLINEAR_RTOL * sv[0]:
+        return _chain_hull_area(pts)
     try:
         # In 2-D Qhull's "volume" is the area (and "area" the perimeter).
         return float(ConvexHull(centred).volume)
     except QhullError:
-        return 0.0
+        return _chain_hull_area(pts)
 
 
 def coverage(points: ArrayLike, region: ArrayLike | Region, sensing_radius: float) -> Coverage:
