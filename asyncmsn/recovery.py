@@ -29,10 +29,9 @@ The rules, per episode (``before`` is the last sample strictly before the inject
   decided, during its active interval: ``receiver_down`` copies to the fault's robots (a
   crashed, rebooting or deaf receiver), plus copies of any status the channel only gives
   under a fault (every status but ``delivered``, ``lost``, ``out_of_range``,
-  ``receiver_down``, ``in_flight`` and ``collided``, e.g. ``blocked`` across a partition),
-  plus, for ``loss_burst``, the ``lost`` copies in excess of the loss fraction seen outside
-  every fault's active interval (an estimate, rounded). A muted robot's silence leaves no
-  rows, so it loses nothing here; ``None`` when packets were not logged.
+  ``receiver_down``, ``in_flight`` and ``collided``: ``blocked`` across a partition, inside
+  a blackout, by a loss burst). A muted robot's silence leaves no rows, so it loses nothing
+  here; ``None`` when packets were not logged.
 """
 
 from __future__ import annotations
@@ -214,38 +213,23 @@ def coverage_change(window: pd.DataFrame, before: float | None) -> dict:
     )
 
 
-def baseline_loss(packets: pd.DataFrame, intervals: Sequence[tuple[float, float]]) -> float:
-    """Fraction of in-range copies ``lost`` outside every interval (by send time), NaN if none."""
-    outside = np.ones(len(packets), dtype=bool)
-    sent = packets["t_send"].to_numpy()
-    for t0, t1 in intervals:
-        outside &= ~((sent >= t0) & (sent < t1))
-    status = packets["status"].astype(str).to_numpy()[outside]
-    tried = status[status != "out_of_range"]
-    return float(np.mean(tried == "lost")) if len(tried) else math.nan
-
-
-def packets_lost(packets: pd.DataFrame, episode: Episode, baseline: float) -> int:
+def packets_lost(packets: pd.DataFrame, episode: Episode) -> int:
     """Copies lost to one episode during its active interval (see the module's rules).
+
+    A copy counts by the time its fate was decided: its arrival when it has one
+    (``receiver_down``), else its send time (a ``blocked`` copy never arrives).
 
     Args:
         packets: The run's ``packets`` table.
         episode: The fault episode.
-        baseline: Loss fraction of in-range copies without faults (``baseline_loss``).
     """
-    t0, t1 = episode.t, episode.active_until
     status = packets["status"].astype(str).to_numpy()
-    recv = packets["t_recv"].to_numpy()
-    sent = packets["t_send"].to_numpy()
-    arrived = (recv >= t0) & (recv <= t1)
+    recv = packets["t_recv"].to_numpy(dtype=float)
+    when = np.where(np.isfinite(recv), recv, packets["t_send"].to_numpy(dtype=float))
+    during = (when >= episode.t) & (when <= episode.active_until)
     down = (status == "receiver_down") & np.isin(packets["dst"].to_numpy(), episode.robots)
     own = ~np.isin(status, list(BASE_STATUSES))
-    count = int(np.sum(arrived & (down | own)))
-    if episode.kind == "loss_burst" and math.isfinite(baseline):
-        during = (sent >= t0) & (sent < t1) & (status != "out_of_range")
-        excess = np.sum(during & (status == "lost")) - baseline * np.sum(during)
-        count += max(0, round(float(excess)))
-    return count
+    return int(np.sum(during & (down | own)))
 
 
 def detections(faults: pd.DataFrame, episode: Episode) -> dict:
@@ -289,9 +273,6 @@ def recovery_table(
     """
     end = float(metrics["t"].iloc[-1]) if len(metrics) else 0.0
     found = episodes(faults, end, config_faults)
-    baseline = math.nan
-    if packets is not None and found:
-        baseline = baseline_loss(packets, [(e.t, e.active_until) for e in found])
     rows = []
     for episode in found:
         window = _window(metrics, episode.t, episode.window_end, episode.window_end >= end)
@@ -309,7 +290,7 @@ def recovery_table(
                 energy_before=_before(metrics, episode.t, "total_energy"),
                 **energy_settling(window, episode.t, rtol, atol, hold),
                 **coverage_change(window, covered),
-                packets_lost=None if packets is None else packets_lost(packets, episode, baseline),
+                packets_lost=None if packets is None else packets_lost(packets, episode),
                 **detections(faults, episode),
             )
         )

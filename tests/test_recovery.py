@@ -117,7 +117,7 @@ def test_packets_lost_count_the_copies_the_fault_decided_in_its_interval():
         (3.0, 3.0, 0, 2, "receiver_down"),
         (4.0, 4.0, 1, 2, "receiver_down"),
         (4.0, 4.0, 1, 3, "receiver_down"),  # not the fault's robot
-        (4.5, 4.5, 1, 3, "blocked"),  # a status only faults give
+        (4.5, math.nan, 1, 3, "blocked"),  # a status only faults give
         (5.0, 5.0, 0, 1, "lost"),
         (8.0, 8.0, 0, 2, "receiver_down"),  # after the deafness ended
     )
@@ -128,15 +128,21 @@ def test_packets_lost_count_the_copies_the_fault_decided_in_its_interval():
     assert recovery_table(metrics([1] * 10), rows).iloc[0]["packets_lost"] is None
 
 
-def test_a_loss_burst_loses_the_copies_above_the_loss_seen_outside_it():
-    outside = [(0.5 * i, 0.5 * i, 0, 1, "lost" if i == 0 else "delivered") for i in range(10)]
-    during = [(5 + 0.1 * i, 5 + 0.1 * i, 0, 1, "lost" if i < 6 else "delivered") for i in range(10)]
-    far = [(5.0, 5.0, 0, 2, "out_of_range")]  # never in range: no part of any fraction
+def test_copies_that_never_arrive_count_at_their_send_time():
+    nan = math.nan
+    table = packets(
+        (4.9, nan, 0, 1, "blocked"),  # before the burst: another fault's
+        (5.0, nan, 0, 1, "blocked"),
+        (5.5, nan, 1, 0, "blocked"),
+        (5.6, nan, 1, 0, "lost"),  # the radio's own loss
+        (5.7, 5.7, 1, 0, "delivered"),
+        (6.5, nan, 1, 0, "blocked"),
+    )
     rows = faults(*injected(5.0, "loss_burst", -1))
     cfg = [SimpleNamespace(kind="loss_burst", at=5.0, duration=1.0)]
-    row = recovery_table(metrics([1] * 10), rows, packets(*outside, *during, *far), cfg).iloc[0]
+    row = recovery_table(metrics([1] * 10), rows, table, cfg).iloc[0]
     assert row["robots"] == [] and row["active_until"] == 6.0
-    assert row["packets_lost"] == 5  # 6 lost of 10, 1 expected at the 10 % seen outside
+    assert row["packets_lost"] == 2
 
 
 def test_durations_come_from_the_matching_scenario_entry():
