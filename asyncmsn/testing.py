@@ -550,7 +550,7 @@ def assert_detected(
     robot: int,
     within: float,
     *,
-    by: int | Iterable[int] | None = None,
+    by: int | Iterable[int] | str | None = None,
     not_before: float | None = None,
     since: str = "injection",
 ) -> None:
@@ -558,7 +558,8 @@ def assert_detected(
 
     Uses the ``detected`` rows of ``faults.parquet`` (``detections``). Without ``by``, some
     robot must have detected ``robot`` within ``within`` s; with ``by`` (an id or several),
-    each of them must have. Delays count from the injection, or with
+    each of them must have; with ``by="all"``, every robot that detected it must have done so
+    in time (and there must be one). Delays count from the injection, or with
     ``since="last_heard"`` from the last packet of ``robot`` each detector got: that is the
     delay the neighbour timeout bounds (a robot far away may have last heard the faulty one
     long before the fault, or a lost packet may leave a gap).
@@ -567,7 +568,8 @@ def assert_detected(
         result: A finished run.
         robot: The faulty robot's id.
         within: Largest detection delay allowed, s.
-        by: The detectors that must have noticed it. Default: anyone.
+        by: The detectors that must have noticed it, or ``"all"`` (every detection in
+            time). Default: anyone.
         not_before: Smallest detection delay allowed, s (e.g. a bound from the timeout).
         since: ``"injection"`` or ``"last_heard"``: what the delays count from.
 
@@ -608,6 +610,12 @@ def assert_detected(
         if any(in_time(v) for v in seen.values()):
             return
         _fail(f"{what} by some robot", f"none was ({found})", look)
+    if isinstance(by, str):
+        if by != "all":
+            raise ValueError(f"by must be a robot id, ids or 'all', got {by!r}")
+        if not seen:
+            _fail(f"{what} by every robot that noticed it", f"none did ({found})", look)
+        by = sorted(seen)
     wanted = [by] if isinstance(by, int | np.integer) else list(by)
     missing = [d for d in wanted if d not in seen]
     late = [d for d in wanted if d in seen and not in_time(seen[d])]

@@ -247,6 +247,24 @@ def test_assert_detected_lists_late_detections_and_unknown_robots(chain):
     assert "but robot 4 has no fault injection (injected: [2])" in unknown
 
 
+def test_assert_detected_by_all_holds_every_detection_to_the_bound(chain):
+    assert_detected(chain, 2, within=TIMEOUT + PERIOD, by="all")
+    seen = detections(chain)
+    late = seen[seen["delay"] > 1.0].sort_values("detector")
+    message = failure(assert_detected, chain, 2, within=1.0, by="all")
+    assert f"detected within 1 s by {sorted(seen['detector'].tolist())}" in message
+    assert (
+        "but "
+        + ", ".join(
+            f"robot {d} after {v:.3g} s"
+            for d, v in zip(late["detector"], late["delay"], strict=True)
+        )
+        in message
+    )
+    with pytest.raises(ValueError, match="'all'"):
+        assert_detected(chain, 2, within=1.0, by="some")
+
+
 # --- the pytest plugin --------------------------------------------------------------------
 
 
