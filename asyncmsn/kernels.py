@@ -231,6 +231,31 @@ def store_packet(
 
 
 @njit(cache=True)
+def store_packets(ids, seq, data, size, fields, receivers, offsets, start):  # pragma: no cover
+    """``store_packet`` for many packets, in order, from receiver position ``start``.
+
+    Packet k, ``fields[k] = (src, seq, t_send, x, y, vx, vy, stamp)``, goes to
+    ``receivers[offsets[k]:offsets[k + 1]]``.
+
+    Returns:
+        -1 when done, else the receiver position whose table is full (grow and call again).
+    """
+    first = 0
+    while offsets[first + 1] <= start:
+        first += 1
+    for k in range(first, fields.shape[0]):
+        lo = max(offsets[k], start)
+        full = store_packet(
+            ids, seq, data, size, receivers[: offsets[k + 1]], lo, np.int64(fields[k, 0]),
+            np.int64(fields[k, 1]), fields[k, 2], fields[k, 3], fields[k, 4], fields[k, 5],
+            fields[k, 6], fields[k, 7],
+        )  # fmt: skip
+        if full >= 0:
+            return full
+    return -1
+
+
+@njit(cache=True)
 def remove_rows(i, rows, ids, seq, data, size):  # pragma: no cover - compiled
     """Drop ``rows`` (ascending) of robot ``i``'s table by moving its last row into each hole."""
     for q in range(rows.shape[0] - 1, -1, -1):

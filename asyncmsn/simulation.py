@@ -193,7 +193,6 @@ class Simulation:
             self.recorder,
             clock=robot_clocks(cfg, streams),
         )
-        self.channel.attach(self.fleet.receive, deferred=not self.fleet.reacts)
         # The sampler is created first so that at any instant it observes the state before
         # the robots act (t = 0 is the initial configuration).
         self.env.process(self._sampler(cfg.logging.interval))
@@ -220,6 +219,10 @@ class Simulation:
             self.recorder,
             streams,
             cfg.robust,
+        )
+        # After the fault injector, which may install a receiver-side check.
+        self.channel.attach(
+            self.fleet.receive, deferred=not self.fleet.reacts, sink_many=self.fleet.receive_many
         )
         self.control_loop = None
         if ctl.enabled and ctl.hold != "zoh":

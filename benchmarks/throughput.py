@@ -66,6 +66,9 @@ def scenario(case: str, n: int, duration: float, seed: int = 1):
             neighbourhood=dict(kind="pdt"),
             radio=radio,
             logging=dict(interval=1.0),
+            # Coverage geometry is an analysis cost (Voronoi cells each sample, about 12 ms
+            # at n = 1000), not the simulator's: measured apart, off here.
+            coverage=dict(enabled=False),
         )
     )
 

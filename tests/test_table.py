@@ -47,3 +47,26 @@ def test_store_matches_a_dict_model(events):
             assert sorted(store.ids_of(i).tolist()) == sorted(model[i])
             for src_id, pk in model[i].items():
                 np.testing.assert_array_equal(store.get(i, src_id), [pk.stamp, *pk[3:7]])
+
+
+@given(
+    events=st.lists(
+        st.tuples(st.integers(0, 6), st.integers(0, 9), st.lists(st.integers(0, 3), max_size=4)),
+        max_size=60,
+    )
+)
+def test_batched_delivery_equals_one_packet_at_a_time(events):
+    one, many = TableStore(4, capacity=1), TableStore(4, capacity=1)
+    packets = [packet(src, seq, float(t)) for t, (src, seq, _) in enumerate(events)]
+    receivers = [np.array(sorted(set(dst)), dtype=np.int64) for _, _, dst in events]
+    for pk, dst in zip(packets, receivers, strict=True):
+        one.deliver(dst, pk)
+    if packets:
+        fields = np.array([pk[:8] for pk in packets], dtype=float)
+        offsets = np.cumsum([0] + [len(dst) for dst in receivers])
+        many.deliver_many(fields, np.concatenate(receivers), offsets)
+    np.testing.assert_array_equal(one.size, many.size)
+    for name in ("ids", "seq", "data"):
+        for i in range(4):
+            rows = slice(0, one.size[i])
+            np.testing.assert_array_equal(getattr(one, name)[i, rows], getattr(many, name)[i, rows])

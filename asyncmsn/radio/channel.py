@@ -44,11 +44,11 @@ import simpy
 from simpy.core import URGENT
 
 from asyncmsn import kernels
-from asyncmsn.radio.delay import DelayModel
+from asyncmsn.radio.delay import ConstantDelay, DelayModel
 from asyncmsn.radio.index import RangeIndex
 from asyncmsn.radio.loss import LossModel
 from asyncmsn.radio.mac import SPEED_OF_LIGHT, Aloha, Medium, Reception
-from asyncmsn.radio.packet import Packet
+from asyncmsn.radio.packet import STORED, Packet
 
 
 class CopyStatus(IntEnum):
@@ -133,6 +133,10 @@ class Channel:
         self.env = env
         self.index = index
         self.loss = loss
+        # A model that cannot lose a copy is skipped, draws and all (a model injected without
+        # the attribute is assumed lossy).
+        self._lossless = bool(getattr(loss, "lossless", False))
+        self._fixed_delay = delay.value if isinstance(delay, ConstantDelay) else None
         self.delay = delay
         self.loss_rng = loss_rng
         self.delay_rng = delay_rng
@@ -167,22 +171,60 @@ class Channel:
         self.listening[robot_id] = listening
         self._all_listening = bool(self.listening.all())
 
-    def attach(self, sink: Callable[[Packet, np.ndarray], None], deferred: bool = False) -> None:
+    def attach(
+        self,
+        sink: Callable[[Packet, np.ndarray], None],
+        deferred: bool = False,
+        sink_many: Callable[[np.ndarray, np.ndarray, np.ndarray], None] | None = None,
+    ) -> None:
         """Register ``sink(packet, receivers)``, called at every arrival instant.
 
         Args:
             sink: Receives each packet with the receivers its copies reach at one instant.
             deferred: The sink only stores what it gets, so arrivals may wait for ``flush``.
+            sink_many: With ``deferred``, the same for many arrivals in order in one call,
+                ``sink_many(fields, receivers, offsets)``: packet k's first ``STORED`` fields
+                as floats in ``fields[k]``, its receivers ``receivers[offsets[k]:offsets[k+1]]``.
+                ``flush`` uses it when nothing else must see each copy (no MAC, no packet log,
+                every robot listening). Default none.
         """
         self.sink = sink
         self.deferred = deferred
+        self._sink_many = sink_many if deferred else None
 
     def flush(self, t: float, inclusive: bool = True) -> None:
         """Apply the deferred arrivals due by ``t`` (``inclusive``: at ``t`` too)."""
         pending = self._pending
+        if not pending:
+            return
+        if (
+            self._sink_many is not None
+            and self.log is None
+            and self.medium is None
+            and self._all_listening
+        ):
+            self._flush_batch(t, inclusive)
+            return
         while pending and (pending[0][0] <= t if inclusive else pending[0][0] < t):
             arrival, _, packet, receivers, copies = heapq.heappop(pending)
             self._deliver(arrival, packet, receivers, copies)
+
+    def _flush_batch(self, t: float, inclusive: bool) -> None:
+        # Every due arrival in one call of the sink, in the order _deliver would take them.
+        pending, pop = self._pending, heapq.heappop
+        batch = []
+        while pending and (pending[0][0] <= t if inclusive else pending[0][0] < t):
+            batch.append(pop(pending))
+        if not batch:
+            return
+        fields = np.array([entry[2][:STORED] for entry in batch], dtype=float)
+        parts = [entry[3] for entry in batch]
+        offsets = np.zeros(len(parts) + 1, dtype=np.int64)
+        np.cumsum([len(part) for part in parts], out=offsets[1:])
+        total = int(offsets[-1])
+        self.counts[CopyStatus.IN_FLIGHT] -= total
+        self.counts[CopyStatus.DELIVERED] += total
+        self._sink_many(fields, np.concatenate(parts), offsets)
 
     def after(self, delay: float, callback: Callable, *args) -> None:
         """Call ``callback(*args)`` after ``delay`` seconds, as a normal-priority timeout."""
@@ -201,6 +243,11 @@ class Channel:
         counts[CopyStatus.OUT_OF_RANGE] += self.n - 1 - len(receivers)
         if len(receivers) == 0:
             return
+        if self._fixed_delay is not None and self._lossless and not self.impairments:
+            # Nothing to draw and one arrival for every copy: the benchmark's hot path.
+            counts[CopyStatus.IN_FLIGHT] += len(receivers)
+            self._schedule(self._fixed_delay + self.extra_delay, packet, receivers, None)
+            return
         here = np.array([packet.x, packet.y])
         receivers, there = self._survivors(packet, here, receivers, there)
         if len(receivers) == 0:
@@ -218,8 +265,9 @@ class Channel:
 
         The copies dropped are counted, and logged when packets are.
         """
-        kept = self.loss.keep(packet.src, receivers, here, there, self.env.now, self.loss_rng)
-        receivers, there = self._drop(packet, receivers, there, kept, CopyStatus.LOST)
+        if not self._lossless:
+            kept = self.loss.keep(packet.src, receivers, here, there, self.env.now, self.loss_rng)
+            receivers, there = self._drop(packet, receivers, there, kept, CopyStatus.LOST)
         for impairment in self.impairments:
             if len(receivers) == 0:
                 break

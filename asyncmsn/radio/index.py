@@ -87,7 +87,10 @@ class RangeIndex:
             Sorted receiver ids (exact for true positions at ``t``) and their positions
             at ``t``, shape (m, 2).
         """
-        if self.displacement_bound(t) > self.margin:
+        tau = t - self.t_ref
+        max_disp, max_speed, max_accel = self.bounds.tolist()
+        # displacement_bound, inlined: this runs once per broadcast.
+        if max_disp + tau * (max_speed + 0.5 * tau * max_accel) > self.margin:
             self._rebuild(t)
         candidates = self.indices[self.indptr[i] : self.indptr[i + 1]]
         kin, ids, pos = self.kin, self._out_ids, self._out_pos

@@ -28,6 +28,8 @@ class LossModel(Protocol):
 
     stateful: bool
     """True when ``keep`` depends on earlier copies (it then must see every copy in range)."""
+    lossless: bool
+    """True when no copy can be lost; the channel then never calls ``keep`` (no draws)."""
 
     def delivery_probability(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Probability in [0, 1] that each copy from ``a`` to a row of ``b`` is received."""
@@ -50,6 +52,8 @@ class StatelessLoss:
     """Base of the models whose copies are lost independently of each other."""
 
     stateful = False
+    lossless = False
+    """True when no copy can be lost: the channel then skips the model (and its draws)."""
 
     def delivery_probability(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Probability that each copy is received, shape (m,)."""
@@ -85,7 +89,9 @@ class StatelessLoss:
 
 
 class NoLoss(StatelessLoss):
-    """Every copy in range is received."""
+    """Every copy in range is received (the channel then draws nothing for loss)."""
+
+    lossless = True
 
     def delivery_probability(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Ones, shape (m,)."""
@@ -103,6 +109,7 @@ class IndependentLoss(StatelessLoss):
         if not 0.0 <= p <= 1.0:
             raise ValueError(f"loss probability must be in [0, 1], got {p}")
         self.p = float(p)
+        self.lossless = self.p == 0.0
 
     def delivery_probability(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """``1 - p`` for every receiver, shape (m,)."""
@@ -207,6 +214,7 @@ class GilbertElliott:
     """
 
     stateful = True
+    lossless = False
 
     def __init__(
         self, p: float = 0.05, r: float = 0.5, loss_good: float = 0.0, loss_bad: float = 1.0
@@ -305,6 +313,7 @@ class CompositeLoss:
         self.stateless = [model for model in models if not model.stateful]
         self.stateful_models = [model for model in models if model.stateful]
         self.stateful = bool(self.stateful_models)
+        self.lossless = all(model.lossless for model in models)
 
     def delivery_probability(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Product of the components' probabilities, shape (m,)."""

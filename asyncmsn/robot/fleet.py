@@ -159,6 +159,17 @@ class Fleet:
         """Every robot's current number of neighbours (a copy)."""
         return self._nbr_count.copy()
 
+    @property
+    def receive_many(self) -> Callable[[np.ndarray, np.ndarray, np.ndarray], None] | None:
+        """Store many arrivals in one call (``TableStore.deliver_many``), or ``None``.
+
+        Available when arrivals only fill tables: nothing reacts to, checks or listens to
+        each one.
+        """
+        if self.reacts or self.accept is not None or self._heard is not None:
+            return None
+        return self.tables.deliver_many
+
     def receive(self, packet: Packet, receivers: np.ndarray) -> None:
         """Copies of ``packet`` arrive at ``receivers`` now (called by the channel)."""
         if self.accept is not None:

@@ -64,6 +64,21 @@ class TableStore:
                 return
             self.grow()
 
+    def deliver_many(self, fields: np.ndarray, receivers: np.ndarray, offsets: np.ndarray) -> None:
+        """``deliver`` for many packets in order, in one compiled call.
+
+        Packet ``k``'s stored fields (``Packet[:STORED]`` as floats) are ``fields[k]`` and its
+        receivers ``receivers[offsets[k]:offsets[k+1]]`` (``kernels.store_packets``).
+        """
+        start = 0
+        while True:
+            start = kernels.store_packets(
+                self.ids, self.seq, self.data, self.size, fields, receivers, offsets, start
+            )
+            if start < 0:
+                return
+            self.grow()
+
     def grow(self) -> None:
         """Double the rows available per robot."""
         n, capacity = self.ids.shape
