@@ -134,7 +134,11 @@ def _stability(args: argparse.Namespace) -> int:
 
     pred = scenario_prediction(cfg)
     rate = cfg.radio.rate
-    print(f"{args.config}: linearised about the initial configuration, synchronous ZOH")
+    where = {
+        "the configuration": "the initial configuration",
+        "the nearby equilibrium": "the equilibrium next to the initial configuration",
+    }[pred.about]
+    print(f"{args.config}: linearised about {where}, synchronous ZOH")
     print(f"  lambda_max: {pred.lambda_max:.6g} 1/s^2")
     print(f"  critical_period: {pred.critical_period:.6g} s")
     print(f"  critical_rate: {pred.critical_rate:.6g} Hz")
@@ -152,7 +156,7 @@ def _stability(args: argparse.Namespace) -> int:
         verdict = "stable (rate above the critical rate)"
     else:
         verdict = "unstable (rate at or below the critical rate)"
-    if pred.max_length_error > 1e-6 * cfg.controller.c:
+    if pred.about == "the configuration" and pred.max_length_error > 1e-6 * cfg.controller.c:
         verdict += "; the start is not an equilibrium, so this is its tangent dynamics only"
     print(f"  verdict: {verdict}")
     return 0

@@ -69,6 +69,10 @@ __all__ = [
     "zoh_spectral_radius",
 ]
 
+NEAR_EQUILIBRIUM = 0.05
+"""Relative edge-length error (dimensionless) up to which ``scenario_prediction`` linearises
+about the nearby equilibrium instead of the configuration itself."""
+
 ZERO_RTOL = 1e-9
 """Eigenvalues of ``K`` with ``|λ| <= ZERO_RTOL · max|λ|`` are zero modes (dimensionless)."""
 
@@ -676,6 +680,9 @@ class Prediction:
     contraction: float | None = None
     stable: bool | None = None
     max_length_error: float = 0.0
+    about: str = "the configuration"
+    """What ``K`` was taken at: ``the configuration`` itself, or ``the nearby equilibrium``
+    (:func:`equilibrium_stiffness`) when every edge was within ``near_equilibrium`` of c."""
 
 
 def predict(
@@ -685,6 +692,7 @@ def predict(
     c: float,
     kv: float,
     h: float | None = None,
+    near_equilibrium: float | None = None,
 ) -> Prediction:
     """Linear stability of a configuration and graph under a synchronous ZOH of period h.
 
@@ -695,15 +703,28 @@ def predict(
         c: Natural length, metres.
         kv: Velocity damping, 1/s.
         h: Beacon period in seconds to evaluate, or ``None`` for the spectrum and ``h*`` only.
+        near_equilibrium: Relative length error (dimensionless): when every edge has
+            ``|d - c| <= near_equilibrium · c``, take ``K`` at the nearby equilibrium
+            (:func:`equilibrium_stiffness`) rather than at the configuration, whose transverse
+            terms would report a spurious negative mode. Default none (the configuration).
 
     Returns:
         The :class:`Prediction`.
     """
     positions = np.asarray(positions, dtype=float)
     edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
-    eigenvalues = np.linalg.eigvalsh(tangent_stiffness(positions, edges, k, c))
     offsets = positions[edges[:, 0]] - positions[edges[:, 1]]
     errors = np.abs(np.hypot(offsets[:, 0], offsets[:, 1]) - c)
+    near = (
+        near_equilibrium is not None
+        and errors.size > 0
+        and float(errors.max()) <= near_equilibrium * c
+    )
+    if near:
+        stiffness = equilibrium_stiffness(positions, edges, k)
+    else:
+        stiffness = tangent_stiffness(positions, edges, k, c)
+    eigenvalues = np.linalg.eigvalsh(stiffness)
     tol = zero_mode_tolerance(eigenvalues)
     zero = np.abs(eigenvalues) <= tol
     positive = eigenvalues[eigenvalues > tol]
@@ -731,6 +752,7 @@ def predict(
         contraction=contraction,
         stable=stable,
         max_length_error=float(errors.max()) if errors.size else 0.0,
+        about="the nearby equilibrium" if near else "the configuration",
     )
 
 
@@ -771,7 +793,8 @@ def scenario_prediction(cfg: ScenarioConfig) -> Prediction:
         cfg: The validated scenario.
 
     Returns:
-        The :class:`Prediction` with ``period = 1 / radio.rate`` seconds.
+        The :class:`Prediction` with ``period = 1 / radio.rate`` seconds; taken at the nearby
+        equilibrium when every initial edge is within ``NEAR_EQUILIBRIUM`` of c.
     """
     from asyncmsn.simulation import initial_positions
     from asyncmsn.streams import Streams
@@ -779,4 +802,7 @@ def scenario_prediction(cfg: ScenarioConfig) -> Prediction:
     positions = initial_positions(cfg, Streams(cfg.seed))
     ctl = cfg.controller
     edges = scenario_edges(cfg, positions)
-    return predict(positions, edges, ctl.k, ctl.c, ctl.kv, h=1.0 / cfg.radio.rate)
+    return predict(
+        positions, edges, ctl.k, ctl.c, ctl.kv, h=1.0 / cfg.radio.rate,
+        near_equilibrium=NEAR_EQUILIBRIUM,
+    )  # fmt: skip

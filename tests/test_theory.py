@@ -492,3 +492,21 @@ def test_equilibrium_stiffness_keeps_the_zero_modes_of_a_perturbed_lattice():
     tol = theory.zero_mode_tolerance(eigenvalues)
     assert np.count_nonzero(np.abs(eigenvalues) <= tol) == 3 and eigenvalues.min() > -tol
     np.testing.assert_allclose(eigenvalues[-1], np.linalg.eigvalsh(at_rest)[-1], rtol=1e-2)
+
+
+def test_near_an_equilibrium_the_prediction_takes_the_equilibrium_stiffness():
+    lattice = theory.hex_patch(2, C)
+    edges = gabriel_edges(lattice)
+    rng = np.random.default_rng(4)
+    shaken = lattice + rng.normal(0.0, 0.2, lattice.shape)
+    at_start = theory.predict(shaken, edges, K_GAIN, C, KV, h=1.0)
+    nearby = theory.predict(shaken, edges, K_GAIN, C, KV, h=1.0, near_equilibrium=0.05)
+    exact = theory.predict(lattice, edges, K_GAIN, C, KV, h=1.0)
+    assert at_start.about == "the configuration" and nearby.about == "the nearby equilibrium"
+    # The shaken lattice's own K turns its rigid rotation into a spurious mode; the nearby
+    # equilibrium keeps three zero modes, and its h* is the lattice's to first order.
+    assert at_start.n_zero < 3
+    assert nearby.n_negative == 0 and nearby.n_zero == 3
+    assert nearby.critical_period == pytest.approx(exact.critical_period, rel=0.02)
+    far = theory.predict(shaken * 1.2, edges, K_GAIN, C, KV, h=1.0, near_equilibrium=0.05)
+    assert far.about == "the configuration"
