@@ -335,13 +335,13 @@ def assert_converges(
     speed_tol: float | None = None,
     after: float | None = None,
 ) -> None:
-    """Assert the run settles: by the verdict, or at rest ``within`` s of the last fault.
+    """Assert the run settles: by the verdict, or at rest ``within`` s after the last fault.
 
     Without ``within`` the run's verdict (``asyncmsn.metrics.VerdictRule``) must be
     ``converged``. With it, every running robot must be slower than ``speed_tol`` in every
     sample from ``within`` s after the reference time to the end, and the run must not have
-    diverged. The reference is ``after`` if given, else the last fault injection (0 without
-    faults).
+    diverged. The reference is ``after`` if given, else the latest of the fault injections
+    and the ends of the faults that end before the run does (0 without faults).
 
     Args:
         result: A finished run.
@@ -375,10 +375,16 @@ def assert_converges(
             f"{result.config.verdict.window:.0%} of the run (or run longer)",
         )
     found = _episodes(result)
-    ref = after if after is not None else (found[-1].t if found else 0.0)
-    reason = f"{_fmt(within)} after " + (
-        f"t = {_fmt(ref)}" if after is not None or not found else f"the {describe(found[-1])}"
-    )
+    if after is not None or not found:
+        ref = 0.0 if after is None else after
+        reason = f"{_fmt(within)} after t = {_fmt(ref)}"
+    else:
+        # A fault that ends (a mute, a partition) is recovered from after its end.
+        end = _end(result)
+        last = max(found, key=lambda e: e.active_until if e.active_until < end else e.t)
+        ref = last.active_until if last.active_until < end else last.t
+        ended = f"the end (t = {_fmt(ref)}) of " if ref > last.t else ""
+        reason = f"{_fmt(within)} after {ended}the {describe(last)}"
     metrics = result.tables["metrics"]
     since = metrics[metrics["t"] >= ref + within]
     expected = f"every running robot slower than {tol:g} m/s from {reason} to the end"

@@ -161,6 +161,17 @@ def test_assert_converges_within_names_the_first_robot_still_moving(chain):
     assert f"Look at: states of robot {int(fastest['robot'])} from t = 10 s" in message
 
 
+def test_assert_converges_counts_from_the_end_of_a_fault_that_ends():
+    cfg = placed(
+        [[30.0 * i, 0.0] for i in range(4)],
+        faults=[testing.mute(robots=1, at=5, duration=3)],
+        duration=12,
+    )
+    message = failure(assert_converges, run(cfg), within=1, speed_tol=1e-6)
+    assert "from 1 s after the end (t = 8 s) of the mute of robot 1 at t = 5 s" in message
+    assert "but at t = 9 s robot " in message
+
+
 # --- assert_settles -----------------------------------------------------------------------
 
 
