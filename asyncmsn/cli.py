@@ -7,6 +7,7 @@ stderr with exit status 2, never as a traceback; anything else is a bug and is l
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -138,28 +139,76 @@ def _stability(args: argparse.Namespace) -> int:
         "the configuration": "the initial configuration",
         "the nearby equilibrium": "the equilibrium next to the initial configuration",
     }[pred.about]
-    print(f"{args.config}: linearised about {where}, synchronous ZOH")
+    hold = cfg.controller.hold
+    print(f"{args.config}: linearised about {where}, synchronous beacons, {hold} hold")
     print(f"  lambda_max: {pred.lambda_max:.6g} 1/s^2")
-    print(f"  critical_period: {pred.critical_period:.6g} s")
-    print(f"  critical_rate: {pred.critical_rate:.6g} Hz")
+    print(f"  critical_period: {pred.critical_period:.6g} s (ZOH, no latency)")
+    print(f"  critical_rate: {pred.critical_rate:.6g} Hz (ZOH, no latency)")
     print(f"  rate: {rate:.6g} Hz (period {1.0 / rate:.6g} s)")
-    print(f"  contraction: {pred.contraction:.6g} per period")
+    print(f"  contraction: {pred.contraction:.6g} per period (ZOH, no latency)")
     print(f"  zero_modes: {pred.n_zero}")
     print(f"  negative_modes: {pred.n_negative}")
     print(f"  max_length_error: {pred.max_length_error:.6g} m")
+    others = dict(_other_holds(cfg, pred))
+    for label, period in others.items():
+        print(f"  critical_rate_{label}: {_rate(period)}")
+    # The verdict is about the configured hold and latency; the lost-round line is a bound.
+    governing, label = pred.critical_period, "ZOH"
+    for key, name in (("neighbours_hold", "neighbours hold"), ("with_latency", "latency")):
+        if key in others:
+            governing, label = others[key], name
+            break
     if pred.n_negative:
         verdict = (
             "no rate is stable: negative tangent stiffness (compressed springs), "
             "unstable in continuous time too"
         )
-    elif pred.stable:
-        verdict = "stable (rate above the critical rate)"
+    elif 1.0 / rate < governing:
+        verdict = f"stable (rate above the {label} critical rate)"
     else:
-        verdict = "unstable (rate at or below the critical rate)"
+        verdict = f"unstable (rate at or below the {label} critical rate)"
     if pred.about == "the configuration" and pred.max_length_error > 1e-6 * cfg.controller.c:
         verdict += "; the start is not an equilibrium, so this is its tangent dynamics only"
     print(f"  verdict: {verdict}")
     return 0
+
+
+def _other_holds(cfg, pred) -> list[tuple[str, float]]:
+    """Critical periods (s) of the configured hold, latency and loss, where theory has them.
+
+    ``with_latency``: ``zoh`` with the configured constant latency; ``one_lost_round``: the
+    worst case of one whole round lost between two that arrive (only with loss);
+    ``neighbours_hold``: the ``neighbours`` hold (only when configured).
+    """
+    from asyncmsn import theory
+    from asyncmsn.config.models import ConstantLatency
+
+    kv, stiffness, rows = cfg.controller.kv, pred.stiffness, []
+    if stiffness is None or pred.n_negative or kv <= 0:
+        return rows
+    latency = cfg.radio.latency
+    tau = latency.value if isinstance(latency, ConstantLatency) else 0.0
+    if tau > 0 and cfg.controller.hold == "zoh":
+        rows.append(("with_latency", theory.latency_critical_period(stiffness, kv, tau)))
+    if cfg.radio.loss:
+        rows.append(("one_lost_round", theory.latency_critical_period(stiffness, kv, tau, 1)))
+    if cfg.controller.hold == "neighbours":
+        h_star = pred.critical_period
+        period = theory.critical_period(
+            lambda h: theory.neighbours_hold_spectral_radius(stiffness, kv, h),
+            h_min=h_star / 2.0,
+            h_max=20.0 * h_star,
+        )
+        rows.append(("neighbours_hold", period))
+    return rows
+
+
+def _rate(period: float) -> str:
+    if period == 0.0:
+        return "none (no rate is stable)"
+    if math.isinf(period):
+        return "0 Hz (every rate scanned is stable)"
+    return f"{1.0 / period:.6g} Hz"
 
 
 def _summary_lines(summary: Mapping[str, Any]) -> list[str]:

@@ -683,6 +683,8 @@ class Prediction:
     about: str = "the configuration"
     """What ``K`` was taken at: ``the configuration`` itself, or ``the nearby equilibrium``
     (:func:`equilibrium_stiffness`) when every edge was within ``near_equilibrium`` of c."""
+    stiffness: np.ndarray | None = None
+    """The ``K`` (2n, 2n) used, 1/s², for the holds without a closed form."""
 
 
 def predict(
@@ -753,6 +755,7 @@ def predict(
         stable=stable,
         max_length_error=float(errors.max()) if errors.size else 0.0,
         about="the nearby equilibrium" if near else "the configuration",
+        stiffness=stiffness,
     )
 
 

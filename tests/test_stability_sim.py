@@ -249,7 +249,36 @@ def test_stability_command_prints_the_theorys_critical_rate():
     contraction = theory.predict(LATTICE, EDGES, CTL.k, CTL.c, CTL.kv, h=1 / HEX.radio.rate)
     assert float(printed["contraction"]) == pytest.approx(contraction.contraction, rel=1e-5)
     assert int(printed["zero_modes"]) == 3 and int(printed["negative_modes"]) == 0
-    assert "stable (rate above the critical rate)" in out.getvalue()
+    assert "stable (rate above the ZOH critical rate)" in out.getvalue()
+
+
+@pytest.mark.parametrize(
+    "overrides, label",
+    [
+        (["radio.latency=0.2", "radio.rate=0.7"], "with_latency"),  # ZOH alone: stable
+        # Below the ZOH critical rate, above the neighbours hold's.
+        (["controller.hold=neighbours", "radio.rate=0.3"], "neighbours_hold"),
+    ],
+)
+def test_stability_command_reports_the_configured_hold_and_latency(overrides, label):
+    out = io.StringIO()
+    args = ["stability", str(HEX_PATH)] + [f"--set={o}" for o in overrides]
+    with redirect_stdout(out):
+        assert main(args) == 0
+    printed = dict(re.findall(r"^\s+(\w+): (\S+)", out.getvalue(), flags=re.M))
+    stiffness = theory.equilibrium_stiffness(LATTICE, EDGES, CTL.k)
+    if label == "with_latency":
+        period = theory.latency_critical_period(stiffness, CTL.kv, 0.2)
+        verdict = "unstable (rate at or below the latency critical rate)"
+    else:
+        period = theory.critical_period(
+            lambda h: theory.neighbours_hold_spectral_radius(stiffness, CTL.kv, h),
+            h_min=H_STAR / 2.0,
+            h_max=20.0 * H_STAR,
+        )
+        verdict = "stable (rate above the neighbours hold critical rate)"
+    assert float(printed[f"critical_rate_{label}"]) == pytest.approx(1 / period, rel=1e-5)
+    assert verdict in out.getvalue()
 
 
 if __name__ == "__main__":
