@@ -1,7 +1,9 @@
 """The failure-injection toolkit: builders, and each assertion passing and failing readably."""
 
+import re
 from dataclasses import replace
 from importlib import metadata
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -326,3 +328,11 @@ def test_detections_fall_back_on_the_packets_for_the_age(chain):
     assert detections(none)["since_heard"].isna().all()
     with pytest.raises(ValueError, match="age column or the packets"):
         assert_detected(none, 2, within=2, since="last_heard")
+
+
+def test_the_readme_example_passes(pytester):
+    readme = (Path(__file__).parents[1] / "README.md").read_text()
+    section = readme.split("## Failure-injection tests", 1)[1]
+    code = re.search(r"```python\n(.*?)```", section, re.DOTALL).group(1)
+    pytester.makepyfile(code)
+    pytester.runpytest().assert_outcomes(passed=1)
