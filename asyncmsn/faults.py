@@ -21,7 +21,7 @@ its position in the list, so adding a fault never changes another's draws.
 from __future__ import annotations
 
 import math
-from collections.abc import Generator, Sequence
+from collections.abc import Callable, Generator, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -168,6 +168,37 @@ class PlausibilityCheck:
 # --- the injector ---------------------------------------------------------------------------
 
 
+class FaultEffect:
+    """The cause of a fault's interrupt: what the robot's process does when it takes it.
+
+    Args:
+        fault: The fault's config entry (``freeze``, ``mute``, ``deaf``, ``byzantine`` or
+            ``clock_skew``).
+        begins: True when the fault starts, False when it ends.
+        lie: For a starting ``byzantine`` fault, what the robot reports instead of the truth.
+    """
+
+    def __init__(self, fault: Fault, begins: bool, lie: Callable | None = None):
+        self.fault, self.begins, self.lie = fault, begins, lie
+
+    def apply(self, robot: Robot) -> None:
+        """Change ``robot`` now (called by its process when it takes the interrupt)."""
+        fault, begins, now = self.fault, self.begins, robot.env.now
+        if isinstance(fault, FreezeFault):
+            robot.fleet.freeze(robot.id, now, begins)
+        elif isinstance(fault, MuteFault):
+            robot.muted = begins
+        elif isinstance(fault, DeafFault):
+            robot.channel.set_listening(robot.id, not begins)
+        elif isinstance(fault, ByzantineFault):
+            robot.lie = self.lie if begins else None
+        elif isinstance(fault, ClockSkewFault):
+            robot.fleet.skew_clock(robot.id, now, fault.jump, fault.drift)
+
+    def __repr__(self) -> str:
+        return f"FaultEffect({self.fault.kind} {'begins' if self.begins else 'ends'})"
+
+
 class FaultInjector:
     """Runs a fault schedule against the robots and the channel, and records what happens.
 
@@ -263,17 +294,11 @@ class FaultInjector:
             self.silent.setdefault(robot_id, (fault.kind, now))
         if isinstance(fault, CrashFault | RebootFault):
             robot.crash(cause=fault)
-        elif isinstance(fault, FreezeFault):
-            fleet.freeze(robot_id, now, True)
-        elif isinstance(fault, MuteFault):
-            robot.muted = True
-        elif isinstance(fault, DeafFault):
-            self.channel.set_listening(robot_id, False)
-        elif isinstance(fault, ByzantineFault):
-            truth = fleet.kin.position_of(robot_id, now)
-            robot.lie = lie_for(fault, truth, rng)
-        elif isinstance(fault, ClockSkewFault):
-            fleet.skew_clock(robot_id, now, fault.jump, fault.drift)
+            return
+        lie = None
+        if isinstance(fault, ByzantineFault):
+            lie = lie_for(fault, fleet.kin.position_of(robot_id, now), rng)
+        robot.affect(FaultEffect(fault, True, lie))
 
     def _end(self, fault, robot_id: int) -> bool:
         """Undo ``fault`` on ``robot_id``; False when there was nothing to undo (it crashed)."""
@@ -284,14 +309,8 @@ class FaultInjector:
             robot.restart()
         elif not fleet.kin.alive[robot_id]:
             return False
-        elif isinstance(fault, FreezeFault):
-            fleet.freeze(robot_id, self.env.now, False)
-        elif isinstance(fault, MuteFault):
-            robot.muted = False
-        elif isinstance(fault, DeafFault):
-            self.channel.set_listening(robot_id, True)
-        elif isinstance(fault, ByzantineFault):
-            robot.lie = None
+        else:
+            robot.affect(FaultEffect(fault, False))
         if isinstance(fault, SILENT):
             self.silent.pop(robot_id, None)
         return True

@@ -235,3 +235,28 @@ def _flow(mapping: dict) -> str:
     import json
 
     return json.dumps(mapping)
+
+
+def test_faults_reach_robots_as_interrupts_with_the_fault_as_cause():
+    cfg = static(
+        {"kind": "mute", "robots": [2], "at": AT, "duration": FOR},
+        {"kind": "crash", "robots": [4], "at": AT},
+    )
+    sim = Simulation(cfg)
+    causes = {}
+    for robot_id in (2, 4):
+        process = sim.robots[robot_id].process
+        original = process.interrupt
+
+        def spy(cause, original=original, robot_id=robot_id):
+            causes.setdefault(robot_id, []).append((sim.env.now, cause))
+            original(cause)
+
+        process.interrupt = spy
+    sim.run()
+    (t0, begins), (t1, ends) = causes[2]
+    assert (t0, t1) == (AT, AT + FOR)
+    assert begins.fault.kind == ends.fault.kind == "mute" and begins.begins and not ends.begins
+    ((t, crash),) = causes[4]
+    assert t == AT and crash.kind == "crash"
+    assert not sim.robots[4].process.is_alive and sim.robots[2].process.is_alive

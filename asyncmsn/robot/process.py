@@ -96,26 +96,52 @@ class Robot:
         periodic = settings.controller_on and not settings.update_on_receive
         guarded = settings.controller_on and settings.update_on_receive
         last_update, timeout = self.fleet.last_update, settings.timeout
-        try:
-            # Even a zero phase is a timeout: robot actions are normal-priority events, after
-            # the urgent arrivals due at the same instant (see radio.channel).
-            yield self.env.timeout(self.rng.uniform(0.0, period) if jitter > 0 else 0.0)
-            while True:
-                if self.muted:
-                    self.fleet.muted_beacons += 1
-                elif self.trigger is None or self._news():
-                    self.beacon()
-                else:
-                    self.fleet.suppressed += 1
-                if periodic or (guarded and self.env.now - last_update[self.id] > timeout):
-                    self.channel.flush(self.env.now)
-                    self.fleet.update(self._me)
-                wait = period
-                if jitter > 0:
-                    wait *= 1.0 + jitter * (self.rng.random() - 0.5)
-                yield self.env.timeout(wait)
-        except simpy.Interrupt:
+        # Even a zero phase is a timeout: robot actions are normal-priority events, after
+        # the urgent arrivals due at the same instant (see radio.channel).
+        phase = self.env.timeout(self.rng.uniform(0.0, period) if jitter > 0 else 0.0)
+        if not (yield from self._sleep(phase)):
             return
+        while True:
+            if self.muted:
+                self.fleet.muted_beacons += 1
+            elif self.trigger is None or self._news():
+                self.beacon()
+            else:
+                self.fleet.suppressed += 1
+            if periodic or (guarded and self.env.now - last_update[self.id] > timeout):
+                self.channel.flush(self.env.now)
+                self.fleet.update(self._me)
+            wait = period
+            if jitter > 0:
+                wait *= 1.0 + jitter * (self.rng.random() - 0.5)
+            if not (yield from self._sleep(self.env.timeout(wait))):
+                return
+
+    def _sleep(self, wake: simpy.Event) -> Generator[simpy.Event, object, bool]:
+        """Wait for ``wake``, taking fault interrupts on the way; False once the robot stops.
+
+        A fault arrives as an interrupt whose cause either has an ``apply(robot)`` (it changes
+        the robot, which then sleeps on until its next beacon instant, unchanged) or has not
+        (a crash: the process ends).
+        """
+        while True:
+            try:
+                yield wake
+                return True
+            except simpy.Interrupt as interrupt:
+                apply = getattr(interrupt.cause, "apply", None)
+                if apply is None:
+                    return False
+                apply(self)
+                if wake.processed:
+                    return True
+
+    def affect(self, cause: object) -> None:
+        """Deliver a fault's effect (an object with ``apply(robot)``) as an interrupt."""
+        if self.process.is_alive:
+            self.process.interrupt(cause)
+        else:
+            cause.apply(self)
 
     def _news(self) -> bool:
         if self._last_sent is None:
