@@ -22,9 +22,12 @@ The rules, per episode (``before`` is the last sample strictly before the inject
   ``s`` on the energy never rises again, the disturbance is spent and the decay (or rest) has
   resumed. It counts as ``energy_settled`` only if it then holds for at least ``hold``
   seconds before the window ends (a rise at the very end cannot be told from a settling).
+  A fault during the first deployment, while the energy still grows from 0 as the robots
+  first hear each other, settles only once that growth is over.
 * **Coverage** (when the metrics carry ``coverage_area``): ``coverage_before``,
   ``coverage_min`` over the window, ``coverage_after`` at its last sample, ``coverage_lost =
-  before - min`` and ``coverage_regained = after - min`` (m²).
+  before - min`` and ``coverage_regained = after - min`` (m²). The network's own motion
+  counts too: a fault that changes nothing still shows what the deployment did meanwhile.
 * **Packets lost to the fault** (when packets are logged): copies whose fate the fault
   decided, during its active interval: ``receiver_down`` copies to the fault's robots (a
   crashed, rebooting or deaf receiver), plus copies of any status the channel only gives
