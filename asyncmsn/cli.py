@@ -218,7 +218,8 @@ def _summary_lines(summary: Mapping[str, Any]) -> list[str]:
     and the traffic counts, in that order, or every entry if none of those is present.
     """
     headline = [k for k in summary if k == "verdict"]
-    headline += [k for k in summary if k.startswith("final_") and "energy" in k]
+    headline += [k for k in summary if k in ("final_potential_energy", "final_kinetic_energy")]
+    headline += [k for k in summary if k == "final_total_energy"]
     headline += [k for k in summary if k in ("broadcasts", "packets")]
     lines = []
     for key in headline or list(summary):
