@@ -6,6 +6,7 @@ schedule, run it with the ``msn_run`` fixture (the asyncmsn pytest plugin), asse
 
 import pytest
 
+from asyncmsn.recovery import result_recovery
 from asyncmsn.testing import (
     assert_converges,
     assert_detected,
@@ -63,6 +64,17 @@ def test_a_rebooted_robot_is_noticed_while_down_and_rejoins(msn_scenario, msn_ru
     assert_reconnects(result, within=3 + 2 * period + 0.5)
     assert_settles(result, within=10)
     assert result.tables["metrics"]["n_alive"].iloc[-1] == 12
+
+
+def test_losing_a_corner_of_the_field_leaves_a_connected_network_and_a_hole(msn_run):
+    # Every robot in the lower-left corner at t = 20 s crashes (the region is resolved then).
+    result = msn_run(robots=20, faults=[crash(region=[-100, -100, 20, 20], at=20)], duration=50)
+    (episode,) = result_recovery(result).itertuples()
+    assert len(episode.robots) == result.summary["faults_injected"] >= 2
+    assert_reconnects(result, within=5)
+    assert_settles(result, within=30)
+    # The springs keep their natural length: the survivors do not spread into the hole.
+    assert episode.coverage_lost > 0 and episode.coverage_regained < 0.5 * episode.coverage_lost
 
 
 @pytest.mark.slow
