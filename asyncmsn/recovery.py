@@ -144,9 +144,10 @@ def episodes(faults: pd.DataFrame, end: float, config_faults: Sequence = ()) -> 
     return result
 
 
-def _window(metrics: pd.DataFrame, t0: float, t1: float, last: bool) -> pd.DataFrame:
-    """Samples with ``t0 <= t < t1`` (``<= t1`` when the window ends the run)."""
+def samples_between(metrics: pd.DataFrame, t0: float, t1: float) -> pd.DataFrame:
+    """The samples of a window: ``t0 <= t < t1``, and ``t = t1`` too when that ends the run."""
     t = metrics["t"]
+    last = len(metrics) > 0 and t1 >= t.iloc[-1]
     return metrics[(t >= t0) & ((t <= t1) if last else (t < t1))]
 
 
@@ -278,7 +279,7 @@ def recovery_table(
     found = episodes(faults, end, config_faults)
     rows = []
     for episode in found:
-        window = _window(metrics, episode.t, episode.window_end, episode.window_end >= end)
+        window = samples_between(metrics, episode.t, episode.window_end)
         covered = None
         if "coverage_area" in metrics:
             covered = _before(metrics, episode.t, "coverage_area")

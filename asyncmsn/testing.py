@@ -31,7 +31,16 @@ from scipy.spatial import cKDTree
 
 from asyncmsn.config.models import ScenarioConfig
 from asyncmsn.experiments.sweep import _set_dotted
-from asyncmsn.recovery import ATOL, HOLD, RTOL, Episode, episodes, reconnection, result_recovery
+from asyncmsn.recovery import (
+    ATOL,
+    HOLD,
+    RTOL,
+    Episode,
+    episodes,
+    reconnection,
+    result_recovery,
+    samples_between,
+)
 from asyncmsn.simulation import Result, run
 
 __all__ = [
@@ -217,8 +226,10 @@ def _fmt(t: float) -> str:
 def describe(episode: Episode) -> str:
     """``crash of robots [3, 7] at t = 20 s``, ``partition at t = 5 s``."""
     robots = list(episode.robots)
-    who = f" of robots {robots}" if len(robots) > 1 else f" of robot {robots[0] if robots else ''}"
-    return f"{episode.kind}{who if episode.robots else ''} at t = {_fmt(episode.t)}"
+    who = f" of robots {_robots_text(robots)}" if len(robots) > 1 else ""
+    if len(robots) == 1:
+        who = f" of robot {robots[0]}"
+    return f"{episode.kind}{who} at t = {_fmt(episode.t)}"
 
 
 def _end(result: Result) -> float:
@@ -289,8 +300,7 @@ def assert_reconnects(result: Result, within: float, *, after: float | None = No
                 "result.tables['faults'] and the scenario's faults list (or pass after=)",
             )
     for what, t0, t1 in cases:
-        t = metrics["t"]
-        window = metrics[(t >= t0) & ((t <= t1) if t1 >= end else (t < t1))]
+        window = samples_between(metrics, t0, t1)
         got = reconnection(window, t0)
         if got["reconnected"] and got["time_to_reconnect"] <= within:
             continue
@@ -308,23 +318,17 @@ def assert_reconnects(result: Result, within: float, *, after: float | None = No
                 f"{got['max_components']} components, in one piece from "
                 f"t = {_fmt(got['reconnected_at'])})"
             )
+        elif len(window) == 0:
+            happened = "it never was: no sample in the window"
         else:
-            last = window.iloc[-1] if len(window) else None
-            parts = components_at_end(result) if t1 >= end else []
+            last = window.iloc[-1]
             happened = (
-                "it never was: "
-                + (
-                    f"{int(last['n_components'])} components among {int(last['n_alive'])} "
-                    f"running robots at t = {_fmt(float(last['t']))}"
-                    if last is not None
-                    else "no sample in the window"
-                )
-                + (
-                    "; at the end: " + " | ".join(_robots_text(p) for p in parts)
-                    if len(parts) > 1
-                    else ""
-                )
+                f"it never was: {int(last['n_components'])} components among "
+                f"{int(last['n_alive'])} running robots at t = {_fmt(float(last['t']))}"
             )
+            parts = components_at_end(result) if t1 >= end else []
+            if len(parts) > 1:
+                happened += "; at the end: " + " | ".join(_robots_text(p) for p in parts)
         _fail(expected, happened, look)
 
 
@@ -449,11 +453,13 @@ def assert_settles(
     for found, row in zip(_episodes(result), table.itertuples(), strict=True):
         if row.energy_settled and row.time_to_settle <= within:
             continue
-        t = metrics["t"]
-        window = metrics[(t >= found.t) & (t <= found.window_end)]
-        peak = window.loc[window["total_energy"].idxmax()]
-        before = "" if row.energy_before is None else f" from {row.energy_before:.4g}"
-        rise = f"(peak {peak['total_energy']:.4g}{before} m²/s² at t = {_fmt(float(peak['t']))})"
+        window = samples_between(metrics, found.t, found.window_end)
+        rise = "(no sample before the next fault)"
+        if len(window):
+            peak = window.loc[window["total_energy"].idxmax()]
+            before = "" if row.energy_before is None else f" from {row.energy_before:.4g}"
+            at = _fmt(float(peak["t"]))
+            rise = f"(peak {peak['total_energy']:.4g}{before} m²/s² at t = {at})"
         happened = (
             f"it took {_fmt(row.time_to_settle)} {rise}"
             if row.energy_settled
