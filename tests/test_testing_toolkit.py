@@ -174,6 +174,18 @@ def test_assert_converges_counts_from_the_end_of_a_fault_that_ends():
     assert "but at t = 9 s robot " in message
 
 
+def test_assert_converges_reports_divergence_and_a_run_too_short_to_tell(chain):
+    reason = "energy exceeded 100x its value after warm-up; run stopped at t = 12 s"
+    diverged = replace(
+        chain, summary={**chain.summary, "verdict": "unstable", "verdict_reason": reason}
+    )
+    message = failure(assert_converges, diverged, within=1)
+    assert f"expected a run that settles;\nbut it is unstable ({reason})" in message
+    short = failure(assert_converges, chain, within=25)
+    assert "from 25 s after the crash of robot 2 at t = 10 s to the end;" in short
+    assert "but the run ended at t = 30 s" in short
+
+
 # --- assert_settles -----------------------------------------------------------------------
 
 
