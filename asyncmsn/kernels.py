@@ -292,7 +292,8 @@ def spring_update(
     m = size[i]
     table = data[i, :m]
     now = local_time(i, t, clock)
-    everywhere = table_positions(table, now, predict)
+    # Without dead reckoning the positions are the table's own columns: no copy.
+    everywhere = table_positions(table, now, True) if predict else table[:, 1:3]
     fresh, usable = usable_rows(table, everywhere, now, timeout, ox, oy, range2)
     rows = np.flatnonzero(usable)
     pos = everywhere[rows]
@@ -366,15 +367,15 @@ P_TIMEOUT, P_RANGE2, P_K, P_C, P_KV, P_KNN, P_GABRIEL, P_PREDICT = range(8)
 @njit(cache=True)
 def update_robots(
     robots, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, drops, nbr,
-    nbr_count, params, out_int, out_sets,
+    nbr_count, last, params, out_int, out_sets,
 ):  # pragma: no cover - compiled  # fmt: skip
     """``spring_update`` for each of ``robots`` in order, noting whose neighbours changed.
 
     Each robot's new set is compared with ``nbr[i, :nbr_count[i]]`` and written there when it
-    changed. Results go to caller-owned buffers (returning arrays from a compiled call costs
-    more than the update): for the q-th changed robot, ``out_int[0, q]`` is its id,
-    ``out_sets[0, q, :out_int[1, q]]`` its old set and ``out_sets[1, q, :out_int[2, q]]`` its
-    new one.
+    changed, and ``last[i]`` is set to ``t``. Results go to caller-owned buffers (returning
+    arrays from a compiled call costs more than the update): for the q-th changed robot,
+    ``out_int[0, q]`` is its id, ``out_sets[0, q, :out_int[1, q]]`` its old set and
+    ``out_sets[1, q, :out_int[2, q]]`` its new one.
 
     Returns:
         The number of robots whose neighbour set changed.
@@ -394,6 +395,7 @@ def update_robots(
             i, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, drops,
             timeout, range2, k, c, kv, knn, gabriel, predict,
         )  # fmt: skip
+        last[i] = t
         before = nbr_count[i]
         if not same_ids(chosen, nbr[i, :before]):
             after = chosen.shape[0]
@@ -411,7 +413,7 @@ def update_robots(
 @njit(cache=True)
 def receive_and_update(
     receivers, src, pseq, t_send, x, y, vx, vy, pstamp, t, p, v, u, stamp, snapshot, bounds,
-    ids, seq, data, size, clock, drops, nbr, nbr_count, params, out_int, out_sets,
+    ids, seq, data, size, clock, drops, nbr, nbr_count, last, params, out_int, out_sets,
 ):  # pragma: no cover - compiled  # fmt: skip
     """Store the packet ``(src, pseq, t_send, x, y, vx, vy, pstamp)``, update every receiver.
 
@@ -426,7 +428,7 @@ def receive_and_update(
         return -1 - full_at
     return update_robots(
         receivers, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, drops, nbr,
-        nbr_count, params, out_int, out_sets,
+        nbr_count, last, params, out_int, out_sets,
     )  # fmt: skip
 
 

@@ -126,6 +126,7 @@ class Fleet:
         """Beacon instants that passed while a robot's transmitter was dead."""
         self.frozen = np.zeros(n, dtype=bool)
         """Robots whose actuators are stuck: their input stays zero whatever they compute."""
+        self._any_frozen = False
         self.accept: Callable[[Packet, np.ndarray], np.ndarray] | None = None
         """Receiver-side plausibility check: returns the receivers that accept the packet."""
         selection = neighbourhood.compiled_selection
@@ -189,7 +190,8 @@ class Fleet:
             changed = kernels.receive_and_update(
                 receivers, *packet[:STORED], t, kin.p, kin.v, kin.u, kin.t, index.snapshot,
                 index.bounds, tables.ids, tables.seq, tables.data, tables.size, self.clock,
-                self._drops, self._nbr, self._nbr_count, self._params, self._out_int,
+                self._drops, self._nbr, self._nbr_count, self.last_update, self._params,
+                self._out_int,
                 self._out_sets,
             )  # fmt: skip
             if changed >= 0:
@@ -219,6 +221,7 @@ class Fleet:
         if not self.compiled:
             for i in robots.tolist():
                 self._note_neighbours(t, i, np.sort(self._generic_update(t, i)))
+            self.last_update[robots] = t
             self._after_update(t, robots, 0)
             return
         kin, index, tables = self.kin, self.index, self.tables
@@ -227,24 +230,24 @@ class Fleet:
         changed = kernels.update_robots(
             robots, t, kin.p, kin.v, kin.u, kin.t, index.snapshot, index.bounds,
             tables.ids, tables.seq, tables.data, tables.size, self.clock, self._drops,
-            self._nbr, self._nbr_count, self._params, self._out_int, self._out_sets,
+            self._nbr, self._nbr_count, self.last_update, self._params, self._out_int,
+            self._out_sets,
         )  # fmt: skip
         self._after_update(t, robots, changed)
 
     def _after_update(self, t: float, robots: np.ndarray, changed: int) -> None:
-        self._hold_frozen()
+        if self._any_frozen:
+            self._hold_frozen()
         if changed:
             self._record_changes(t, changed)
         if self._drops[0, 0]:
             self._report_drops(t)
-        self.last_update[robots] = t
         self.updates += len(robots)
 
     def _hold_frozen(self) -> None:
         # A stuck robot computes its command but cannot act on it; nothing moved meanwhile,
         # since its input was zero and its velocity too (``freeze`` stops it).
-        if self.frozen.any():
-            self.kin.u[self.frozen] = 0.0
+        self.kin.u[self.frozen] = 0.0
 
     def freeze(self, i: int, t: float, stuck: bool) -> None:
         """Stick robot ``i``'s actuators at ``t`` (it stops where it is), or free them."""
@@ -252,6 +255,7 @@ class Fleet:
             self.kin.stop(i, t)
             self.index.note_change(i, t)
         self.frozen[i] = stuck
+        self._any_frozen = bool(self.frozen.any())
 
     def forget_all(self, i: int, t: float) -> None:
         """Empty robot ``i``'s table and neighbour set (a reboot), recording the loss."""
@@ -286,7 +290,8 @@ class Fleet:
                 tables.ids, tables.data, tables.size, self.clock, self._nbr, self._nbr_count,
                 self._params,
             )  # fmt: skip
-            self._hold_frozen()
+            if self._any_frozen:
+                self._hold_frozen()
             return
         for i in robots.tolist():
             kin.advance(i, t)
@@ -303,7 +308,8 @@ class Fleet:
             pos = self._positions(data[rows], now)
             kin.u[i] = self.law.control(i, kin.p[i].copy(), kin.v[i], table_ids[rows], pos)
             self.index.note_change(i, t)
-        self._hold_frozen()
+        if self._any_frozen:
+            self._hold_frozen()
 
     def skew_clock(self, i: int, t: float, jump: float, drift_ppm: float) -> None:
         """At ``t``, step robot ``i``'s clock by ``jump`` s and change its drift by ``drift_ppm``.
