@@ -260,3 +260,50 @@ def test_faults_reach_robots_as_interrupts_with_the_fault_as_cause():
     ((t, crash),) = causes[4]
     assert t == AT and crash.kind == "crash"
     assert not sim.robots[4].process.is_alive and sim.robots[2].process.is_alive
+
+
+@pytest.mark.parametrize(
+    "faults, key, words",
+    [
+        (
+            [{"kind": "crash", "robots": [1], "at": 2}, {"kind": "mute", "robots": [1], "at": 3}],
+            "faults.1.at",
+            "crashed for good",
+        ),
+        (
+            [
+                {"kind": "mute", "robots": [1], "at": 3},
+                {"kind": "crash", "robots": [0, 1], "at": 2},
+            ],
+            "faults.0.at",
+            "crash for good",
+        ),
+        (
+            [
+                {"kind": "mute", "robots": [1, 2], "at": 1, "duration": 3},
+                {"kind": "mute", "robots": [2], "at": 2},
+            ],
+            "faults.1.at",
+            "already under mute",
+        ),
+    ],
+)
+def test_contradictory_schedules_are_config_errors(faults, key, words):
+    from asyncmsn.config.loader import ConfigError, load_config
+
+    with pytest.raises(ConfigError) as info:
+        load_config(None, [f"faults={_flow(faults)}", "robots.count=5", "duration=10"])
+    assert key in str(info.value) and words in str(info.value)
+
+
+def test_compatible_schedules_pass():
+    scenario(
+        robots={"count": 5},
+        duration=10.0,
+        faults=[
+            {"kind": "mute", "robots": [1, 2], "at": 1, "duration": 1},
+            {"kind": "mute", "robots": [2], "at": 2},
+            {"kind": "deaf", "robots": [1], "at": 1.5, "duration": 1},
+            {"kind": "crash", "robots": [3], "at": 5},
+        ],
+    )

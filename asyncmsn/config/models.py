@@ -374,6 +374,44 @@ class ScenarioConfig(Strict):
     robust: RobustConfig = Field(default_factory=RobustConfig)
     """Receivers' plausibility checks against false positions. Default: off."""
 
+    def _faults_do_not_contradict(self) -> None:
+        """Reject schedules that ask the impossible of one robot (where it can be told).
+
+        Only faults naming ``robots`` at a time ``at`` are checked (random ones cannot be):
+        two faults of the same kind on one robot whose intervals overlap, and any fault on a
+        robot after it has crashed for good.
+        """
+        fixed = [
+            (row, fault)
+            for row, fault in enumerate(self.faults)
+            if isinstance(fault, ROBOT_FAULTS) and fault.robots is not None and fault.at is not None
+        ]
+        for row, fault in fixed:
+            end = fault.at + (getattr(fault, "duration", None) or math.inf)
+            for other_row, other in fixed:
+                if other_row >= row:
+                    break
+                shared = sorted(set(fault.robots) & set(other.robots))
+                if not shared:
+                    continue
+                if other.kind == "crash" and fault.at >= other.at:
+                    raise FieldError(
+                        ("faults", row, "at"),
+                        f"robots {shared} crashed for good at {other.at:g} s (faults[{other_row}])",
+                    )
+                if fault.kind == "crash" and other.at >= fault.at:
+                    raise FieldError(
+                        ("faults", other_row, "at"),
+                        f"robots {shared} crash for good at {fault.at:g} s (faults[{row}])",
+                    )
+                other_end = other.at + (getattr(other, "duration", None) or math.inf)
+                if other.kind == fault.kind and fault.at < other_end and other.at < end:
+                    raise FieldError(
+                        ("faults", row, "at"),
+                        f"robots {shared} are already under {fault.kind} from {other.at:g} s "
+                        f"(faults[{other_row}])",
+                    )
+
     @model_validator(mode="after")
     def _faults_fit_the_scenario(self):
         n = self.robots.count
@@ -396,4 +434,5 @@ class ScenarioConfig(Strict):
                     ("faults", row, "at"),
                     f"{at:g} s is not before the end of the run (duration {self.duration:g} s)",
                 )
+        self._faults_do_not_contradict()
         return self
