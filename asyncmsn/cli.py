@@ -1,4 +1,4 @@
-"""Command line: ``asyncmsn validate | run | plot | stability``.
+"""Command line: ``asyncmsn validate | run | batch | plot | stability``.
 
 Expected mistakes (a bad scenario, a missing run folder) are reported as one line each on
 stderr with exit status 2, never as a traceback; anything else is a bug and is left to raise.
@@ -7,9 +7,12 @@ stderr with exit status 2, never as a traceback; anything else is a bug and is l
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+import os
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -33,7 +36,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         argv: Arguments without the program name; ``None`` reads ``sys.argv``.
 
     Returns:
-        The exit status: 0 on success, 2 for a mistake in the input.
+        The exit status: 0 on success, 1 when a batch has runs that failed (or was
+        interrupted), 2 for a mistake in the input.
     """
     args = _parser().parse_args(argv)
     try:
@@ -67,6 +71,30 @@ def _parser() -> argparse.ArgumentParser:
     )
     _add_config_options(run)
     run.set_defaults(handler=_run)
+
+    batch = commands.add_parser(
+        "batch", help="run every point of a sweep file into a batch folder (resumable)"
+    )
+    batch.add_argument("sweep", metavar="SWEEP", help="sweep YAML file (base + sweep:)")
+    batch.add_argument(
+        "--out", metavar="DIR", type=Path, help="batch folder (default: results/<sweep stem>)"
+    )
+    batch.add_argument(
+        "--workers",
+        metavar="N",
+        type=int,
+        help="worker processes (default: all cores; 0 runs in this process)",
+    )
+    batch.add_argument(
+        "--dask",
+        metavar="ADDRESS",
+        help="run on Dask: 'local' starts a LocalCluster, else a scheduler address "
+        "(tcp://host:port); needs the dask extra",
+    )
+    batch.add_argument(
+        "--retry-failed", action="store_true", help="rerun only the runs that failed before"
+    )
+    batch.set_defaults(handler=_batch)
 
     plot = commands.add_parser("plot", help="draw the figures of a recorded run")
     plot.add_argument("run_dir", metavar="RUN_DIR", type=Path, help="folder written by 'run'")
@@ -113,6 +141,60 @@ def _run(args: argparse.Namespace) -> int:
         print(f"  {line}")
     print(f"results in {out_dir}")
     return 0
+
+
+def _batch(args: argparse.Namespace) -> int:
+    from asyncmsn.experiments.batch import run_batch
+    from asyncmsn.experiments.sweepfile import load_sweep
+
+    # Every point is validated before anything runs or is written.
+    sweep = load_sweep(args.sweep)
+    out = args.out or Path("results") / Path(args.sweep).stem
+    if args.workers is not None and args.workers < 0:
+        raise UserError("--workers must be >= 0")
+    try:
+        with _executor(args) as executor:
+            report = run_batch(sweep, out, executor, retry_failed=args.retry_failed)
+    except KeyboardInterrupt:
+        # The finished runs are on disk and the tables written: say how to go on.
+        print(f"{args.sweep}: interrupted; run the same command again to resume", file=sys.stderr)
+        return 1
+    print(
+        f"{args.sweep}: {report.total} runs: {report.done} done now, {report.skipped} already "
+        f"done, {report.failed_total} failed, {report.not_run} not run ({report.seconds:.1f} s)"
+    )
+    if report.problem:
+        print(f"  {report.problem}")
+    if report.failed_total:
+        print(f"  failures in {out / 'errors.parquet'}; rerun them with --retry-failed")
+    print(f"results in {out}")
+    return 0 if report.ok else 1
+
+
+@contextlib.contextmanager
+def _executor(args: argparse.Namespace) -> Iterator[Executor | None]:
+    """The executor ``batch`` runs on: Dask, a process pool, or none (this process)."""
+    if args.dask:
+        try:
+            from dask.distributed import Client, LocalCluster
+        except ImportError as exc:
+            raise UserError(
+                f"--dask needs dask.distributed ({exc}); pip install 'asyncmsn[dask]'"
+            ) from exc
+        if args.dask == "local":
+            cluster = LocalCluster(
+                n_workers=args.workers or os.cpu_count(), threads_per_worker=1, processes=True
+            )
+            with cluster, Client(cluster) as client:
+                yield client.get_executor()
+        else:
+            with Client(args.dask) as client:
+                yield client.get_executor()
+    elif args.workers == 0:
+        yield None
+    else:
+        with ProcessPoolExecutor(args.workers or os.cpu_count()) as pool:
+            yield pool
 
 
 def _plot(args: argparse.Namespace) -> int:

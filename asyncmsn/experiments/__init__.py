@@ -1,4 +1,8 @@
-"""Parameter sweeps: expand a base scenario over a grid, run the points, one row per run."""
+"""Parameter sweeps: expand a base scenario over a grid, run the points, one row per run.
+
+``sweep`` is the in-memory runner; ``sweepfile`` reads sweep YAML files and ``batch`` runs
+them into resumable batch folders (``asyncmsn batch``).
+"""
 
 from asyncmsn.experiments.sweep import (
     NEAR_EQUILIBRIUM,

@@ -1,0 +1,386 @@
+"""Sweep files and batches: expansion, validation, executors, restarts, failures, tables."""
+
+import dataclasses
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import pandas as pd
+import pyarrow.compute as pc
+import pytest
+import yaml
+
+import asyncmsn
+from asyncmsn import cli
+from asyncmsn.config import ConfigError
+from asyncmsn.experiments import batch, replication_seed
+from asyncmsn.experiments.batch import load_batch, run_batch
+from asyncmsn.experiments.sweepfile import load_sweep, run_id
+from tests.test_cli_errors import ERROR_LINE
+from tests.test_cli_errors import asyncmsn as asyncmsn_cli
+
+ROOT = Path(__file__).resolve().parents[1]
+
+BASE = {
+    "seed": 5,
+    "duration": 2.0,
+    "robots": {"count": 5, "placement": {"kind": "uniform", "box": [0, 0, 40, 40]}},
+    "radio": {"rate": 4.0},
+    "logging": {"interval": 0.5},
+}
+
+
+def write_sweep(folder: Path, sweep: dict, base=None, name="sweep.yaml") -> Path:
+    path = folder / name
+    path.write_text(yaml.safe_dump({"base": BASE if base is None else base, "sweep": sweep}))
+    return path
+
+
+SMALL = {"grid": {"radio.rate": [2.0, 4.0]}, "zip": [{"radio.loss": [0.0, 0.3]}]}
+
+
+# --- sweep files -------------------------------------------------------------------------
+
+
+def test_grid_zip_and_replications_expand_to_exactly_the_points(tmp_path):
+    path = write_sweep(
+        tmp_path,
+        {
+            "grid": {"radio.rate": [1.0, 2.0]},
+            "zip": [{"radio.latency.value": [0.0, 0.1, 0.2], "radio.loss": [0.0, 0.1, 0.2]}],
+            "replications": 2,
+        },
+    )
+    sweep = load_sweep(path)
+    assert sweep.keys == ["radio.rate", "radio.latency.value", "radio.loss"]
+    got = [
+        (p.config.radio.rate, p.config.radio.latency.value, p.config.radio.loss, p.config.seed)
+        for p in sweep.points
+    ]
+    seeds = [replication_seed(5, r) for r in range(2)]
+    expected = [(r, v, v, s) for r in (1.0, 2.0) for v in (0.0, 0.1, 0.2) for s in seeds]
+    assert got == expected
+    assert [p.replication for p in sweep.points] == [0, 1] * 6
+    assert sweep.points[2].params == {
+        "radio.rate": 1.0,
+        "radio.latency.value": 0.1,
+        "radio.loss": 0.1,
+    }
+    # Ids are content hashes of the validated config: distinct, stable, seed included.
+    ids = [p.id for p in sweep.points]
+    assert len(set(ids)) == 12 and ids == [p.id for p in load_sweep(path).points]
+    assert all(p.id == run_id(p.config) for p in sweep.points)
+
+
+def test_base_path_is_relative_to_the_sweep_file(tmp_path):
+    (tmp_path / "configs").mkdir()
+    (tmp_path / "configs" / "base.yaml").write_text(yaml.safe_dump(BASE))
+    path = write_sweep(tmp_path / "configs", {"grid": {"seed": [1, 2]}}, base="base.yaml")
+    sweep = load_sweep(path)
+    assert [p.config.seed for p in sweep.points] == [1, 2]
+    assert sweep.points[0].config.robots.count == 5
+    # The example sweep of the repository loads.
+    example = load_sweep(ROOT / "configs" / "sweeps" / "rate_latency.yaml")
+    assert len(example.points) > 1
+
+
+BAD_SWEEP = """\
+base:
+  duration: -1
+  robots: {count: 5}
+sweep:
+  grid:
+    radio.rate:
+      - 2
+      - -1
+    radio.rat: [1]
+    duration.x: [1]
+"""
+
+
+def test_a_bad_point_anywhere_fails_before_anything_runs(tmp_path):
+    (tmp_path / "bad.yaml").write_text(BAD_SWEEP)
+    with pytest.raises(ConfigError) as info:
+        load_sweep(tmp_path / "bad.yaml")
+    lines = [line.removeprefix(str(tmp_path / "bad.yaml")) for line in info.value.lines]
+    assert lines == [
+        ":2: duration: Input should be greater than 0 (got -1)",
+        ":8: radio.rate: Input should be greater than 0 (got -1)",
+        ":9: radio.rat: unknown key 'rat'; did you mean 'rate'?",
+        ":10: duration.x: 'duration' is not a section",
+    ]
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("base: nowhere.yaml\nsweep: {}\n", ["1: base"]),
+        ("sweep: {}\n", ["1: base"]),
+        ("base: {}\nsweep:\n  grid:\n    radio.rate: []\n", ["4: sweep.grid.radio.rate"]),
+        ("base: {}\nsweep:\n  grid: {seed: [1]}\n  zip: [{seed: [2]}]\n", ["4: seed"]),
+        (
+            "base: {}\nsweep:\n  zip:\n    - {radio.rate: [1, 2], radio.loss: [0]}\n",
+            ["4: sweep.zip.0"],
+        ),
+        ("base: {}\nsweep:\n  replications: 0\n", ["3: sweep.replications"]),
+        ("base: {}\nsweep:\n  gird: {}\nextra: 1\n", ["3: sweep.gird", "4: extra"]),
+        ("base: {}\nsweep:\n  grid: {radio.loss: [0, 0.0]}\n", ["2: sweep"]),
+    ],
+)
+def test_sweep_file_mistakes_name_the_line_and_key(tmp_path, text, expected):
+    (tmp_path / "s.yaml").write_text(text)
+    with pytest.raises(ConfigError) as info:
+        load_sweep(tmp_path / "s.yaml")
+    got = [
+        line.removeprefix(f"{tmp_path / 's.yaml'}:").split(": ")[:2] for line in info.value.lines
+    ]
+    assert [": ".join(g) for g in got] == expected
+
+
+def test_a_bad_base_file_is_reported_at_its_own_lines(tmp_path):
+    (tmp_path / "base.yaml").write_text("duration: 2\nradio:\n  rate: 0\n")
+    write_sweep(tmp_path, {"grid": {"radio.loss": [0.0, 0.1]}}, base="base.yaml")
+    with pytest.raises(ConfigError) as info:
+        load_sweep(tmp_path / "sweep.yaml")
+    assert info.value.lines == [
+        f"{tmp_path / 'base.yaml'}:3: radio.rate: " + ("Input should be greater than 0 (got 0)")
+    ]
+
+
+def test_cli_reports_sweep_errors_as_file_line_key_with_exit_2(tmp_path):
+    (tmp_path / "bad.yaml").write_text(BAD_SWEEP)
+    proc = asyncmsn_cli("batch", "bad.yaml", "--out", "out", cwd=tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr and proc.stdout == ""
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 4 and all(ERROR_LINE.match(line) for line in lines), lines
+    assert lines[1] == "bad.yaml:8: radio.rate: Input should be greater than 0 (got -1)"
+    assert not (tmp_path / "out").exists()  # nothing written
+
+
+# --- batches -----------------------------------------------------------------------------
+
+
+def test_a_small_batch_gives_one_row_per_point_and_lazy_tables(tmp_path):
+    sweep = load_sweep(write_sweep(tmp_path, {**SMALL, "replications": 2}))
+    report = run_batch(sweep, tmp_path / "out", progress=False)
+    assert (report.total, report.done, report.failed_total, report.ok) == (8, 8, 0, True)
+    loaded = asyncmsn.load_batch(tmp_path / "out")
+    summary = loaded.summary
+    assert summary["id"].tolist() == [p.id for p in sweep.points]
+    assert (
+        list(summary.columns[:7])
+        == [
+            "id",
+            "radio.rate",
+            "radio.loss",
+            "replication",
+            "seed",
+            "status",
+            "beacons_suppressed",
+        ][:7]
+    )
+    for column in [
+        "verdict", "decay_rate", "final_total_energy", "final_kinetic_energy",
+        "final_coverage_area", "packets_delivered", "packets_lost", "topology_events",
+        "faults_injected",
+    ]:  # fmt: skip
+        assert column in summary, column
+    assert (summary["status"] == "done").all()
+    assert (summary.loc[summary["radio.loss"] == 0.3, "packets_lost"] > 0).all()
+    assert loaded.errors.empty
+    # Per-run tables, lazily, with a run column; one run's rows are that run's own table.
+    metrics = loaded.table("metrics")
+    assert set(metrics["run"]) == set(summary["id"]) and metrics.columns[0] == "run"
+    first = summary["id"].iloc[0]
+    own = pd.read_parquet(tmp_path / "out" / "runs" / first / "metrics.parquet")
+    picked = loaded.table("metrics", filter=pc.field("run") == first).drop(columns="run")
+    pd.testing.assert_frame_equal(picked.reset_index(drop=True), own, check_dtype=False)
+    assert len(loaded.table("states", columns=["run", "x"])) > 0
+    manifest = json.loads((tmp_path / "out" / "manifest.json").read_text())
+    assert manifest["runs"] == 8 and manifest["sweep"]["keys"] == ["radio.rate", "radio.loss"]
+    assert manifest["sessions"][0]["done"] == 8 and "pandas" in manifest["versions"]
+
+
+def test_process_pool_and_serial_give_identical_summaries(tmp_path):
+    sweep = load_sweep(write_sweep(tmp_path, SMALL))
+    run_batch(sweep, tmp_path / "serial", progress=False)
+    with ProcessPoolExecutor(2) as pool:
+        run_batch(sweep, tmp_path / "pool", pool, progress=False)
+    serial, pooled = load_batch(tmp_path / "serial"), load_batch(tmp_path / "pool")
+    pd.testing.assert_frame_equal(serial.summary, pooled.summary)
+    pd.testing.assert_frame_equal(serial.table("states"), pooled.table("states"))
+
+
+def test_dask_local_cluster_gives_the_same_summary(tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    sweep = load_sweep(write_sweep(tmp_path, SMALL))
+    run_batch(sweep, tmp_path / "serial", progress=False)
+    with (
+        distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        run_batch(sweep, tmp_path / "dask", client.get_executor(), progress=False)
+    pd.testing.assert_frame_equal(
+        load_batch(tmp_path / "serial").summary, load_batch(tmp_path / "dask").summary
+    )
+
+
+def finished_stamps(out: Path) -> dict[str, int]:
+    return {path.parent.name: path.stat().st_mtime_ns for path in out.glob("runs/*/summary.json")}
+
+
+def test_a_restart_skips_finished_runs_and_cleans_what_a_crash_left(tmp_path):
+    sweep = load_sweep(write_sweep(tmp_path, {**SMALL, "replications": 2}))
+    out = tmp_path / "out"
+    run_batch(dataclasses.replace(sweep, points=sweep.points[:3]), out, progress=False)
+    before = finished_stamps(out)
+    assert len(before) == 3
+    # What a killed worker leaves: a temporary folder, a stray temporary file, and (from a
+    # writer older than the rename) a final-named folder without summary.json.
+    (out / "runs" / ".tmp-deadbeef-1-x").mkdir()
+    (out / "runs" / ".tmp-deadbeef-1-x" / "states.parquet").write_bytes(b"half")
+    (out / ".tmp-1-summary.parquet").write_bytes(b"half")
+    unfinished = out / "runs" / sweep.points[5].id
+    unfinished.mkdir()
+    (unfinished / "states.parquet").write_bytes(b"half")
+    calls = []
+    real = batch.simulate
+
+    def counting(cfg):
+        calls.append(run_id(cfg))
+        return real(cfg)
+
+    batch.simulate = counting
+    try:
+        report = run_batch(sweep, out, progress=False)
+    finally:
+        batch.simulate = real
+    assert (report.skipped, report.done, report.ok) == (3, 5, True)
+    assert sorted(calls) == sorted(p.id for p in sweep.points[3:])  # nothing finished redone
+    after = finished_stamps(out)
+    assert {k: after[k] for k in before} == before
+    assert sorted(after) == sorted(p.id for p in sweep.points)
+    assert not list(out.rglob(".tmp-*"))
+    assert len(load_batch(out).table("metrics").groupby("run")) == 8
+
+
+def test_sigkill_part_way_then_restart_redoes_only_the_rest(tmp_path):
+    base = {
+        **BASE,
+        "duration": 30.0,
+        "robots": {"count": 15, "placement": {"kind": "uniform", "box": [0, 0, 60, 60]}},
+    }
+    path = write_sweep(tmp_path, {"grid": {"seed": list(range(10))}}, base=base)
+    args = [sys.executable, "-m", "asyncmsn", "batch", str(path), "--out", "out", "--workers", "1"]
+    proc = subprocess.Popen(
+        args, cwd=tmp_path, start_new_session=True, stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    out = tmp_path / "out"
+    deadline = time.monotonic() + 90
+    while len(finished_stamps(out)) < 2 and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGKILL)  # the parent and its pool worker, mid-run
+    proc.wait()
+    before = finished_stamps(out)
+    assert 2 <= len(before) < 10, "the batch must be killed part-way"
+    # Every final-named folder is complete: its tables read.
+    for run in (out / "runs").iterdir():
+        if not run.name.startswith(".tmp-"):
+            assert (run / "summary.json").is_file()
+            for table in run.glob("*.parquet"):
+                pd.read_parquet(table)
+
+    done = asyncmsn_cli("batch", str(path), "--out", "out", "--workers", "1", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert f"{len(before)} already done" in done.stdout
+    after = finished_stamps(out)
+    assert {k: after[k] for k in before} == before  # nothing finished was recomputed
+    sweep = load_sweep(path)
+    assert sorted(after) == sorted(p.id for p in sweep.points)
+    assert not list(out.rglob(".tmp-*"))
+    loaded = load_batch(out)
+    assert loaded.summary["id"].tolist() == [p.id for p in sweep.points]
+    assert (loaded.summary["status"] == "done").all()
+    for name in ("states", "metrics", "topology"):
+        assert loaded.table(name)["run"].nunique() == 10
+
+
+# --- failures ----------------------------------------------------------------------------
+
+
+class Boom(RuntimeError):
+    pass
+
+
+REAL_SIMULATE = batch.simulate
+
+
+def failing_at(rate: float):
+    real = REAL_SIMULATE
+    calls = []
+
+    def simulate(cfg):
+        calls.append(cfg.radio.rate)
+        if cfg.radio.rate == rate:
+            raise Boom(f"injected failure at rate {rate}")
+        return real(cfg)
+
+    return simulate, calls
+
+
+def test_a_failing_run_is_recorded_and_retry_failed_reruns_only_it(tmp_path, monkeypatch):
+    sweep = load_sweep(write_sweep(tmp_path, {"grid": {"radio.rate": [2.0, 3.0, 4.0]}}))
+    out = tmp_path / "out"
+    simulate, calls = failing_at(3.0)
+    monkeypatch.setattr(batch, "simulate", simulate)
+    report = run_batch(sweep, out, progress=False)
+    assert (report.done, report.failed, report.failed_total, report.ok) == (2, 1, 1, False)
+    loaded = load_batch(out)
+    assert loaded.summary["status"].tolist() == ["done", "failed", "done"]
+    (error,) = loaded.errors.to_dict("records")
+    assert error["id"] == sweep.points[1].id
+    assert json.loads(error["parameters"]) == {"radio.rate": 3.0}
+    assert error["error"] == "Boom: injected failure at rate 3.0"
+    assert "raise Boom" in error["traceback"]
+    assert not (out / "runs" / sweep.points[1].id).exists()
+
+    # A plain restart neither reruns the finished runs nor the failed one.
+    calls.clear()
+    again = run_batch(sweep, out, progress=False)
+    assert calls == [] and (again.skipped, again.failed_total, again.ok) == (2, 1, False)
+
+    # --retry-failed reruns exactly the failed run; it now succeeds.
+    fixed, calls = failing_at(-1.0)
+    monkeypatch.setattr(batch, "simulate", fixed)
+    retried = run_batch(sweep, out, retry_failed=True, progress=False)
+    assert calls == [3.0]
+    assert (retried.done, retried.failed_total, retried.ok) == (1, 0, True)
+    loaded = load_batch(out)
+    assert loaded.errors.empty and (loaded.summary["status"] == "done").all()
+
+
+def test_cli_exit_status_says_whether_any_run_failed(tmp_path, monkeypatch, capsys):
+    path = write_sweep(tmp_path, {"grid": {"radio.rate": [2.0, 3.0]}})
+    simulate, _ = failing_at(3.0)
+    monkeypatch.setattr(batch, "simulate", simulate)
+    argv = ["batch", str(path), "--out", str(tmp_path / "out"), "--workers", "0"]
+    assert cli.main(argv) == 1
+    printed = capsys.readouterr().out
+    assert "1 failed" in printed and "--retry-failed" in printed
+    monkeypatch.setattr(batch, "simulate", failing_at(-1.0)[0])
+    assert cli.main([*argv, "--retry-failed"]) == 0
+    assert "0 failed" in capsys.readouterr().out
+
+
+def test_progress_lines_when_not_a_terminal(tmp_path, capsys):
+    sweep = load_sweep(write_sweep(tmp_path, {"grid": {"radio.rate": [2.0, 4.0]}}))
+    run_batch(sweep, tmp_path / "out", progress=False)
+    err = capsys.readouterr().err
+    assert "batch: 2 done, 0 failed, 0 remaining of 2" in err
