@@ -384,3 +384,16 @@ def test_progress_lines_when_not_a_terminal(tmp_path, capsys):
     run_batch(sweep, tmp_path / "out", progress=False)
     err = capsys.readouterr().err
     assert "batch: 2 done, 0 failed, 0 remaining of 2" in err
+
+
+def test_the_batch_benchmark_runs():
+    script = ROOT / "benchmarks" / "batch_throughput.py"
+    proc = subprocess.run(
+        [sys.executable, str(script), "--runs", "2", "--memory-runs", "3"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    figures = json.loads(proc.stdout)
+    assert figures["speedup"] > 0 and figures["memory_runs"] == 3
