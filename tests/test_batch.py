@@ -1,7 +1,9 @@
 """Sweep files and batches: expansion, validation, executors, restarts, failures, tables."""
 
 import dataclasses
+import io
 import json
+import multiprocessing
 import os
 import signal
 import subprocess
@@ -173,18 +175,15 @@ def test_a_small_batch_gives_one_row_per_point_and_lazy_tables(tmp_path):
     loaded = asyncmsn.load_batch(tmp_path / "out")
     summary = loaded.summary
     assert summary["id"].tolist() == [p.id for p in sweep.points]
-    assert (
-        list(summary.columns[:7])
-        == [
-            "id",
-            "radio.rate",
-            "radio.loss",
-            "replication",
-            "seed",
-            "status",
-            "beacons_suppressed",
-        ][:7]
-    )
+    assert list(summary.columns[:7]) == [
+        "id",
+        "radio.rate",
+        "radio.loss",
+        "replication",
+        "seed",
+        "status",
+        "verdict",
+    ]
     for column in [
         "verdict", "decay_rate", "final_total_energy", "final_kinetic_energy",
         "final_coverage_area", "packets_delivered", "packets_lost", "topology_events",
@@ -397,3 +396,36 @@ def test_the_batch_benchmark_runs():
     assert proc.returncode == 0, proc.stderr
     figures = json.loads(proc.stdout)
     assert figures["speedup"] > 0 and figures["memory_runs"] == 3
+
+
+def test_a_progress_bar_counts_done_failed_and_remaining(tmp_path, monkeypatch):
+    sweep = load_sweep(write_sweep(tmp_path, {"grid": {"radio.rate": [2.0, 3.0, 4.0]}}))
+    monkeypatch.setattr(batch, "simulate", failing_at(3.0)[0])
+    stream = io.StringIO()
+    run_batch(sweep, tmp_path / "out", progress=True, stream=stream)
+    last = stream.getvalue().replace("\r", "\n").strip().splitlines()[-1]
+    assert "3/3" in last and "done=2" in last and "failed=1" in last and "remaining=0" in last
+
+
+def test_a_worker_killed_mid_batch_breaks_the_pool_and_a_restart_finishes(tmp_path, monkeypatch):
+    sweep = load_sweep(write_sweep(tmp_path, {"grid": {"radio.rate": [2.0, 3.0, 4.0, 5.0]}}))
+    out = tmp_path / "out"
+
+    def simulate(cfg):
+        if cfg.radio.rate == 4.0:
+            os.kill(os.getpid(), signal.SIGKILL)  # the worker process dies mid-run
+        return REAL_SIMULATE(cfg)
+
+    monkeypatch.setattr(batch, "simulate", simulate)
+    # Forked workers inherit the patched module.
+    pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("fork"))
+    with pool:
+        report = run_batch(sweep, out, pool, progress=False)
+    assert not report.ok and report.not_run >= 1 and "run again" in report.problem
+    before = finished_stamps(out)
+    assert sweep.points[2].id not in before
+    monkeypatch.setattr(batch, "simulate", REAL_SIMULATE)
+    again = run_batch(sweep, out, progress=False)
+    assert again.ok and again.skipped == len(before) and again.done == 4 - len(before)
+    assert {k: v for k, v in finished_stamps(out).items() if k in before} == before
+    assert not list(out.rglob(".tmp-*"))

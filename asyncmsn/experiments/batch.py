@@ -46,6 +46,16 @@ __all__ = ["Batch", "BatchReport", "execute_run", "load_batch", "run_batch"]
 
 RUNS, FAILED = "runs", "failed"
 ERROR_COLUMNS = ("id", "parameters", "error", "traceback", "seconds")
+HEADLINE = (
+    "verdict",
+    "verdict_reason",
+    "decay_rate",
+    "final_total_energy",
+    "final_potential_energy",
+    "final_kinetic_energy",
+    "final_coverage_area",
+)
+"""Summary entries that lead each row of ``summary.parquet``, after the point's own columns."""
 LOG_INTERVAL = 10.0
 """Seconds between progress lines when stderr is not a terminal."""
 
@@ -288,8 +298,8 @@ def run_batch(
         progress: A tqdm bar (``True``), plain lines (``False``), or a bar iff ``stream`` is a
             terminal (``None``).
         stream: Where progress goes (default stderr).
-        window: Most runs submitted at once (default four per CPU); keeps the queue, and
-            what an interruption throws away, small.
+        window: Most runs submitted at once (default 256, or four per local CPU if more):
+            enough to keep a cluster's workers busy, few enough that the queue stays small.
 
     Returns:
         What this session did; ``summary.parquet``, ``errors.parquet`` and ``manifest.json``
@@ -307,9 +317,10 @@ def run_batch(
     else:
         todo = [point for point in sweep.points if point.id not in finished | failed]
     report = BatchReport(total=len(sweep.points), skipped=len(finished))
+    window = window or max(256, 4 * (os.cpu_count() or 1))
     bar = _Progress(len(todo), stream, progress)
     try:
-        for point, ok in _outcomes(todo, root, executor, window or 4 * (os.cpu_count() or 1)):
+        for point, ok in _outcomes(todo, root, executor, window):
             if point is None:
                 bar.tick()
                 continue
@@ -358,7 +369,9 @@ def write_tables(sweep: Sweep, root: Path) -> int:
         if summary.is_file():
             row["status"] = "done"
             flat = _flatten(json.loads(summary.read_text()))
-            row.update({key: value for key, value in flat.items() if key not in row})
+            # Headline metrics first, the rest as summary.json has them (sorted by key).
+            order = [k for k in HEADLINE if k in flat] + [k for k in flat if k not in HEADLINE]
+            row.update({key: flat[key] for key in order if key not in row})
         elif failure.is_file():
             row["status"] = "failed"
             errors.append(json.loads(failure.read_text()))
