@@ -10,9 +10,23 @@ from asyncmsn.config import load_config
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.mark.parametrize("path", sorted((ROOT / "configs").glob("**/*.yaml")), ids=str)
+SWEEPS = ROOT / "configs" / "sweeps"
+
+
+@pytest.mark.parametrize(
+    "path",
+    [p for p in sorted((ROOT / "configs").glob("**/*.yaml")) if SWEEPS not in p.parents],
+    ids=str,
+)
 def test_example_configs_validate(path):
     load_config(path)
+
+
+@pytest.mark.parametrize("path", sorted(SWEEPS.glob("*.yaml")), ids=str)
+def test_example_sweeps_validate(path):
+    from asyncmsn.experiments.sweepfile import load_sweep
+
+    assert load_sweep(path).points
 
 
 def test_quickstart_notebook_runs(tmp_path, monkeypatch):
