@@ -429,3 +429,18 @@ def test_a_worker_killed_mid_batch_breaks_the_pool_and_a_restart_finishes(tmp_pa
     assert again.ok and again.skipped == len(before) and again.done == 4 - len(before)
     assert {k: v for k, v in finished_stamps(out).items() if k in before} == before
     assert not list(out.rglob(".tmp-*"))
+
+
+def test_publishing_a_run_another_batch_finished_first_keeps_the_first(tmp_path):
+    final, temporary = tmp_path / "abc", tmp_path / ".tmp-abc-1"
+    for folder, text in ((final, "first"), (temporary, "second")):
+        folder.mkdir()
+        (folder / "summary.json").write_text(text)
+    batch._publish(temporary, final)
+    assert (final / "summary.json").read_text() == "first" and not temporary.exists()
+    # A final-named folder without summary.json is no result: it is replaced.
+    (final / "summary.json").unlink()
+    temporary.mkdir()
+    (temporary / "summary.json").write_text("third")
+    batch._publish(temporary, final)
+    assert (final / "summary.json").read_text() == "third"

@@ -102,9 +102,7 @@ def execute_run(
     start = time.perf_counter()
     try:
         write_run(simulate(cfg), temporary, picture=False)
-        if final.exists():  # left by a writer that died before summary.json: not a result
-            shutil.rmtree(final)
-        os.rename(temporary, final)
+        _publish(temporary, final)
     except Exception as exc:
         shutil.rmtree(temporary, ignore_errors=True)
         record = dict(
@@ -118,6 +116,19 @@ def execute_run(
         return run_id, False
     failure.unlink(missing_ok=True)
     return run_id, True
+
+
+def _publish(temporary: Path, final: Path) -> None:
+    """Rename a complete run folder to its final name (a directory rename is atomic)."""
+    if final.exists() and not (final / "summary.json").is_file():
+        shutil.rmtree(final)  # left by a writer that died before summary.json: not a result
+    try:
+        os.rename(temporary, final)
+    except OSError:
+        # Another batch on the same folder published this run first: same config, same run.
+        if not (final / "summary.json").is_file():
+            raise
+        shutil.rmtree(temporary, ignore_errors=True)
 
 
 # --- the batch ----------------------------------------------------------------------------
