@@ -6,7 +6,7 @@ runs a sweep of many small runs on the pool and reports the parent's peak RSS, w
 grow with the number of runs (the workers write the tables; the parent keeps one summary row
 per run). Prints one JSON object.
 
-    .venv/bin/python benchmarks/batch_throughput.py [--runs 24] [--memory-runs 500] [--workers 2]
+    .venv/bin/python benchmarks/batch_throughput.py [--runs 48] [--memory-runs 500] [--workers 2]
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ def peak_rss_mib() -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=24, help="runs of the throughput sweep")
+    parser.add_argument("--runs", type=int, default=48, help="runs of the throughput sweep")
     parser.add_argument("--memory-runs", type=int, default=500, help="runs of the memory sweep")
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
