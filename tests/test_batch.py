@@ -444,3 +444,20 @@ def test_publishing_a_run_another_batch_finished_first_keeps_the_first(tmp_path)
     (temporary / "summary.json").write_text("third")
     batch._publish(temporary, final)
     assert (final / "summary.json").read_text() == "third"
+
+
+def test_cli_without_dask_says_how_to_install_it(tmp_path, monkeypatch, capsys):
+    path = write_sweep(tmp_path, {"grid": {"radio.rate": [2.0]}})
+    monkeypatch.setitem(sys.modules, "dask.distributed", None)  # import fails as if absent
+    assert cli.main(["batch", str(path), "--out", str(tmp_path / "out"), "--dask", "local"]) == 2
+    assert "asyncmsn[dask]" in capsys.readouterr().err
+
+
+def test_cli_dask_local_cluster(tmp_path):
+    pytest.importorskip("dask.distributed")
+    path = write_sweep(tmp_path, SMALL)
+    args = ["batch", str(path), "--out", "out", "--dask", "local", "--workers", "2"]
+    proc = asyncmsn_cli(*args, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "4 done now" in proc.stdout
+    assert (load_batch(tmp_path / "out").summary["status"] == "done").all()
