@@ -156,6 +156,55 @@ def note_change(i, p, v, u, snapshot, bounds):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def limit_input(i, v, u, amax, vmax):  # pragma: no cover - compiled
+    """Apply the actuator limits to robot ``i``'s new input; return its time to saturation.
+
+    ``|u|`` is clipped to ``amax`` (m/s²). With a speed limit ``vmax`` (m/s): a robot already
+    at the limit keeps only the part of ``u`` that does not push its speed higher (the outward
+    radial part is dropped; if what is left would still raise the speed at once, ``u`` is
+    zero); otherwise the returned time is when ``|v + u τ|`` reaches ``vmax``, at which the
+    caller must switch the input off (the robot then cruises). ``inf`` limits are no limits.
+
+    Returns:
+        Seconds until the speed reaches ``vmax`` under the (limited) input, ``inf`` if never.
+    """
+    ux = u[i, 0]
+    uy = u[i, 1]
+    norm = math.sqrt(ux * ux + uy * uy)
+    if norm > amax:
+        ux *= amax / norm
+        uy *= amax / norm
+    tau = math.inf
+    if vmax < math.inf:
+        vx = v[i, 0]
+        vy = v[i, 1]
+        speed2 = vx * vx + vy * vy
+        if speed2 >= vmax * vmax * (1.0 - 1e-12):
+            push = ux * vx + uy * vy
+            if push > 0.0:
+                ux -= push / speed2 * vx
+                uy -= push / speed2 * vy
+            a = ux * ux + uy * uy
+            b = 2.0 * (ux * vx + uy * vy)
+            if a > 0.0 and b >= -1e-12 * math.sqrt(a * speed2):
+                ux = 0.0
+                uy = 0.0
+            elif a > 0.0:
+                tau = -b / a
+        else:
+            a = ux * ux + uy * uy
+            if a > 0.0:
+                b = 2.0 * (ux * vx + uy * vy)
+                c = speed2 - vmax * vmax
+                # The positive root of a τ² + b τ + c = 0 (c < 0), without cancellation.
+                q = -0.5 * (b + math.copysign(math.sqrt(b * b - 4.0 * a * c), b))
+                tau = max(q / a, c / q)
+    u[i, 0] = ux
+    u[i, 1] = uy
+    return tau
+
+
+@njit(cache=True)
 def nearest(ox, oy, pos, ids, count):  # pragma: no cover - compiled
     """Rows of the ``count`` candidates closest to ``(ox, oy)`` (ties by id), in row order."""
     m = pos.shape[0]
@@ -271,8 +320,8 @@ def remove_rows(i, rows, ids, seq, data, size):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def spring_update(
-    i, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, drops,
-    timeout, range2, k, c, kv, knn, gabriel, predict,
+    i, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, drops, times,
+    timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax,
 ):  # pragma: no cover - compiled  # fmt: skip
     """One whole robot update of the spring law over a (partial) Delaunay neighbourhood.
 
@@ -309,6 +358,8 @@ def spring_update(
     fx, fy = spring_force(i, ox, oy, chosen, pos, k, c)
     u[i, 0] = -fx - kv * v[i, 0]
     u[i, 1] = -fy - kv * v[i, 1]
+    times[i, 0] = t
+    times[i, 1] = limit_input(i, v, u, amax, vmax)
     note_change(i, p, v, u, snapshot, bounds)
     stale = np.flatnonzero(~fresh)
     if stale.shape[0]:
@@ -361,18 +412,19 @@ def state_at(i, t, p, v, u, stamp):  # pragma: no cover - compiled
 
 # Parameters of the fused update, packed into one float array: each array or scalar argument
 # costs the compiled call about 0.1 µs to unbox, which adds up at millions of updates.
-P_TIMEOUT, P_RANGE2, P_K, P_C, P_KV, P_KNN, P_GABRIEL, P_PREDICT = range(8)
+P_TIMEOUT, P_RANGE2, P_K, P_C, P_KV, P_KNN, P_GABRIEL, P_PREDICT, P_AMAX, P_VMAX = range(10)
 
 
 @njit(cache=True)
 def update_robots(
     robots, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, drops, nbr,
-    nbr_count, last, params, out_int, out_sets,
+    nbr_count, times, params, out_int, out_sets,
 ):  # pragma: no cover - compiled  # fmt: skip
     """``spring_update`` for each of ``robots`` in order, noting whose neighbours changed.
 
     Each robot's new set is compared with ``nbr[i, :nbr_count[i]]`` and written there when it
-    changed, and ``last[i]`` is set to ``t``. Results go to caller-owned buffers (returning
+    changed; ``times[i]`` gets the update's time and the time to speed saturation
+    (``limit_input``). Results go to caller-owned buffers (returning
     arrays from a compiled call costs more than the update): for the q-th changed robot,
     ``out_int[0, q]`` is its id, ``out_sets[0, q, :out_int[1, q]]`` its old set and
     ``out_sets[1, q, :out_int[2, q]]`` its new one.
@@ -388,14 +440,15 @@ def update_robots(
     knn = np.int64(params[P_KNN])
     gabriel = params[P_GABRIEL] != 0.0
     predict = params[P_PREDICT] != 0.0
+    amax = params[P_AMAX]
+    vmax = params[P_VMAX]
     count = 0
     for q in range(robots.shape[0]):
         i = robots[q]
         chosen = spring_update(
-            i, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, drops,
-            timeout, range2, k, c, kv, knn, gabriel, predict,
+            i, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, drops, times,
+            timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax,
         )  # fmt: skip
-        last[i] = t
         before = nbr_count[i]
         if not same_ids(chosen, nbr[i, :before]):
             after = chosen.shape[0]
@@ -413,7 +466,7 @@ def update_robots(
 @njit(cache=True)
 def receive_and_update(
     receivers, src, pseq, t_send, x, y, vx, vy, pstamp, t, p, v, u, stamp, snapshot, bounds,
-    ids, seq, data, size, clock, drops, nbr, nbr_count, last, params, out_int, out_sets,
+    ids, seq, data, size, clock, drops, nbr, nbr_count, times, params, out_int, out_sets,
 ):  # pragma: no cover - compiled  # fmt: skip
     """Store the packet ``(src, pseq, t_send, x, y, vx, vy, pstamp)``, update every receiver.
 
@@ -428,13 +481,14 @@ def receive_and_update(
         return -1 - full_at
     return update_robots(
         receivers, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, drops, nbr,
-        nbr_count, last, params, out_int, out_sets,
+        nbr_count, times, params, out_int, out_sets,
     )  # fmt: skip
 
 
 @njit(cache=True)
 def hold_robots(
-    robots, t, p, v, u, stamp, snapshot, bounds, ids, data, size, clock, nbr, nbr_count, params,
+    robots, t, p, v, u, stamp, snapshot, bounds, ids, data, size, clock, nbr, nbr_count, times,
+    params,
 ):  # pragma: no cover - compiled  # fmt: skip
     """Re-evaluate eq. 4 from each robot's own current state and its held neighbour set.
 
@@ -449,6 +503,8 @@ def hold_robots(
     c = params[P_C]
     kv = params[P_KV]
     predict = params[P_PREDICT] != 0.0
+    amax = params[P_AMAX]
+    vmax = params[P_VMAX]
     for q in range(robots.shape[0]):
         i = robots[q]
         advance(i, t, p, v, u, stamp)
@@ -479,6 +535,7 @@ def hold_robots(
         fx, fy = spring_force(i, p[i, 0], p[i, 1], chosen[:used], pos[:used], k, c)
         u[i, 0] = -fx - kv * v[i, 0]
         u[i, 1] = -fy - kv * v[i, 1]
+        times[i, 1] = limit_input(i, v, u, amax, vmax)
         note_change(i, p, v, u, snapshot, bounds)
 
 

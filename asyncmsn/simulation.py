@@ -182,6 +182,8 @@ class Simulation:
             controller_on=ctl.enabled,
             update_on_receive=ctl.update == "on_receive",
             hold=ctl.hold,
+            max_accel=math.inf if ctl.max_accel is None else ctl.max_accel,
+            max_speed=math.inf if ctl.max_speed is None else ctl.max_speed,
         )
         self.fleet = Fleet(
             self.env,

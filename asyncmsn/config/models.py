@@ -146,6 +146,13 @@ class ControllerConfig(Strict):
     control_rate: float = Field(50.0, gt=0)
     """Rate of the own-state inner loop of the ``neighbours`` and ``predict`` holds, in Hz;
     unused by ``zoh``. Default 50."""
+    max_accel: float | None = Field(None, gt=0)
+    """Actuator limit on ``|u|`` in m/s²: each new command is scaled down to it (exact: the
+    held input stays constant). Default none."""
+    max_speed: float | None = Field(None, gt=0)
+    """Speed limit in m/s: when the held command would take the robot past it, the robot
+    cruises at that speed from the instant it reaches it until its next command; a command
+    given at the limit keeps only its part that does not raise the speed. Default none."""
 
 
 # --- neighbourhood ------------------------------------------------------------------------

@@ -23,8 +23,10 @@ runs the generic path below, which computes the same numbers (tested bit for bit
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -55,6 +57,8 @@ class RobotSettings:
         controller_on: Whether the control law runs at all.
         update_on_receive: Recompute u at each arrival (else at own beacon instants).
         hold: ``zoh``, ``neighbours`` or ``predict`` (see the module docstring).
+        max_accel: Largest ``|u|``, m/s²; ``inf`` for none.
+        max_speed: Largest speed, m/s; ``inf`` for none (see ``kernels.limit_input``).
     """
 
     period: float
@@ -64,6 +68,8 @@ class RobotSettings:
     controller_on: bool
     update_on_receive: bool
     hold: str = "zoh"
+    max_accel: float = math.inf
+    max_speed: float = math.inf
 
 
 class Fleet:
@@ -116,8 +122,13 @@ class Fleet:
         """Called as ``on_drop(t, robot, sender, stamp)`` when a robot forgets a sender whose
         packets have timed out, ``stamp`` being that of the last one it held (how failure
         detection learns of it); ``None``: nobody listens."""
-        self.last_update = np.full(n, -np.inf)
-        """Time of each robot's last update (selection and control), seconds."""
+        # Per robot: the time of its last update, and the time from its last input change
+        # until its speed reaches the limit (kernels.limit_input).
+        self._times = np.column_stack([np.full(n, -np.inf), np.full(n, np.inf)])
+        self.last_update = self._times[:, 0]
+        """Time of each robot's last update (selection and control), seconds (a view)."""
+        self._saturations = np.zeros(n, dtype=np.int64)
+        self.limits_speed = math.isfinite(settings.max_speed)
         self.updates = 0
         """Control updates so far, all robots together."""
         self.suppressed = 0
@@ -134,7 +145,7 @@ class Fleet:
         """Whether updates run the fused compiled kernel (tests switch it off)."""
         knn, gabriel = selection if selection is not None else (0, False)
         params = [settings.timeout, settings.radio_range**2, law.k, law.c, law.kv, knn, gabriel]
-        params.append(self.predict)
+        params += [self.predict, settings.max_accel, settings.max_speed]
         self._params = np.array(params, dtype=float)
         self._heard = getattr(neighbourhood, "heard", None)
         self._forget = getattr(neighbourhood, "forget", None)
@@ -190,7 +201,7 @@ class Fleet:
             changed = kernels.receive_and_update(
                 receivers, *packet[:STORED], t, kin.p, kin.v, kin.u, kin.t, index.snapshot,
                 index.bounds, tables.ids, tables.seq, tables.data, tables.size, self.clock,
-                self._drops, self._nbr, self._nbr_count, self.last_update, self._params,
+                self._drops, self._nbr, self._nbr_count, self._times, self._params,
                 self._out_int,
                 self._out_sets,
             )  # fmt: skip
@@ -230,7 +241,7 @@ class Fleet:
         changed = kernels.update_robots(
             robots, t, kin.p, kin.v, kin.u, kin.t, index.snapshot, index.bounds,
             tables.ids, tables.seq, tables.data, tables.size, self.clock, self._drops,
-            self._nbr, self._nbr_count, self.last_update, self._params, self._out_int,
+            self._nbr, self._nbr_count, self._times, self._params, self._out_int,
             self._out_sets,
         )  # fmt: skip
         self._after_update(t, robots, changed)
@@ -238,11 +249,32 @@ class Fleet:
     def _after_update(self, t: float, robots: np.ndarray, changed: int) -> None:
         if self._any_frozen:
             self._hold_frozen()
+        if self.limits_speed:
+            self._watch_speed(robots)
         if changed:
             self._record_changes(t, changed)
         if self._drops[0, 0]:
             self._report_drops(t)
         self.updates += len(robots)
+
+    def _watch_speed(self, robots: np.ndarray) -> None:
+        # Each new input supersedes the robot's pending saturation; schedule the new one.
+        for i in robots.tolist():
+            self._saturations[i] += 1
+            tau = self._times[i, 1]
+            if math.isfinite(tau):
+                event = self.env.timeout(tau)
+                event.callbacks.append(partial(self._saturate, i, int(self._saturations[i])))
+
+    def _saturate(self, i: int, version: int, event: simpy.Event) -> None:
+        """Robot ``i`` reaches its speed limit now: it cruises, its input off until updated."""
+        if version != self._saturations[i] or not self.kin.alive[i]:
+            return
+        t = self.env.now
+        self.kin.advance(i, t)
+        self.kin.u[i] = 0.0
+        self._times[i, 1] = math.inf
+        self.index.note_change(i, t)
 
     def _hold_frozen(self) -> None:
         # A stuck robot computes its command but cannot act on it; nothing moved meanwhile,
@@ -288,10 +320,12 @@ class Fleet:
             kernels.hold_robots(
                 robots, t, kin.p, kin.v, kin.u, kin.t, index.snapshot, index.bounds,
                 tables.ids, tables.data, tables.size, self.clock, self._nbr, self._nbr_count,
-                self._params,
+                self._times, self._params,
             )  # fmt: skip
             if self._any_frozen:
                 self._hold_frozen()
+            if self.limits_speed:
+                self._watch_speed(robots)
             return
         for i in robots.tolist():
             kin.advance(i, t)
@@ -307,9 +341,12 @@ class Fleet:
             rows = rows[now - data[rows, 0] <= self.settings.timeout]
             pos = self._positions(data[rows], now)
             kin.u[i] = self.law.control(i, kin.p[i].copy(), kin.v[i], table_ids[rows], pos)
+            self._limit(i)
             self.index.note_change(i, t)
         if self._any_frozen:
             self._hold_frozen()
+        if self.limits_speed:
+            self._watch_speed(robots)
 
     def skew_clock(self, i: int, t: float, jump: float, drift_ppm: float) -> None:
         """At ``t``, step robot ``i``'s clock by ``jump`` s and change its drift by ``drift_ppm``.
@@ -321,6 +358,12 @@ class Fleet:
         if new_rate <= 0:
             raise ValueError(f"robot {i}'s clock would stop or run backwards")
         self.clock[i] = (offset + (rate - new_rate) * t + jump, new_rate)
+
+    def _limit(self, i: int) -> None:
+        settings = self.settings
+        self._times[i, 1] = kernels.limit_input(
+            i, self.kin.v, self.kin.u, settings.max_accel, settings.max_speed
+        )
 
     def local_time(self, i: int, t: float) -> float:
         """Robot ``i``'s clock reading at true time ``t``, seconds."""
@@ -349,6 +392,7 @@ class Fleet:
             ids, pos = tables.ids_of(i)[usable], everywhere[usable]
             ids, pos = self.neighbourhood.select(i, t, own, ids, pos)
         kin.u[i] = self.law.control(i, own, kin.v[i], ids, pos)
+        self._limit(i)
         self.index.note_change(i, t)
         if not fresh.all():
             stale = np.flatnonzero(~fresh)
