@@ -6,7 +6,8 @@ An update of robot ``i`` at time ``t``
 2. takes the fresh table rows within range (entries older than the timeout are dropped),
 3. selects neighbours among them (or asks the oracle),
 4. computes u by the control law from the positions in the packets (dead-reckoned to now
-   under the ``predict`` hold) and holds it,
+   under the ``predict`` hold), applies the actuator limits (``kernels.limit_input``) and
+   holds it,
 5. records the neighbours gained and lost (the paper's topological events).
 
 Under the ``zoh`` hold that u, damping included, stays constant until the next update. Under
@@ -16,9 +17,10 @@ re-evaluates u from the robot's own current state and the neighbour set of its l
 Ages are computed on the reader's own clock (``clock`` rows ``(offset, rate)``) from the stamp
 the sender's clock put in the packet.
 
-For the built-in spring law over ``pdt``/``pdt_knn`` the whole update of every receiver of a
-broadcast runs in one compiled call (``kernels.spring_update_many``); any other strategy or law
-runs the generic path below, which computes the same numbers (tested bit for bit).
+For the built-in spring law over ``pdt``/``pdt_knn`` the whole update of every receiver of an
+arrival runs in one compiled call (``kernels.receive_and_update``, ``kernels.update_robots``);
+any other strategy or law runs the generic path below, which computes the same numbers
+(tested bit for bit).
 """
 
 from __future__ import annotations
