@@ -5,6 +5,7 @@ Everything draws on the Agg backend into files; nothing opens a window.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -134,3 +135,190 @@ def plot_run(run_dir: str | Path) -> list[Path]:
     fig.savefig(energy)
     plt.close(fig)
     return [deployment, energy]
+
+
+# --- analysis figures (analysis/ notebooks) -----------------------------------------------
+
+
+def _frame_at(states: pd.DataFrame, t: float) -> pd.DataFrame:
+    """The state sample closest to ``t``, one row per robot, sorted by robot."""
+    times = states["t"].unique()
+    nearest = times[np.argmin(np.abs(times - t))]
+    return states[states["t"] == nearest].sort_values("robot")
+
+
+def draw_snapshot(ax, states: pd.DataFrame, t: float, title: str | None = None) -> None:
+    """The deployment at the sample closest to ``t``, with its DT and Voronoi diagram.
+
+    Args:
+        ax: Matplotlib axes.
+        states: A run's ``states`` table (``t``, ``robot``, ``x``, ``y``, ``alive``).
+        t: Time in seconds.
+        title: Axes title; default ``t = ... s``.
+    """
+    frame = _frame_at(states, t)
+    draw_deployment(
+        ax,
+        frame[["x", "y"]].to_numpy(),
+        alive=frame["alive"].to_numpy(bool),
+        title=title or f"t = {frame['t'].iloc[0]:g} s",
+    )
+
+
+def draw_trajectories(ax, states: pd.DataFrame, title: str | None = "trajectories") -> None:
+    """Every robot's path: a circle at its start, a dot at its end (a cross if it stopped).
+
+    Args:
+        ax: Matplotlib axes.
+        states: A run's ``states`` table.
+        title: Axes title.
+    """
+    ordered = states.sort_values(["robot", "t"])
+    paths = [group[["x", "y"]].to_numpy() for _, group in ordered.groupby("robot", sort=True)]
+    ax.add_collection(LineCollection(paths, colors="0.45", linewidths=0.8))
+    first = _frame_at(states, float(states["t"].min()))
+    last = _frame_at(states, float(states["t"].max()))
+    alive = last["alive"].to_numpy(bool)
+    ax.plot(first["x"], first["y"], "o", mfc="none", mec="tab:blue", markersize=4, label="start")
+    end = last[["x", "y"]].to_numpy()
+    ax.plot(*end[alive].T, "o", color="tab:red", markersize=3.5, label="end")
+    if (~alive).any():
+        ax.plot(*end[~alive].T, "x", color="black", markersize=5, label="stopped")
+    ax.autoscale_view()
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set(xlabel="x (m)", ylabel="y (m)")
+    ax.legend(fontsize=7, loc="best")
+    if title:
+        ax.set_title(title)
+
+
+def draw_coverage(ax, metrics: pd.DataFrame) -> None:
+    """Covered area (union of sensing discs) and convex-hull area against time, m²."""
+    ax.plot(metrics["t"], metrics["coverage_area"], "-", color="tab:green", label="covered area")
+    if "hull_area" in metrics:
+        ax.plot(metrics["t"], metrics["hull_area"], "--", color="tab:olive", label="hull area")
+    ax.set(xlabel="t (s)", ylabel="area (m²)")
+    ax.legend(fontsize=7)
+    ax.grid(True, alpha=0.3)
+
+
+def time_to_converge(metrics: pd.DataFrame, speed_tol: float = 0.05) -> float:
+    """Earliest sample time from which every robot stays slower than ``speed_tol`` (m/s).
+
+    Args:
+        metrics: A run's ``metrics`` table (``t``, ``max_speed``).
+        speed_tol: Speed in m/s below which a robot is at rest (the verdict's default).
+
+    Returns:
+        The time in seconds, or NaN if the last sample still moves (or nothing was sampled).
+    """
+    if not len(metrics):
+        return math.nan
+    moving = (metrics["max_speed"] >= speed_tol).to_numpy()
+    if moving[-1]:
+        return math.nan
+    last_moving = np.flatnonzero(moving)
+    start = last_moving[-1] + 1 if len(last_moving) else 0
+    return float(metrics["t"].iloc[start])
+
+
+def mean_edge_length(positions: np.ndarray, alive: np.ndarray | None = None) -> float:
+    """Mean length in metres of the Delaunay edges of the running robots (NaN if none)."""
+    running = positions if alive is None else positions[np.asarray(alive, bool)]
+    if len(running) < 2:
+        return math.nan
+    edges = np.asarray(delaunay_edges(running), dtype=int).reshape(-1, 2)
+    if not len(edges):
+        return math.nan
+    return float(np.linalg.norm(running[edges[:, 0]] - running[edges[:, 1]], axis=1).mean())
+
+
+def run_outcomes(states: pd.DataFrame, metrics: pd.DataFrame, speed_tol: float = 0.05) -> dict:
+    """The measured outcomes of a deployment, from its ``states`` and ``metrics`` tables.
+
+    Args:
+        states: The run's ``states`` table.
+        metrics: The run's ``metrics`` table.
+        speed_tol: At-rest speed for :func:`time_to_converge`, m/s.
+
+    Returns:
+        ``initial_mean_edge`` and ``final_mean_edge`` (m, Delaunay edges of the running robots),
+        ``final_energy`` (m²/s²), ``initial_coverage`` and ``final_coverage`` (m², when the
+        metrics carry ``coverage_area``) and ``time_to_converge`` (s, NaN if never).
+    """
+    first = _frame_at(states, float(states["t"].min()))
+    last = _frame_at(states, float(states["t"].max()))
+    row = dict(
+        initial_mean_edge=mean_edge_length(first[["x", "y"]].to_numpy(), first["alive"]),
+        final_mean_edge=mean_edge_length(last[["x", "y"]].to_numpy(), last["alive"]),
+        final_energy=float(metrics["total_energy"].iloc[-1]),
+    )
+    if "coverage_area" in metrics:
+        row["initial_coverage"] = float(metrics["coverage_area"].iloc[0])
+        row["final_coverage"] = float(metrics["coverage_area"].iloc[-1])
+    row["time_to_converge"] = time_to_converge(metrics, speed_tol)
+    return row
+
+
+def paper_figure(
+    states: pd.DataFrame, metrics: pd.DataFrame, title: str = "", snapshots: list[float] = ()
+):
+    """A run in the paper's style: deployments with DT and Voronoi, trajectories, time series.
+
+    Args:
+        states: The run's ``states`` table.
+        metrics: The run's ``metrics`` table.
+        title: Figure title.
+        snapshots: Times of extra deployment panels between the initial and the final one
+            (e.g. just before each fault of Fig. 14).
+
+    Returns:
+        The figure: a top row of deployments (initial, the snapshots, final), a bottom row
+        of trajectories, energy and (when logged) covered area against time.
+    """
+    start, end = float(states["t"].min()), float(states["t"].max())
+    times = [start, *snapshots, end]
+    columns = max(len(times), 3)
+    fig = plt.figure(figsize=(3.6 * columns, 7.4), dpi=100)
+    grid = fig.add_gridspec(2, columns)
+    for i, t in enumerate(times):
+        label = "initial" if i == 0 else "final" if i == len(times) - 1 else None
+        ax = fig.add_subplot(grid[0, i])
+        frame_t = _frame_at(states, t)["t"].iloc[0]
+        draw_snapshot(ax, states, t, title=f"{label or 'deployment'}, t = {frame_t:g} s")
+    bottom = [fig.add_subplot(grid[1, i]) for i in range(3)]
+    draw_trajectories(bottom[0], states)
+    draw_energy(bottom[1], metrics)
+    if "coverage_area" in metrics:
+        draw_coverage(bottom[2], metrics)
+    else:
+        bottom[2].set_axis_off()
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def draw_against(ax, frame: pd.DataFrame, x: str, y: str, label: str | None = None) -> None:
+    """Mean of ``y`` for each value of ``x``, with the spread (±1 s.d.) and the single runs.
+
+    Args:
+        ax: Matplotlib axes.
+        frame: One row per run.
+        x: Column on the horizontal axis (e.g. robots lost).
+        y: Column on the vertical axis; NaN rows are left out.
+        label: Legend label; default ``y``.
+    """
+    rows = frame[[x, y]].dropna()
+    ax.plot(rows[x], rows[y], ".", color="0.6", markersize=5)
+    stats = rows.groupby(x)[y].agg(["mean", "std"]).reset_index()
+    ax.errorbar(
+        stats[x],
+        stats["mean"],
+        yerr=stats["std"].fillna(0.0),
+        fmt="o-",
+        capsize=3,
+        label=label or y,
+    )
+    ax.set_xlabel(x.replace("_", " "))
+    ax.grid(True, alpha=0.3)
