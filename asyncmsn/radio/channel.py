@@ -370,6 +370,14 @@ class Channel:
 
     def _arrive(self, event: simpy.Event) -> None:
         packet, receivers, copies = event._value
+        if copies is None and self.log is None and self._all_listening:
+            # Nothing to check or log per copy: straight to the receivers (the mobile case's
+            # hot path, one arrival per copy under random latency).
+            counts = self.counts
+            counts[CopyStatus.IN_FLIGHT] -= len(receivers)
+            counts[CopyStatus.DELIVERED] += len(receivers)
+            self.sink(packet, receivers)
+            return
         self._deliver(self.env.now, packet, receivers, copies)
 
     def _deliver(
