@@ -540,6 +540,24 @@ def hold_robots(
 
 
 @njit(cache=True)
+def query_range(
+    i, t, t_ref, margin, bounds, indptr, indices, p, v, u, stamp, range2, out_ids, out_pos
+):  # pragma: no cover - compiled  # fmt: skip
+    """``in_range_of`` over robot ``i``'s snapshot candidates, if the snapshot still holds.
+
+    Returns:
+        ``-1`` when the displacement bound ``D + S τ + A τ² / 2`` (``bounds``, ``τ = t -
+        t_ref``) exceeds ``margin`` (the caller retakes the snapshot and asks again), else
+        what ``in_range_of`` returns.
+    """
+    tau = t - t_ref
+    if bounds[0] + tau * (bounds[1] + 0.5 * tau * bounds[2]) > margin:
+        return -1
+    candidates = indices[indptr[i] : indptr[i + 1]]
+    return in_range_of(i, t, p, v, u, stamp, candidates, range2, out_ids, out_pos)
+
+
+@njit(cache=True)
 def in_range_of(i, t, p, v, u, stamp, candidates, range2, out_ids, out_pos):  # pragma: no cover
     """Candidates within range of robot ``i`` at ``t`` and their positions then.
 

@@ -87,12 +87,12 @@ class RangeIndex:
             Sorted receiver ids (exact for true positions at ``t``) and their positions
             at ``t``, shape (m, 2).
         """
-        tau = t - self.t_ref
-        max_disp, max_speed, max_accel = self.bounds.tolist()
-        # displacement_bound, inlined: this runs once per broadcast.
-        if max_disp + tau * (max_speed + 0.5 * tau * max_accel) > self.margin:
-            self._rebuild(t)
-        candidates = self.indices[self.indptr[i] : self.indptr[i + 1]]
         kin, ids, pos = self.kin, self._out_ids, self._out_pos
-        m = kernels.in_range_of(i, t, kin.p, kin.v, kin.u, kin.t, candidates, self.range2, ids, pos)
-        return ids[:m].copy(), pos[:m].copy()
+        while True:
+            m = kernels.query_range(
+                i, t, self.t_ref, self.margin, self.bounds, self.indptr, self.indices,
+                kin.p, kin.v, kin.u, kin.t, self.range2, ids, pos,
+            )  # fmt: skip
+            if m >= 0:
+                return ids[:m].copy(), pos[:m].copy()
+            self._rebuild(t)

@@ -114,27 +114,41 @@ class Robot:
             wait = period
             if jitter > 0:
                 wait *= 1.0 + jitter * (self.rng.random() - 0.5)
-            if not (yield from self._sleep(self.env.timeout(wait))):
-                return
+            wake = self.env.timeout(wait)
+            # _sleep, inlined: this is every beacon's path.
+            while True:
+                try:
+                    yield wake
+                    break
+                except simpy.Interrupt as interrupt:
+                    if not self._take(interrupt.cause):
+                        return
+                    if wake.processed:
+                        break
 
     def _sleep(self, wake: simpy.Event) -> Generator[simpy.Event, object, bool]:
-        """Wait for ``wake``, taking fault interrupts on the way; False once the robot stops.
-
-        A fault arrives as an interrupt whose cause either has an ``apply(robot)`` (it changes
-        the robot, which then sleeps on until its next beacon instant, unchanged) or has not
-        (a crash: the process ends).
-        """
+        """Wait for ``wake``, taking fault interrupts on the way; False once the robot stops."""
         while True:
             try:
                 yield wake
                 return True
             except simpy.Interrupt as interrupt:
-                apply = getattr(interrupt.cause, "apply", None)
-                if apply is None:
+                if not self._take(interrupt.cause):
                     return False
-                apply(self)
                 if wake.processed:
                     return True
+
+    def _take(self, cause: object) -> bool:
+        """Take a fault's interrupt; False when it stops the robot.
+
+        The cause either has an ``apply(robot)`` (it changes the robot, which then sleeps on
+        until its next beacon instant, unchanged) or has not (a crash: the process ends).
+        """
+        apply = getattr(cause, "apply", None)
+        if apply is None:
+            return False
+        apply(self)
+        return True
 
     def affect(self, cause: object) -> None:
         """Deliver a fault's effect (an object with ``apply(robot)``) as an interrupt."""
