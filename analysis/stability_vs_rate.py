@@ -27,7 +27,11 @@
 # when the config models offer them.
 #
 # Run it as a script or open it with jupytext. `ASYNCMSN_NOTEBOOK_SMALL=1` runs a tiny sweep
-# (the test suite does); `ASYNCMSN_NOTEBOOK_OUT` is where the figures go.
+# (the test suite does); `ASYNCMSN_NOTEBOOK_OUT` is where the figures go. `BATCH` (or
+# `ASYNCMSN_BATCH`) names a batch folder of `asyncmsn batch` over `radio.rate` (e.g.
+# `asyncmsn batch configs/sweeps/rate_latency.yaml --out results/rate_latency`): its last
+# section draws that batch's verdicts and decay rates against rate, with the critical rate
+# of its settled deployment.
 
 # %% tags=["parameters"]
 import os
@@ -38,6 +42,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 SMALL = os.environ.get("ASYNCMSN_NOTEBOOK_SMALL") == "1"
 OUT = os.environ.get("ASYNCMSN_NOTEBOOK_OUT", "results/stability_vs_rate")
+BATCH = os.environ.get("ASYNCMSN_BATCH")  # a batch folder to read as well, or None
 AMPLITUDE = 0.05  # metres: perturbation of the hex patch, ≪ c = 40 m
 if SMALL:
     RATE_FACTORS = [0.8, 1.25]  # beacon rate / ZOH critical rate
@@ -59,6 +64,7 @@ else:
     WORKERS = 2
 
 # %%
+import json
 import math
 import typing
 from concurrent.futures import ProcessPoolExecutor
@@ -71,13 +77,16 @@ import matplotlib.pyplot as plt
 import matplotlib.ticker
 import numpy as np
 import pandas as pd
+import pyarrow.compute as pc
 
 from asyncmsn import theory
 from asyncmsn.config import ScenarioConfig, load_config
 from asyncmsn.config.models import ControllerConfig, RadioConfig
 from asyncmsn.experiments import expand, perturbed, run_sweep
 
-ROOT = Path(__file__).resolve().parents[1] if "__file__" in globals() else Path.cwd()
+# The repository: above this file, or (in a notebook kernel) the working folder or above it.
+HERE = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd()
+ROOT = next(p for p in (HERE, *HERE.parents) if (p / "configs").is_dir())
 out = Path(OUT)
 out.mkdir(parents=True, exist_ok=True)
 executor = ProcessPoolExecutor(WORKERS) if WORKERS else None  # None: serial, in process
@@ -372,6 +381,53 @@ if mac_field is not None:
     fig.savefig(out / "collisions.png", dpi=120)
 else:
     print("radio.mac is not in the config models yet")
+
+# %% [markdown]
+# ## A batch folder (if `BATCH` names one)
+#
+# Verdicts and decay rates of a batch swept over `radio.rate` (one panel per value of the
+# other swept keys, replications side by side), with the critical rate of the deployment the
+# fastest clean run settled into (equilibrium stiffness of its final positions and graph).
+
+# %%
+if BATCH:
+    from asyncmsn.experiments.batch import load_batch
+
+    batch = load_batch(BATCH)
+    keys = json.loads((batch.path / "manifest.json").read_text())["sweep"]["keys"]
+    done = batch.summary[batch.summary["status"] == "done"].copy()
+    others = [key for key in keys if key != "radio.rate"]
+    done["setting"] = done[others].astype(str).agg(", ".join, axis=1) if others else "all"
+    clean = done.sort_values(["radio.rate", *others], ascending=[False, *[True] * len(others)])
+    fastest = clean.iloc[0]
+    manifest = json.loads((batch.path / "runs" / fastest["id"] / "manifest.json").read_text())
+    batch_cfg = ScenarioConfig.model_validate(manifest["config"])
+    states = batch.table("states", filter=pc.field("run") == fastest["id"])
+    final = states[states["t"] == states["t"].max()].sort_values("robot")
+    final = final[final["alive"]][["x", "y"]].to_numpy()
+    settled_edges = theory.scenario_edges(batch_cfg, final)
+    bctl = batch_cfg.controller
+    batch_rate = 1.0 / theory.latency_critical_period(
+        theory.equilibrium_stiffness(final, settled_edges, bctl.k), bctl.kv
+    )
+    print(f"batch {batch.path}: {len(done)} runs; settled critical rate {batch_rate:.4g} Hz")
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.5))
+    settings = sorted(done["setting"].unique())
+    for row, setting in enumerate(settings):
+        rows = done[done["setting"] == setting]
+        for verdict, part in rows.groupby("verdict"):
+            left.scatter(part["radio.rate"], [row] * len(part), c=COLOURS.get(verdict, "k"), s=30)
+        right.plot(rows["radio.rate"], rows["decay_rate"], "o", label=setting)
+    left.set_yticks(range(len(settings)), settings, fontsize=7)
+    left.set_title("verdicts (green converged, orange undecided, red unstable)")
+    right.axhline(0.0, color="grey", lw=0.8)
+    right.set(ylabel="energy decay rate (1/s)", title=", ".join(others) or "decay rate")
+    right.legend(fontsize=6)
+    for ax in (left, right):
+        ax.axvline(batch_rate, color="k", ls="--", label="theory (settled)")
+        rate_axis(ax)
+    fig.tight_layout()
+    fig.savefig(out / "batch_vs_rate.png", dpi=120)
 
 # %%
 if executor is not None:

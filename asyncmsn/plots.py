@@ -6,6 +6,7 @@ Everything draws on the Agg backend into files; nothing opens a window.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -261,7 +262,11 @@ def run_outcomes(states: pd.DataFrame, metrics: pd.DataFrame, speed_tol: float =
 
 
 def paper_figure(
-    states: pd.DataFrame, metrics: pd.DataFrame, title: str = "", snapshots: list[float] = ()
+    states: pd.DataFrame,
+    metrics: pd.DataFrame,
+    title: str = "",
+    snapshots: Sequence[float] = (),
+    labels: Sequence[str] = (),
 ):
     """A run in the paper's style: deployments with DT and Voronoi, trajectories, time series.
 
@@ -271,6 +276,7 @@ def paper_figure(
         title: Figure title.
         snapshots: Times of extra deployment panels between the initial and the final one
             (e.g. just before each fault of Fig. 14).
+        labels: A title for each snapshot panel (default ``deployment``); the time is added.
 
     Returns:
         The figure: a top row of deployments (initial, the snapshots, final), a bottom row
@@ -281,11 +287,15 @@ def paper_figure(
     columns = max(len(times), 3)
     fig = plt.figure(figsize=(3.6 * columns, 7.4), dpi=100)
     grid = fig.add_gridspec(2, columns)
-    for i, t in enumerate(times):
-        label = "initial" if i == 0 else "final" if i == len(times) - 1 else None
+    names = [
+        "initial",
+        *(list(labels) + ["deployment"] * len(snapshots))[: len(snapshots)],
+        "final",
+    ]
+    for i, (t, name) in enumerate(zip(times, names, strict=True)):
         ax = fig.add_subplot(grid[0, i])
         frame_t = _frame_at(states, t)["t"].iloc[0]
-        draw_snapshot(ax, states, t, title=f"{label or 'deployment'}, t = {frame_t:g} s")
+        draw_snapshot(ax, states, t, title=f"{name}, t = {frame_t:g} s")
     bottom = [fig.add_subplot(grid[1, i]) for i in range(3)]
     draw_trajectories(bottom[0], states)
     draw_energy(bottom[1], metrics)

@@ -1,6 +1,9 @@
-"""Smoke tests: every shipped example config validates and the analysis scripts run."""
+"""Smoke tests: every shipped example config validates and the analysis notebooks run."""
 
+import os
 import runpy
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -40,19 +43,66 @@ def test_quickstart_notebook_runs(tmp_path, monkeypatch):
     assert (tmp_path / "run" / "summary.json").exists()
 
 
-def test_stability_notebook_runs_a_small_sweep(tmp_path):
-    # In a fresh interpreter: the notebook limits BLAS to one thread before numpy loads
-    # (its small eigenproblems are several times faster so), which this process cannot.
-    import os
-    import subprocess
-    import sys
+NOTEBOOK_TIMEOUT = 600  # seconds per cell (nbclient) or per script
 
+
+def run_notebook(name: str, **env: str) -> str:
+    """Execute ``analysis/<name>.py`` on its small sweep in a fresh process; say how.
+
+    With the ``notebooks`` extra installed (``make test`` installs it) the jupytext file is
+    converted to a notebook and executed by nbclient in a Jupyter kernel, working folder
+    ``analysis/`` as when opened there; without it, it runs as a script. Either way a new
+    interpreter, so the notebook can limit BLAS threads before numpy loads.
+    """
+    env = {**os.environ, "ASYNCMSN_NOTEBOOK_SMALL": "1", "OPENBLAS_NUM_THREADS": "1", **env}
+    path = ROOT / "analysis" / f"{name}.py"
+    try:
+        import jupytext
+        import nbclient
+    except ImportError:
+        subprocess.run([sys.executable, str(path)], env=env, check=True, timeout=NOTEBOOK_TIMEOUT)
+        return "script"
+    notebook = jupytext.read(path)
+    client = nbclient.NotebookClient(
+        notebook,
+        timeout=NOTEBOOK_TIMEOUT,
+        kernel_name="python3",
+        resources={"metadata": {"path": str(path.parent)}},
+    )
+    client.execute(env=env)
+    return "notebook"
+
+
+TINY_RATE_SWEEP = """
+base:
+  duration: 8
+  robots: {count: 8, placement: {kind: uniform, box: [0, 0, 40, 40]}}
+  logging: {interval: 0.5}
+sweep:
+  grid:
+    radio.rate: [1.0, 4.0]
+  zip:
+    - radio.latency: [0.0, 0.1]
+      radio.loss: [0.0, 0.2]
+"""
+
+
+def test_stability_notebook_runs_a_small_sweep(tmp_path):
     import pandas as pd
 
-    env = {**os.environ, "ASYNCMSN_NOTEBOOK_SMALL": "1", "ASYNCMSN_NOTEBOOK_OUT": str(tmp_path)}
-    script = ROOT / "analysis" / "stability_vs_rate.py"
-    subprocess.run([sys.executable, str(script)], env=env, check=True, timeout=600)
-    for name in ("hex_verdicts", "hex_contraction", "critical_rate_vs_latency", "dispersal"):
+    from asyncmsn.experiments.batch import run_batch
+    from asyncmsn.experiments.sweepfile import load_sweep
+
+    rates = tmp_path / "rates.yaml"
+    rates.write_text(TINY_RATE_SWEEP)
+    assert run_batch(load_sweep(rates), tmp_path / "batch", progress=False).ok
+    run_notebook(
+        "stability_vs_rate",
+        ASYNCMSN_NOTEBOOK_OUT=str(tmp_path),
+        ASYNCMSN_BATCH=str(tmp_path / "batch"),
+    )
+    figures = ("hex_verdicts", "hex_contraction", "critical_rate_vs_latency", "dispersal")
+    for name in (*figures, "batch_vs_rate"):
         assert (tmp_path / f"{name}.png").exists(), name
     sweep = pd.read_csv(tmp_path / "hex_sweep.csv")
     exact = sweep[sweep["theory_exact"]]
@@ -60,3 +110,37 @@ def test_stability_notebook_runs_a_small_sweep(tmp_path):
     # Where the theory is exact, measured and predicted sides of the boundary agree.
     assert ((exact["measured_contraction"] < 1) == (exact["theory_contraction"] < 1)).all()
     assert set(exact.loc[exact["theory_contraction"] < 1, "verdict"]) == {"converged"}
+
+
+def test_failure_recovery_notebook_runs_a_small_batch(tmp_path):
+    import pandas as pd
+
+    batch = tmp_path / "batch"
+    run_notebook("failure_recovery", ASYNCMSN_BATCH=str(batch), ASYNCMSN_NOTEBOOK_OUT=str(tmp_path))
+    for name in ("recovery_vs_lost", "worst_run"):
+        assert (tmp_path / f"{name}.png").exists(), name
+    assert (batch / "sweep.yaml").exists() and (batch / "summary.parquet").exists()
+    recovery = pd.read_csv(tmp_path / "recovery.csv")
+    assert sorted(recovery["lost"]) == [1, 3]  # one crash episode per run, as swept
+    assert (recovery["coverage_before"] > 0).all()
+    # The survivors' graph is in one piece again before the run ends.
+    assert recovery["time_to_reconnect"].notna().all()
+
+
+def test_reproduce_paper_notebook_runs_every_paper_config(tmp_path):
+    import pandas as pd
+
+    batch = tmp_path / "batch"
+    run_notebook("reproduce_paper", ASYNCMSN_BATCH=str(batch), ASYNCMSN_NOTEBOOK_OUT=str(tmp_path))
+    names = sorted(path.stem for path in (ROOT / "configs" / "paper").glob("*.yaml"))
+    assert names and sorted(p.stem for p in tmp_path.glob("*.png")) == names
+    outcomes = pd.read_csv(tmp_path / "outcomes.csv").set_index("experiment")
+    assert sorted(outcomes.index) == names
+    table = (tmp_path / "outcomes.md").read_text().splitlines()
+    assert "| final mean edge (m) |" in table[0] and len(table) == 2 + len(names)
+    # Even shortened: the dense starts spread out, the sparse ones draw together.
+    dispersal = outcomes.filter(like="fig11", axis=0)
+    congregation = outcomes.filter(like="fig10", axis=0)
+    assert (dispersal["final_coverage"] > dispersal["initial_coverage"]).all()
+    assert (congregation["final_coverage"] < congregation["initial_coverage"]).all()
+    assert outcomes.loc["fig14_failures", "lost"] == 4
