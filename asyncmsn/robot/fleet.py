@@ -110,6 +110,10 @@ class Fleet:
         self.tables = TableStore(n)
         self.clock = np.array([[0.0, 1.0]] * n) if clock is None else np.asarray(clock, float)
         """Clock of each robot: row ``(offset, rate)``, reading ``offset + rate t`` (s)."""
+        self.ideal_clocks = bool(
+            (self.clock[:, 0] == 0.0).all() and (self.clock[:, 1] == 1.0).all()
+        )
+        """Whether every clock reads true time (stamps are then the true send times)."""
         self.predict = settings.hold == "predict"
         # Current neighbour sets, sorted, robot i's in _nbr[i, :_nbr_count[i]].
         self._nbr = np.zeros((n, self.tables.capacity), dtype=np.int64)
@@ -360,6 +364,7 @@ class Fleet:
         if new_rate <= 0:
             raise ValueError(f"robot {i}'s clock would stop or run backwards")
         self.clock[i] = (offset + (rate - new_rate) * t + jump, new_rate)
+        self.ideal_clocks = False
 
     def _limit(self, i: int) -> None:
         settings = self.settings

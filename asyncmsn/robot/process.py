@@ -174,12 +174,13 @@ class Robot:
         x, y, vx, vy = kernels.state_at(self.id, t, kin.p, kin.v, kin.u, kin.t)
         if self.lie is not None:
             x, y, vx, vy = self.lie(x, y, vx, vy)
-        stamp = self.fleet.local_time(self.id, t)
-        advertise = self.fleet.advertise
-        listed = advertise(self.id) if advertise is not None else ()
+        fleet = self.fleet
+        stamp = t if fleet.ideal_clocks else fleet.local_time(self.id, t)
+        listed = () if fleet.advertise is None else fleet.advertise(self.id)
         packet = Packet(self.id, self.seq, t, x, y, vx, vy, stamp, listed)
         self.seq += 1
-        self._last_sent = (stamp, x, y)
+        if self.trigger is not None:
+            self._last_sent = (stamp, x, y)
         self.channel.broadcast(packet)
 
     def crash(self, cause: object = "crash") -> None:
