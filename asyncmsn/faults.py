@@ -42,6 +42,7 @@ from asyncmsn.config.fault_models import (
     RebootFault,
     RobustConfig,
 )
+from asyncmsn.streams import Component
 
 if TYPE_CHECKING:
     from asyncmsn.config.fault_models import Fault
@@ -224,8 +225,6 @@ class FaultInjector:
         streams: Streams,
         robust: RobustConfig | None = None,
     ):
-        from asyncmsn.streams import Component
-
         self.env = env
         self.robots = robots
         self.fleet = fleet

@@ -307,3 +307,11 @@ def test_compatible_schedules_pass():
             {"kind": "crash", "robots": [3], "at": 5},
         ],
     )
+
+
+def test_clock_drift_change_changes_the_beacon_rate_from_then_on():
+    fault = {"kind": "clock_skew", "robots": [1], "at": 1.0, "drift": 100_000.0}  # +10 %
+    times = sends(run(static(fault, duration=21.0)).tables["packets"], 1)
+    before, after = np.diff(times[times <= 1.0]), np.diff(times[times >= 1.2])
+    np.testing.assert_allclose(before, 0.1, rtol=1e-9)
+    np.testing.assert_allclose(after, 0.1 / 1.1, rtol=1e-9)

@@ -111,6 +111,8 @@ class Robot:
             if periodic or (guarded and self.env.now - last_update[self.id] > timeout):
                 self.channel.flush(self.env.now)
                 self.fleet.update(self._me)
+            if not self.fleet.ideal_clocks:  # a clock_skew fault may have changed the rate
+                period = settings.period / self.fleet.clock[self.id, 1]
             wait = period
             if jitter > 0:
                 wait *= 1.0 + jitter * (self.rng.random() - 0.5)
