@@ -1,7 +1,8 @@
 # Paper Fig. 10 (c, d): the start of fig10_congregate_dt.yaml with partial Delaunay (pdt)
 # neighbourhoods: each robot uses only the robots its radio hears (150 m). Expect the network
-# to contract as with dt, the final pattern more dependent on the start (far Delaunay
-# neighbours are out of range and never counted): the covered area shrinks, edges near c.
+# to contract, less than with dt and more dependent on the start: Delaunay neighbours beyond
+# the range are never springs, so long gaps remain (final mean Delaunay edge about 60 m rather
+# than c = 40 m) and the network still creeps slowly at the end; the covered area shrinks.
 
 seed: 10
 duration: 300
