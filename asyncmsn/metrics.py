@@ -214,6 +214,26 @@ def warmup_reference(times: np.ndarray, energy: np.ndarray, warmup: float) -> fl
     return float(head.max()) if len(head) else math.inf
 
 
+def time_to_converge(metrics: pd.DataFrame, speed_tol: float = 0.05) -> float:
+    """Earliest sample time from which every robot stays slower than ``speed_tol`` (m/s).
+
+    Args:
+        metrics: A run's ``metrics`` table (``t``, ``max_speed``).
+        speed_tol: Speed in m/s below which a robot is at rest (the verdict's default).
+
+    Returns:
+        The time in seconds, or NaN if the last sample still moves (or nothing was sampled).
+    """
+    if not len(metrics):
+        return math.nan
+    moving = (metrics["max_speed"] >= speed_tol).to_numpy()
+    if moving[-1]:
+        return math.nan
+    last_moving = np.flatnonzero(moving)
+    start = last_moving[-1] + 1 if len(last_moving) else 0
+    return float(metrics["t"].iloc[start])
+
+
 def decay_rate(times: np.ndarray, energy: np.ndarray) -> float:
     """``-d log(E)/dt`` in 1/s by least squares; NaN when fewer than 2 positive samples."""
     positive = energy > 0

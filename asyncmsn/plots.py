@@ -20,6 +20,7 @@ import pandas as pd
 from matplotlib.collections import LineCollection, PolyCollection
 
 from asyncmsn.geometry import delaunay_edges, voronoi_cells
+from asyncmsn.metrics import time_to_converge
 
 if TYPE_CHECKING:
     from asyncmsn.simulation import Result
@@ -201,26 +202,6 @@ def draw_coverage(ax, metrics: pd.DataFrame) -> None:
     ax.set(xlabel="t (s)", ylabel="area (m²)")
     ax.legend(fontsize=7)
     ax.grid(True, alpha=0.3)
-
-
-def time_to_converge(metrics: pd.DataFrame, speed_tol: float = 0.05) -> float:
-    """Earliest sample time from which every robot stays slower than ``speed_tol`` (m/s).
-
-    Args:
-        metrics: A run's ``metrics`` table (``t``, ``max_speed``).
-        speed_tol: Speed in m/s below which a robot is at rest (the verdict's default).
-
-    Returns:
-        The time in seconds, or NaN if the last sample still moves (or nothing was sampled).
-    """
-    if not len(metrics):
-        return math.nan
-    moving = (metrics["max_speed"] >= speed_tol).to_numpy()
-    if moving[-1]:
-        return math.nan
-    last_moving = np.flatnonzero(moving)
-    start = last_moving[-1] + 1 if len(last_moving) else 0
-    return float(metrics["t"].iloc[start])
 
 
 def mean_edge_length(positions: np.ndarray, alive: np.ndarray | None = None) -> float:

@@ -31,6 +31,7 @@ from asyncmsn.metrics import (
     VerdictRule,
     coverage_metrics,
     network_metrics,
+    time_to_converge,
     used_edges,
 )
 from asyncmsn.radio.build import loss_model, mac_model
@@ -349,6 +350,9 @@ class Simulation:
             verdict=verdict,
             verdict_reason=reason,
             decay_rate=decay,
+            time_to_converge=_finite_or_none(
+                time_to_converge(metrics, self.verdict_rule.speed_tol)
+            ),
             index_rebuilds=int(self.index.rebuilds),
             **fault_summary(self.recorder.faults_table()),
             muted_beacons=int(self.fleet.muted_beacons),
@@ -357,6 +361,10 @@ class Simulation:
                 metrics, self.recorder.faults_table(), self.recorder.packets_table, self.cfg.faults
             ),
         )
+
+
+def _finite_or_none(value: float) -> float | None:
+    return value if math.isfinite(value) else None
 
 
 def fault_summary(faults: pd.DataFrame) -> dict:

@@ -82,3 +82,16 @@ def test_rule_order_and_reasons():
     assert rule.judge(rising, warmup=1.0)[0] == "converged"
     assert rule.judge(rising, warmup=0.0)[0] == "converged"
     assert VerdictRule(divergence_factor=10).judge(rising, warmup=0.0)[0] == "unstable"
+
+
+def test_summary_reports_the_time_to_converge():
+    from asyncmsn.metrics import time_to_converge
+
+    settled = run(pair(rate=1.0 / (0.8 * CRITICAL_PERIOD)))
+    metrics = settled.tables["metrics"]
+    t = settled.summary["time_to_converge"]
+    assert t == time_to_converge(metrics) and 0 < t < 200.0
+    assert (metrics.loc[metrics["t"] >= t, "max_speed"] < 0.05).all()
+    assert metrics.loc[metrics["t"] < t, "max_speed"].iloc[-1] >= 0.05
+    diverged = run(pair(rate=1.0 / (1.25 * CRITICAL_PERIOD)))
+    assert diverged.summary["time_to_converge"] is None
