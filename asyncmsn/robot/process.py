@@ -98,10 +98,19 @@ class Robot:
         last_update, timeout = self.fleet.last_update, settings.timeout
         # Even a zero phase is a timeout: robot actions are normal-priority events, after
         # the urgent arrivals due at the same instant (see radio.channel).
-        phase = self.env.timeout(self.rng.uniform(0.0, period) if jitter > 0 else 0.0)
-        if not (yield from self._sleep(phase)):
-            return
+        wake = self.env.timeout(self.rng.uniform(0.0, period) if jitter > 0 else 0.0)
         while True:
+            # Sleep until the beacon instant, taking fault interrupts on the way (inline, not
+            # a helper generator: this is every beacon's path).
+            while True:
+                try:
+                    yield wake
+                    break
+                except simpy.Interrupt as interrupt:
+                    if not self._take(interrupt.cause):
+                        return
+                    if wake.processed:
+                        break
             if self.muted:
                 self.fleet.muted_beacons += 1
             elif self.trigger is None or self._news():
@@ -117,28 +126,6 @@ class Robot:
             if jitter > 0:
                 wait *= 1.0 + jitter * (self.rng.random() - 0.5)
             wake = self.env.timeout(wait)
-            # _sleep, inlined: this is every beacon's path.
-            while True:
-                try:
-                    yield wake
-                    break
-                except simpy.Interrupt as interrupt:
-                    if not self._take(interrupt.cause):
-                        return
-                    if wake.processed:
-                        break
-
-    def _sleep(self, wake: simpy.Event) -> Generator[simpy.Event, object, bool]:
-        """Wait for ``wake``, taking fault interrupts on the way; False once the robot stops."""
-        while True:
-            try:
-                yield wake
-                return True
-            except simpy.Interrupt as interrupt:
-                if not self._take(interrupt.cause):
-                    return False
-                if wake.processed:
-                    return True
 
     def _take(self, cause: object) -> bool:
         """Take a fault's interrupt; False when it stops the robot.
