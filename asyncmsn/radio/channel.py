@@ -197,12 +197,7 @@ class Channel:
         pending = self._pending
         if not pending:
             return
-        if (
-            self._sink_many is not None
-            and self.log is None
-            and self.medium is None
-            and self._all_listening
-        ):
+        if self._sink_many is not None and self._unchecked():
             self._flush_batch(t, inclusive)
             return
         while pending and (pending[0][0] <= t if inclusive else pending[0][0] < t):
@@ -370,21 +365,23 @@ class Channel:
 
     def _arrive(self, event: simpy.Event) -> None:
         packet, receivers, copies = event._value
-        if copies is None and self.log is None and self._all_listening:
-            # Nothing to check or log per copy: straight to the receivers (the mobile case's
-            # hot path, one arrival per copy under random latency).
-            counts = self.counts
-            counts[CopyStatus.IN_FLIGHT] -= len(receivers)
-            counts[CopyStatus.DELIVERED] += len(receivers)
-            self.sink(packet, receivers)
-            return
         self._deliver(self.env.now, packet, receivers, copies)
+
+    def _unchecked(self) -> bool:
+        """Whether copies need nothing one by one: no medium, no packet log, all listening."""
+        return self.medium is None and self.log is None and self._all_listening
 
     def _deliver(
         self, now: float, packet: Packet, receivers: np.ndarray, copies: list[Reception] | None
     ) -> None:
         counts = self.counts
         counts[CopyStatus.IN_FLIGHT] -= len(receivers)
+        if self._unchecked():
+            # Straight to the receivers: the mobile case's hot path (one arrival per copy
+            # under random latency).
+            counts[CopyStatus.DELIVERED] += len(receivers)
+            self.sink(packet, receivers)
+            return
         if copies is not None:
             spoiled = self.medium.lost(copies)
             if spoiled.any():
