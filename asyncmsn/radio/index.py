@@ -62,12 +62,6 @@ class RangeIndex:
         """Motion bounds since the snapshot: max displacement, speed and acceleration."""
         self.rebuilds += 1
 
-    def displacement_bound(self, t: float) -> float:
-        """Upper bound in metres on any robot's distance from its snapshot position at ``t``."""
-        tau = t - self.t_ref
-        max_disp, max_speed, max_accel = self.bounds
-        return max_disp + tau * (max_speed + 0.5 * tau * max_accel)
-
     def note_change(self, i: int, t: float) -> None:
         """Account for robot ``i`` having just taken a new input at time ``t``.
 
