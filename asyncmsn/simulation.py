@@ -244,9 +244,7 @@ class Simulation:
         offsets or drift these differ from the true ages (that is what clocks do to them).
         """
         timeout = self.cfg.radio.neighbour_timeout
-        clock = self.fleet.clock
-        now = clock[:, 0] + clock[:, 1] * t
-        ages = self.fleet.tables.ages(now, np.flatnonzero(self.kin.alive))
+        ages = self.fleet.tables.ages(self.fleet.local_times(t), np.flatnonzero(self.kin.alive))
         return ages[ages <= timeout]
 
     def sample(self) -> None:

@@ -253,15 +253,19 @@ class Fleet:
         self._after_update(t, robots, changed)
 
     def _after_update(self, t: float, robots: np.ndarray, changed: int) -> None:
-        if self._any_frozen:
-            self._hold_frozen()
-        if self.limits_speed:
-            self._watch_speed(robots)
+        self._inputs_set(robots)
         if changed:
             self._record_changes(t, changed)
         if self._drops[0, 0]:
             self._report_drops(t)
         self.updates += len(robots)
+
+    def _inputs_set(self, robots: np.ndarray) -> None:
+        """What follows every new input of ``robots``: stuck actuators, the speed limit."""
+        if self._any_frozen:
+            self._hold_frozen()
+        if self.limits_speed:
+            self._watch_speed(robots)
 
     def _watch_speed(self, robots: np.ndarray) -> None:
         # Each new input supersedes the robot's pending saturation; schedule the new one.
@@ -328,10 +332,7 @@ class Fleet:
                 tables.ids, tables.data, tables.size, self.clock, self._nbr, self._nbr_count,
                 self._times, self._params,
             )  # fmt: skip
-            if self._any_frozen:
-                self._hold_frozen()
-            if self.limits_speed:
-                self._watch_speed(robots)
+            self._inputs_set(robots)
             return
         for i in robots.tolist():
             kin.advance(i, t)
@@ -349,10 +350,7 @@ class Fleet:
             kin.u[i] = self.law.control(i, kin.p[i].copy(), kin.v[i], table_ids[rows], pos)
             self._limit(i)
             self.index.note_change(i, t)
-        if self._any_frozen:
-            self._hold_frozen()
-        if self.limits_speed:
-            self._watch_speed(robots)
+        self._inputs_set(robots)
 
     def skew_clock(self, i: int, t: float, jump: float, drift_ppm: float) -> None:
         """At ``t``, step robot ``i``'s clock by ``jump`` s and change its drift by ``drift_ppm``.
@@ -375,6 +373,10 @@ class Fleet:
     def local_time(self, i: int, t: float) -> float:
         """Robot ``i``'s clock reading at true time ``t``, seconds."""
         return self.clock[i, 0] + self.clock[i, 1] * t
+
+    def local_times(self, t: float) -> np.ndarray:
+        """Every robot's clock reading at true time ``t``, seconds, shape (n,)."""
+        return self.clock[:, 0] + self.clock[:, 1] * t
 
     def _positions(self, rows: np.ndarray, now: float) -> np.ndarray:
         """Senders' positions from table rows, dead-reckoned to ``now`` under ``predict``."""
