@@ -156,6 +156,8 @@ class Channel:
         self.broadcasts = 0
         self.mac = mac
         self.medium = None if mac is None else Medium(n, mac.capture_threshold_db)
+        # Copies need nothing one by one (no medium, no packet log) while all robots listen.
+        self._plain = self.medium is None and log is None
         self.beacons = 0
         """Beacons offered to the MAC (with one, ``broadcasts`` counts transmissions)."""
         self.abandoned = 0
@@ -197,7 +199,7 @@ class Channel:
         pending = self._pending
         if not pending:
             return
-        if self._sink_many is not None and self._unchecked():
+        if self._sink_many is not None and self._plain and self._all_listening:
             self._flush_batch(t, inclusive)
             return
         while pending and (pending[0][0] <= t if inclusive else pending[0][0] < t):
@@ -367,16 +369,12 @@ class Channel:
         packet, receivers, copies = event._value
         self._deliver(self.env.now, packet, receivers, copies)
 
-    def _unchecked(self) -> bool:
-        """Whether copies need nothing one by one: no medium, no packet log, all listening."""
-        return self.medium is None and self.log is None and self._all_listening
-
     def _deliver(
         self, now: float, packet: Packet, receivers: np.ndarray, copies: list[Reception] | None
     ) -> None:
         counts = self.counts
         counts[CopyStatus.IN_FLIGHT] -= len(receivers)
-        if self._unchecked():
+        if self._plain and self._all_listening:
             # Straight to the receivers: the mobile case's hot path (one arrival per copy
             # under random latency).
             counts[CopyStatus.DELIVERED] += len(receivers)
