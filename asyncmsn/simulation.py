@@ -22,9 +22,10 @@ from asyncmsn.config.models import (
     ScenarioConfig,
     UniformLatency,
 )
+from asyncmsn.control.obstacles import ObstacleSprings, WithObstacles
 from asyncmsn.control.spring import SpringLaw
 from asyncmsn.faults import FaultInjector
-from asyncmsn.geometry import as_points
+from asyncmsn.geometry import GeometryError, as_points
 from asyncmsn.geometry.coverage import Region, as_region
 from asyncmsn.metrics import (
     COVERAGE_COLUMNS,
@@ -43,31 +44,66 @@ from asyncmsn.recovery import recovery_summary
 from asyncmsn.robot.fleet import Fleet, RobotSettings
 from asyncmsn.robot.neighbourhood import make_neighbourhood
 from asyncmsn.robot.process import BeaconTrigger, ControlLoop, Robot
+from asyncmsn.robot.sensing import ObstacleSensing
 from asyncmsn.robot.state import Kinematics
+from asyncmsn.robot.walls import WallContacts
 from asyncmsn.streams import Component, Streams
+from asyncmsn.world.shapes import arena_polygon
+from asyncmsn.world.world import World
+
+PLACEMENT_ROUNDS = 1000
+"""Rounds of redrawing robots that landed on obstacles before a placement is refused."""
 
 
-def initial_positions(cfg: ScenarioConfig, streams: Streams) -> np.ndarray:
-    """Initial positions (n, 2) in metres, drawn from the placement stream if random."""
+def initial_positions(
+    cfg: ScenarioConfig, streams: Streams, world: World | None = None
+) -> np.ndarray:
+    """Initial positions (n, 2) in metres, drawn from the placement stream if random.
+
+    With a world, robots drawn outside free space (outside the arena, on or in an obstacle)
+    are drawn again, in id order, until all are free.
+
+    Raises:
+        ValueError: If free space in the placement box is too small to place the robots.
+    """
     placement = cfg.robots.placement
     if isinstance(placement, ExplicitPlacement):
         return as_points(placement.positions)
     xmin, ymin, xmax, ymax = placement.box
     rng = streams.generator(Component.PLACEMENT)
-    return rng.uniform((xmin, ymin), (xmax, ymax), size=(cfg.robots.count, 2))
+    positions = rng.uniform((xmin, ymin), (xmax, ymax), size=(cfg.robots.count, 2))
+    if world is None:
+        return positions
+    for _ in range(PLACEMENT_ROUNDS):
+        blocked = np.flatnonzero(~world.free(positions, margin=world.gap))
+        if len(blocked) == 0:
+            return positions
+        positions[blocked] = rng.uniform((xmin, ymin), (xmax, ymax), size=(len(blocked), 2))
+    raise ValueError(
+        f"robots.placement.box: too little free space; {len(blocked)} robots still on "
+        f"obstacles after {PLACEMENT_ROUNDS} redraws"
+    )
 
 
 def coverage_region(cfg: ScenarioConfig, initial: np.ndarray) -> Region | None:
     """The region coverage is evaluated in, ``None`` when coverage is off.
 
-    Without an explicit ``coverage.region``: the bounding box of the initial positions, padded
-    by the natural length ``c`` on every side (so one robot, or a line of robots, still gets
-    an area).
+    Without an explicit ``coverage.region``: the world's arena (its bounding box if it is not
+    convex), else the bounding box of the initial positions padded by the natural length
+    ``c`` on every side (so one robot, or a line of robots, still gets an area). Obstacles
+    are not cut out of the region.
     """
     if not cfg.coverage.enabled:
         return None
     if cfg.coverage.region is not None:
         return as_region(cfg.coverage.region)
+    if cfg.world is not None and cfg.world.arena is not None:
+        arena = arena_polygon(cfg.world.arena)
+        try:
+            return as_region(arena)
+        except GeometryError:  # not convex: its bounding box
+            lo, hi = arena.min(axis=0), arena.max(axis=0)
+            return as_region((lo[0], lo[1], hi[0], hi[1]))
     pad = cfg.controller.c
     lo, hi = initial.min(axis=0) - pad, initial.max(axis=0) + pad
     return as_region((lo[0], lo[1], hi[0], hi[1]))
@@ -154,7 +190,9 @@ class Simulation:
         """``(time, reason)`` when the run ended early on divergence, else ``None``."""
         self.env = simpy.Environment()
         streams = Streams(cfg.seed)
-        self.initial_positions = initial_positions(cfg, streams)
+        self.world = None if cfg.world is None else World.from_config(cfg.world)
+        """The arena and obstacles, ``None`` in open space."""
+        self.initial_positions = initial_positions(cfg, streams, self.world)
         self.coverage_region = coverage_region(cfg, self.initial_positions)
         """Where coverage is evaluated; ``None`` when ``coverage.enabled`` is false."""
         self.kin = Kinematics(self.initial_positions)
@@ -173,6 +211,14 @@ class Simulation:
         )
         ctl = cfg.controller
         self.law = SpringLaw(ctl.k, ctl.c, ctl.kv)
+        n = len(self.kin)
+        readings = [np.zeros((0, 2))] * n
+        self.walls = None
+        if cfg.world is not None:
+            wcfg = cfg.world
+            term = ObstacleSprings(wcfg.k_obstacle, wcfg.c_obstacle, wcfg.repulsive_only)
+            self.law = WithObstacles(self.law, term, readings)
+            self.walls = WallContacts(self.env, self.kin, self.world)
         nbhd = cfg.neighbourhood
         self.neighbourhood = make_neighbourhood(nbhd.kind, nbhd.knn, self.kin, nbhd.consistency)
         settings = RobotSettings(
@@ -195,10 +241,22 @@ class Simulation:
             settings,
             self.recorder,
             clock=robot_clocks(cfg, streams),
+            walls=self.walls,
         )
         # The sampler is created first so that at any instant it observes the state before
         # the robots act (t = 0 is the initial configuration).
         self.env.process(self._sampler(cfg.logging.interval))
+        self.sensing = None
+        if cfg.world is not None:
+            self.sensing = ObstacleSensing(
+                self.env,
+                self.fleet,
+                self.world,
+                cfg.world.sensing_rate,
+                cfg.world.sensing_range,
+                crashed_are_obstacles=cfg.world.crashed_robots == "obstacle",
+                readings=readings,
+            )
         trigger = radio.trigger and BeaconTrigger(
             radio.trigger.distance, radio.trigger.max_interval
         )
@@ -354,10 +412,21 @@ class Simulation:
             index_rebuilds=int(self.index.rebuilds),
             **fault_summary(self.recorder.faults_table()),
             muted_beacons=int(self.fleet.muted_beacons),
+            **self.world_summary(),
             **coverage_summary(last, self.coverage_region),
             **recovery_summary(
                 metrics, self.recorder.faults_table(), self.recorder.packets_table, self.cfg.faults
             ),
+        )
+
+    def world_summary(self) -> dict:
+        """Wall contacts and sensing instants; empty in open space."""
+        if self.walls is None:
+            return {}
+        return dict(
+            wall_contacts=int(self.walls.contacts.sum()),
+            robots_that_touched_walls=int((self.walls.contacts > 0).sum()),
+            obstacle_sensing_instants=int(self.sensing.instants),
         )
 
 

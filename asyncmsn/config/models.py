@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal
 
+import numpy as np
 from pydantic import (
     Field,
     Tag,
@@ -20,6 +21,7 @@ from pydantic import (
 from asyncmsn.config.base import FieldError, Strict, kind_or
 from asyncmsn.config.fault_models import ROBOT_FAULTS, Fault, PartitionFault, RobustConfig
 from asyncmsn.config.radio_models import LossSetting, MacSetting, NoMacConfig
+from asyncmsn.config.world_models import WorldConfig
 
 # --- robots -----------------------------------------------------------------------------
 
@@ -380,6 +382,35 @@ class ScenarioConfig(Strict):
     ``asyncmsn.config.fault_models``. Default none."""
     robust: RobustConfig = Field(default_factory=RobustConfig)
     """Receivers' plausibility checks against false positions. Default: off."""
+    world: WorldConfig | None = None
+    """Arena, obstacles and obstacle links (paper Section III-C). Default none: open
+    space."""
+
+    @model_validator(mode="after")
+    def _robots_start_in_free_space(self):
+        if self.world is None:
+            return self
+        from asyncmsn.world.world import World
+
+        world = World.from_config(self.world)
+        placement = self.robots.placement
+        if isinstance(placement, UniformPlacement):
+            # Random robots that land on obstacles are drawn again: the box needs free space.
+            xmin, ymin, xmax, ymax = placement.box
+            grid = np.stack(np.meshgrid(np.linspace(xmin, xmax, 65), np.linspace(ymin, ymax, 65)))
+            if not world.free(grid.reshape(2, -1).T, margin=self.world.contact_gap).any():
+                raise FieldError(
+                    ("robots", "placement", "box"), "has no free space in the world's arena"
+                )
+            return self
+        free = world.free(placement.positions, margin=self.world.contact_gap)
+        if not free.all():
+            row = int(np.flatnonzero(~free)[0])
+            raise FieldError(
+                ("robots", "placement", "positions", row),
+                f"{list(placement.positions[row])} {world.blame(placement.positions[row])}",
+            )
+        return self
 
     def _faults_do_not_contradict(self) -> None:
         """Reject schedules that ask the impossible of one robot (where it can be told).

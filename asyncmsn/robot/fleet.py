@@ -45,6 +45,7 @@ if TYPE_CHECKING:
     from asyncmsn.recording.recorder import Recorder
     from asyncmsn.robot.neighbourhood import Neighbourhood
     from asyncmsn.robot.state import Kinematics
+    from asyncmsn.robot.walls import WallContacts
 
 
 @dataclass(frozen=True)
@@ -86,6 +87,7 @@ class Fleet:
         settings: Shared scenario settings.
         recorder: Where topological events go.
         clock: Every robot's clock ``(offset s, rate)``, shape (n, 2). Default ideal clocks.
+        walls: Physical walls robots cannot pass (``robot.walls``). Default none.
     """
 
     def __init__(
@@ -98,6 +100,7 @@ class Fleet:
         settings: RobotSettings,
         recorder: Recorder,
         clock: np.ndarray | None = None,
+        walls: WallContacts | None = None,
     ):
         n = len(kinematics)
         self.env = env
@@ -161,6 +164,9 @@ class Fleet:
         """What a robot lists in its beacons (mutual consistency), or ``None``."""
         self.reacts = settings.controller_on and settings.update_on_receive
         """Whether an arrival triggers an update (else arrivals only fill tables)."""
+        self.walls = walls
+        if walls is not None:
+            walls.on_contact = self._touched_wall
 
     def neighbours_of(self, i: int) -> np.ndarray:
         """Robot ``i``'s current neighbour ids, sorted (a view)."""
@@ -261,11 +267,26 @@ class Fleet:
         self.updates += len(robots)
 
     def _inputs_set(self, robots: np.ndarray) -> None:
-        """What follows every new input of ``robots``: stuck actuators, the speed limit."""
+        """What follows every new input of ``robots``: stuck actuators, walls, speed limit."""
         if self._any_frozen:
             self._hold_frozen()
+        walls = self.walls
+        if walls is not None:
+            t = self.env.now
+            for i in walls.constrain(robots.tolist()):
+                self._limit(i)
+                self.index.note_change(i, t)
         if self.limits_speed:
             self._watch_speed(robots)
+        if walls is not None:
+            walls.schedule(robots.tolist())
+
+    def _touched_wall(self, i: int) -> None:
+        # The contact rewrote the robot's velocity and input: limits and index follow.
+        self._limit(i)
+        self.index.note_change(i, self.env.now)
+        if self.limits_speed:
+            self._watch_speed(np.array([i]))
 
     def _watch_speed(self, robots: np.ndarray) -> None:
         # Each new input supersedes the robot's pending saturation; schedule the new one.
@@ -285,6 +306,8 @@ class Fleet:
         self.kin.u[i] = 0.0
         self._times[i, 1] = math.inf
         self.index.note_change(i, t)
+        if self.walls is not None:
+            self.walls.schedule([i])
 
     def _hold_frozen(self) -> None:
         # A stuck robot computes its command but cannot act on it; nothing moved meanwhile,
