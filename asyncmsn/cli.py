@@ -1,4 +1,4 @@
-"""Command line: ``asyncmsn validate | run | batch | plot | stability``.
+"""Command line: ``asyncmsn validate | run | batch | plot | animate | stability``.
 
 Expected mistakes (a bad scenario, a missing run folder) are reported as one line each on
 stderr with exit status 2, never as a traceback; anything else is a bug and is left to raise.
@@ -99,6 +99,28 @@ def _parser() -> argparse.ArgumentParser:
     plot = commands.add_parser("plot", help="draw the figures of a recorded run")
     plot.add_argument("run_dir", metavar="RUN_DIR", type=Path, help="folder written by 'run'")
     plot.set_defaults(handler=_plot)
+
+    animate = commands.add_parser(
+        "animate", help="animate a recorded run: robots, the graph each uses, robots down"
+    )
+    animate.add_argument("run_dir", metavar="RUN_DIR", type=Path, help="folder written by 'run'")
+    animate.add_argument(
+        "--out", metavar="FILE", type=Path, help="run.gif or run.mp4 (default: RUN_DIR/run.gif)"
+    )
+    animate.add_argument(
+        "--fps", type=float, default=10.0, help="frames per second of playback (default: 10)"
+    )
+    animate.add_argument(
+        "--every", metavar="N", type=int, default=1, help="every N-th state sample (default: 1)"
+    )
+    animate.add_argument("--dpi", type=float, default=80.0, help="pixels per inch (default: 80)")
+    animate.add_argument(
+        "--size",
+        metavar="WxH",
+        default="6x6",
+        help="figure width x height in inches (default: 6x6)",
+    )
+    animate.set_defaults(handler=_animate)
 
     stability = commands.add_parser(
         "stability", help="linear stability of a scenario's initial configuration (ZOH)"
@@ -207,6 +229,36 @@ def _plot(args: argparse.Namespace) -> int:
     for path in plot_run(args.run_dir):
         print(path)
     return 0
+
+
+def _animate(args: argparse.Namespace) -> int:
+    size = _size(args.size)
+    for name, value in (("--fps", args.fps), ("--every", args.every), ("--dpi", args.dpi)):
+        if not (value > 0 and math.isfinite(value)):
+            raise UserError(f"{name} must be a positive number, got {value:g}")
+
+    # Imported here so that the other commands work without matplotlib.
+    from asyncmsn.animate import AnimateError, animate_run
+
+    try:
+        path = animate_run(
+            args.run_dir, args.out, every=args.every, fps=args.fps, size=size, dpi=args.dpi
+        )
+    except AnimateError as exc:
+        raise UserError(str(exc)) from exc
+    print(path)
+    return 0
+
+
+def _size(text: str) -> tuple[float, float]:
+    """``WxH`` in inches as ``(width, height)``, both positive."""
+    try:
+        width, height = (float(part) for part in text.lower().split("x"))
+    except ValueError:
+        raise UserError(f"--size must be WIDTHxHEIGHT in inches, e.g. 6x6, got {text!r}") from None
+    if not (width > 0 and height > 0):
+        raise UserError(f"--size must be positive, got {text!r}")
+    return width, height
 
 
 def _stability(args: argparse.Namespace) -> int:

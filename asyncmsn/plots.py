@@ -26,11 +26,42 @@ if TYPE_CHECKING:
     from asyncmsn.simulation import Result
 
 
+RUNNING_STYLE = dict(linestyle="none", marker="o", color="tab:red", markersize=3.5, zorder=3)
+"""How a running robot is drawn (``Axes.plot`` keywords)."""
+STOPPED_STYLE = dict(linestyle="none", marker="x", color="black", markersize=5, zorder=3)
+"""How a stopped (crashed) robot is drawn (``Axes.plot`` keywords)."""
+EDGE_STYLE = dict(colors="tab:blue", linewidths=0.9)
+"""How a graph edge is drawn (``LineCollection`` keywords)."""
+
+
 def padded_box(positions: np.ndarray, pad: float) -> tuple[float, float, float, float]:
     """Bounding box of ``positions`` grown by ``pad`` metres on every side."""
     low = positions.min(axis=0) - pad
     high = positions.max(axis=0) + pad
     return (float(low[0]), float(low[1]), float(high[0]), float(high[1]))
+
+
+def edge_segments(positions: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """The segments of a graph's edges for a ``LineCollection``.
+
+    Args:
+        positions: Robot positions (n, 2), metres.
+        edges: Pairs of robot ids (m, 2); any shape that reshapes to it (an empty list too).
+
+    Returns:
+        Shape (m, 2, 2): for each edge, the positions of its two ends.
+    """
+    edges = np.asarray(edges, dtype=int).reshape(-1, 2)
+    return np.stack([positions[edges[:, 0]], positions[edges[:, 1]]], axis=1)
+
+
+def map_axes(ax, title: str | None = None) -> None:
+    """Set up axes that show positions: equal scales, axes labelled in metres, a title."""
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    if title:
+        ax.set_title(title)
 
 
 def draw_deployment(
@@ -63,17 +94,11 @@ def draw_deployment(
         )
         ax.set_xlim(box[0], box[2])
         ax.set_ylim(box[1], box[3])
-    edges = np.asarray(edges, dtype=int).reshape(-1, 2)
-    segments = np.stack([positions[edges[:, 0]], positions[edges[:, 1]]], axis=1)
-    ax.add_collection(LineCollection(segments, colors="tab:blue", linewidths=0.9))
-    ax.plot(*running.T, "o", color="tab:red", markersize=3.5, zorder=3)
+    ax.add_collection(LineCollection(edge_segments(positions, edges), **EDGE_STYLE))
+    ax.plot(*running.T, **RUNNING_STYLE)
     if (~alive).any():
-        ax.plot(*positions[~alive].T, "x", color="black", markersize=5, zorder=3)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    if title:
-        ax.set_title(title)
+        ax.plot(*positions[~alive].T, **STOPPED_STYLE)
+    map_axes(ax, title)
 
 
 def save_final_deployment(result: Result, path: Path) -> None:
@@ -183,9 +208,9 @@ def draw_trajectories(ax, states: pd.DataFrame, title: str | None = "trajectorie
     alive = last["alive"].to_numpy(bool)
     ax.plot(first["x"], first["y"], "o", mfc="none", mec="tab:blue", markersize=4, label="start")
     end = last[["x", "y"]].to_numpy()
-    ax.plot(*end[alive].T, "o", color="tab:red", markersize=3.5, label="end")
+    ax.plot(*end[alive].T, **RUNNING_STYLE, label="end")
     if (~alive).any():
-        ax.plot(*end[~alive].T, "x", color="black", markersize=5, label="stopped")
+        ax.plot(*end[~alive].T, **STOPPED_STYLE, label="stopped")
     ax.autoscale_view()
     ax.set_aspect("equal", adjustable="datalim")
     ax.set(xlabel="x (m)", ylabel="y (m)")

@@ -1,0 +1,373 @@
+"""Animations of a recorded run: robots, the graph each one uses, and the robots that are down.
+
+``asyncmsn animate RUN_DIR`` reads a results folder (``asyncmsn run --out``) and draws one
+frame per state sample: the robots where they were, the graph replayed from the topological
+events up to that instant (``neighbour_graphs``), robots that are down as crosses, the time in
+the title, on axes that cover the whole run. A ``.gif`` goes through Pillow (a dependency of
+matplotlib); an ``.mp4`` through ffmpeg, taken from the optional ``video`` extra
+(``imageio-ffmpeg``). Static figures are in ``asyncmsn.plots``, whose styles this shares.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import pyarrow
+from matplotlib.animation import AbstractMovieWriter, FFMpegWriter, FuncAnimation, PillowWriter
+from matplotlib.collections import LineCollection
+from matplotlib.lines import Line2D
+from pydantic import ValidationError
+
+from asyncmsn.config.models import ScenarioConfig
+from asyncmsn.plots import (
+    EDGE_STYLE,
+    RUNNING_STYLE,
+    STOPPED_STYLE,
+    edge_segments,
+    map_axes,
+    padded_box,
+)
+from asyncmsn.recording.writer import atomic_write
+
+__all__ = [
+    "AnimateError",
+    "RecordedRun",
+    "animate_run",
+    "build_animation",
+    "draw_world",
+    "load_run",
+    "neighbour_graphs",
+    "split_edges",
+]
+
+ONE_SIDED_STYLE = dict(colors="tab:orange", linewidths=0.8, linestyles=(0, (2, 2)))
+"""How an edge only one of its ends uses is drawn (``LineCollection`` keywords)."""
+
+FORMATS = (".gif", ".mp4")
+"""Output suffixes ``animate_run`` knows."""
+
+
+class AnimateError(Exception):
+    """An expected problem with the input (not a run folder, a missing extra), one line."""
+
+
+@dataclass(frozen=True)
+class RecordedRun:
+    """A run folder's tables in the shape an animation needs.
+
+    Attributes:
+        times: Sample times (T,), seconds, increasing.
+        positions: Positions at each sample (T, n, 2), metres.
+        alive: Whether each robot was running at each sample (T, n).
+        topology: The ``topology`` table (``t, robot, neighbour, event``), ``None`` when the
+            run did not log it (``logging.topology: false``).
+        config: The scenario that ran (from ``manifest.json``).
+    """
+
+    times: np.ndarray
+    positions: np.ndarray
+    alive: np.ndarray
+    topology: pd.DataFrame | None
+    config: ScenarioConfig
+
+    @property
+    def robots(self) -> int:
+        """Number of robots."""
+        return self.positions.shape[1]
+
+
+def _read_parquet(path: Path) -> pd.DataFrame:
+    try:
+        return pd.read_parquet(path)
+    except (OSError, pyarrow.ArrowException) as exc:
+        raise AnimateError(f"{path}: cannot read it ({exc})") from exc
+
+
+def load_run(run_dir: str | Path) -> RecordedRun:
+    """Read what an animation needs from a results folder.
+
+    Args:
+        run_dir: A folder written by ``asyncmsn run`` (``states.parquet`` and
+            ``manifest.json``; ``topology.parquet`` when topology was logged).
+
+    Returns:
+        The run's samples, topological events and config.
+
+    Raises:
+        AnimateError: ``run_dir`` is missing, is not a run folder, or its files do not read.
+    """
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise AnimateError(f"{run_dir}: no such run folder")
+    for name in ("states.parquet", "manifest.json"):
+        if not (run_dir / name).is_file():
+            raise AnimateError(f"{run_dir}: not a run folder (no {name})")
+    try:
+        manifest = json.loads((run_dir / "manifest.json").read_text())
+        config = ScenarioConfig.model_validate(manifest["config"])
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        # ValidationError is a ValueError: a config this version does not accept.
+        reason = f"{exc.error_count()} config errors" if isinstance(exc, ValidationError) else exc
+        raise AnimateError(f"{run_dir / 'manifest.json'}: unusable ({reason})") from exc
+    states = _read_parquet(run_dir / "states.parquet")
+    missing = {"t", "robot", "x", "y", "alive"} - set(states.columns)
+    if missing or not len(states):
+        what = f"no column {sorted(missing)[0]!r}" if missing else "no samples"
+        raise AnimateError(f"{run_dir / 'states.parquet'}: {what}")
+    states = states.sort_values(["t", "robot"], kind="stable")
+    times = np.unique(states["t"].to_numpy(float))
+    n = len(states) // len(times)
+    # Every sample holds every robot (Recorder.sample_states); anything else is not a run.
+    if (
+        n * len(times) != len(states)
+        or (states["robot"].to_numpy() != np.tile(np.arange(n), len(times))).any()
+    ):
+        raise AnimateError(f"{run_dir / 'states.parquet'}: not one row per robot per sample")
+    positions = states[["x", "y"]].to_numpy(float).reshape(len(times), n, 2)
+    alive = states["alive"].to_numpy(bool).reshape(len(times), n)
+    topology = None
+    if config.logging.topology and (run_dir / "topology.parquet").is_file():
+        topology = _read_parquet(run_dir / "topology.parquet")
+    return RecordedRun(times, positions, alive, topology, config)
+
+
+def neighbour_graphs(
+    topology: pd.DataFrame, robots: int, times: Sequence[float]
+) -> Iterator[np.ndarray]:
+    """Every robot's neighbour set at each of ``times``, replayed from its topological events.
+
+    An event at exactly one of ``times`` is not yet in that instant's graph: the simulation
+    samples each instant before the robots act on it (``Simulation``), so the graph of a
+    sample time is the one its ``states`` row saw (its ``degree`` column is the row sums).
+
+    Args:
+        topology: A ``topology`` table: ``t`` (s), ``robot``, ``neighbour``, ``event``
+            (``gained`` or ``lost``), in the order recorded.
+        robots: Number of robots n.
+        times: Instants in seconds, nondecreasing.
+
+    Yields:
+        For each time, a fresh adjacency matrix (n, n), bool: row i, column j is true when j
+        is in robot i's neighbour set. Not symmetric in general (each robot has its own).
+
+    Raises:
+        ValueError: ``times`` decrease.
+    """
+    times = np.asarray(times, dtype=float)
+    if np.any(np.diff(times) < 0):
+        raise ValueError("times must be nondecreasing")
+    order = np.argsort(topology["t"].to_numpy(float), kind="stable")
+    t = topology["t"].to_numpy(float)[order]
+    keys = (
+        topology["robot"].to_numpy(np.int64)[order] * robots
+        + topology["neighbour"].to_numpy(np.int64)[order]
+    )
+    gained = (topology["event"] == "gained").to_numpy(bool)[order]
+    adjacency = np.zeros((robots, robots), dtype=bool)
+    start = 0
+    for end in np.searchsorted(t, times, side="left").tolist():
+        if end > start:
+            # The last event of a pair decides it: one instant may see a gain and a loss.
+            backwards = keys[start:end][::-1]
+            pairs, first = np.unique(backwards, return_index=True)
+            adjacency.flat[pairs] = gained[end - 1 - first]
+            start = end
+        yield adjacency.copy()
+
+
+def split_edges(adjacency: np.ndarray, alive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The undirected edges running robots use, split into mutual and one-sided ones.
+
+    Unlike ``metrics.used_edges`` an edge from a running robot to one that is down is kept
+    (as one-sided): the running robot still pulls on its stale entry until it times out.
+
+    Args:
+        adjacency: Neighbour sets as an (n, n) bool matrix (``neighbour_graphs``).
+        alive: Running robots (n,); a robot that is down uses no edge.
+
+    Returns:
+        ``(mutual, one_sided)``, each (m, 2) int64 rows ``(i, j)`` with ``i < j``, sorted:
+        edges both ends use, and edges only one end uses.
+    """
+    used = adjacency & np.asarray(alive, dtype=bool)[:, None]
+    both = np.triu(used & used.T, 1)
+    one = np.triu(used ^ used.T, 1)
+    return np.argwhere(both).astype(np.int64), np.argwhere(one).astype(np.int64)
+
+
+def draw_world(ax, cfg) -> None:
+    """Draw the arena and the obstacles of the scenario's ``world`` section.
+
+    Called after the axis limits are set, so it may widen them to show the whole arena.
+
+    Args:
+        ax: Matplotlib axes in metres.
+        cfg: The scenario; nothing is drawn when it has no ``world`` attribute (or it is
+            ``None``).
+    """
+    world = getattr(cfg, "world", None)
+    if world is None:
+        return
+    # The world section (arena, obstacles) is the lead's to add; it is drawn here.
+
+
+def _limits(positions: np.ndarray) -> tuple[float, float, float, float]:
+    """A box holding every position of the run, with a 5 % margin (at least 1 m)."""
+    points = positions.reshape(-1, 2)
+    points = points[np.isfinite(points).all(axis=1)]
+    if not len(points):
+        return (-1.0, -1.0, 1.0, 1.0)
+    span = float(np.ptp(points, axis=0).max())
+    return padded_box(points, max(0.05 * span, 1.0))
+
+
+def _edge_handle(style: dict, label: str) -> Line2D:
+    """A legend entry looking like edges drawn with ``style`` (``LineCollection`` keywords)."""
+    return Line2D(
+        [],
+        [],
+        color=style["colors"],
+        linewidth=style["linewidths"],
+        linestyle=style.get("linestyles", "solid"),
+        label=label,
+    )
+
+
+def build_animation(
+    run: RecordedRun,
+    every: int = 1,
+    fps: float = 10.0,
+    size: tuple[float, float] = (6.0, 6.0),
+    dpi: float = 80.0,
+):
+    """The animation of a recorded run, one frame per ``every``-th state sample.
+
+    Args:
+        run: The run (``load_run``).
+        every: Take every ``every``-th sample, starting with the first. Default 1.
+        fps: Frames per second of playback. Default 10.
+        size: Figure width and height in inches. Default 6 × 6.
+        dpi: Pixels per inch; a frame is ``size · dpi`` pixels. Default 80.
+
+    Returns:
+        ``(figure, FuncAnimation)``; close the figure when done with it.
+    """
+    if every < 1:
+        raise ValueError(f"every must be >= 1, got {every}")
+    frames = np.arange(0, len(run.times), every)
+    graphs = None
+    if run.topology is not None:
+        replay = neighbour_graphs(run.topology, run.robots, run.times[frames])
+        graphs = [
+            split_edges(adjacency, run.alive[k])
+            for adjacency, k in zip(replay, frames, strict=True)
+        ]
+    fig, ax = plt.subplots(figsize=size, dpi=dpi)
+    box = _limits(run.positions)
+    ax.set_xlim(box[0], box[2])
+    ax.set_ylim(box[1], box[3])
+    map_axes(ax)
+    draw_world(ax, run.config)
+    mutual = ax.add_collection(LineCollection([], **EDGE_STYLE))
+    one_sided = ax.add_collection(LineCollection([], **ONE_SIDED_STYLE))
+    (running,) = ax.plot([], [], **RUNNING_STYLE)
+    (down,) = ax.plot([], [], **STOPPED_STYLE)
+    handles = [
+        Line2D([], [], **RUNNING_STYLE, label="running"),
+        Line2D([], [], **STOPPED_STYLE, label="down"),
+    ]
+    if graphs is not None:
+        handles += [
+            _edge_handle(EDGE_STYLE, "mutual neighbours"),
+            _edge_handle(ONE_SIDED_STYLE, "one-sided"),
+        ]
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=7, frameon=False)
+    title = ax.set_title(" ")
+    fig.tight_layout(rect=(0.0, 0.04, 1.0, 1.0))
+    note = "" if graphs is not None else " (graph not logged)"
+    n = run.robots
+
+    def draw(number: int):
+        k = frames[number]
+        positions, alive = run.positions[k], run.alive[k]
+        running.set_data(*positions[alive].T)
+        down.set_data(*positions[~alive].T)
+        if graphs is not None:
+            both, one = graphs[number]
+            mutual.set_segments(edge_segments(positions, both))
+            one_sided.set_segments(edge_segments(positions, one))
+        stopped = n - int(alive.sum())
+        status = f", {stopped} of {n} down" if stopped else f", {n} robots"
+        title.set_text(f"t = {run.times[k]:g} s{status}{note}")
+        return running, down, mutual, one_sided, title
+
+    animation = FuncAnimation(
+        fig, draw, frames=len(frames), interval=1000.0 / fps, blit=False, repeat=False
+    )
+    return fig, animation
+
+
+def _writer(path: Path, fps: float) -> tuple[AbstractMovieWriter, dict]:
+    """The movie writer for ``path``'s suffix and the matplotlib settings it needs."""
+    suffix = path.suffix.lower()
+    if suffix == ".gif":
+        return PillowWriter(fps=fps), {}
+    if suffix == ".mp4":
+        try:
+            import imageio_ffmpeg
+
+            ffmpeg = imageio_ffmpeg.get_ffmpeg_exe()
+        except (ImportError, RuntimeError) as exc:
+            raise AnimateError(
+                f"{path}: MP4 needs ffmpeg from the video extra ({exc}); "
+                "pip install 'asyncmsn[video]'"
+            ) from exc
+        return FFMpegWriter(fps=fps), {"animation.ffmpeg_path": ffmpeg}
+    raise AnimateError(f"{path}: unknown format {suffix or '(no suffix)'}; use .gif or .mp4")
+
+
+def animate_run(
+    run_dir: str | Path,
+    out: str | Path | None = None,
+    every: int = 1,
+    fps: float = 10.0,
+    size: tuple[float, float] = (6.0, 6.0),
+    dpi: float = 80.0,
+) -> Path:
+    """Animate a results folder into a GIF or an MP4 file.
+
+    Args:
+        run_dir: A folder written by ``asyncmsn run``.
+        out: The file to write, ``.gif`` or ``.mp4``; default ``run_dir/run.gif``. Written
+            under a temporary name and renamed, so no half-written file is left behind.
+        every: Take every ``every``-th state sample. Default 1.
+        fps: Frames per second. Default 10.
+        size: Figure width and height in inches. Default 6 × 6.
+        dpi: Pixels per inch. Default 80.
+
+    Returns:
+        The file written.
+
+    Raises:
+        AnimateError: Not a run folder, an unknown suffix, or MP4 without the video extra.
+    """
+    out = Path(run_dir) / "run.gif" if out is None else Path(out)
+    writer, settings = _writer(out, fps)
+    run = load_run(run_dir)
+    fig, animation = build_animation(run, every=every, fps=fps, size=size, dpi=dpi)
+    try:
+        with matplotlib.rc_context(settings):
+            atomic_write(out, lambda tmp: animation.save(tmp, writer=writer, dpi=dpi))
+    finally:
+        plt.close(fig)
+    return out
