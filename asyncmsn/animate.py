@@ -42,8 +42,8 @@ from asyncmsn.recording.writer import atomic_write
 __all__ = [
     "AnimateError",
     "RecordedRun",
+    "RunAnimation",
     "animate_run",
-    "build_animation",
     "draw_world",
     "load_run",
     "neighbour_graphs",
@@ -243,14 +243,10 @@ def _edge_handle(style: dict, label: str) -> Line2D:
     )
 
 
-def build_animation(
-    run: RecordedRun,
-    every: int = 1,
-    fps: float = 10.0,
-    size: tuple[float, float] = (6.0, 6.0),
-    dpi: float = 80.0,
-):
+class RunAnimation:
     """The animation of a recorded run, one frame per ``every``-th state sample.
+
+    The figure and its artists are made once; ``draw(number)`` moves them to a frame.
 
     Args:
         run: The run (``load_run``).
@@ -259,62 +255,91 @@ def build_animation(
         size: Figure width and height in inches. Default 6 × 6.
         dpi: Pixels per inch; a frame is ``size · dpi`` pixels. Default 80.
 
-    Returns:
-        ``(figure, FuncAnimation)``; close the figure when done with it.
+    Attributes:
+        samples: The sample index of each frame.
+        figure: The figure; ``close()`` when done.
+        axes: Its axes, in metres, covering every position of the run.
     """
-    if every < 1:
-        raise ValueError(f"every must be >= 1, got {every}")
-    frames = np.arange(0, len(run.times), every)
-    graphs = None
-    if run.topology is not None:
-        replay = neighbour_graphs(run.topology, run.robots, run.times[frames])
-        graphs = [
-            split_edges(adjacency, run.alive[k])
-            for adjacency, k in zip(replay, frames, strict=True)
-        ]
-    fig, ax = plt.subplots(figsize=size, dpi=dpi)
-    box = _limits(run.positions)
-    ax.set_xlim(box[0], box[2])
-    ax.set_ylim(box[1], box[3])
-    map_axes(ax)
-    draw_world(ax, run.config)
-    mutual = ax.add_collection(LineCollection([], **EDGE_STYLE))
-    one_sided = ax.add_collection(LineCollection([], **ONE_SIDED_STYLE))
-    (running,) = ax.plot([], [], **RUNNING_STYLE)
-    (down,) = ax.plot([], [], **STOPPED_STYLE)
-    handles = [
-        Line2D([], [], **RUNNING_STYLE, label="running"),
-        Line2D([], [], **STOPPED_STYLE, label="down"),
-    ]
-    if graphs is not None:
-        handles += [
-            _edge_handle(EDGE_STYLE, "mutual neighbours"),
-            _edge_handle(ONE_SIDED_STYLE, "one-sided"),
-        ]
-    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=7, frameon=False)
-    title = ax.set_title(" ")
-    fig.tight_layout(rect=(0.0, 0.04, 1.0, 1.0))
-    note = "" if graphs is not None else " (graph not logged)"
-    n = run.robots
 
-    def draw(number: int):
-        k = frames[number]
+    def __init__(
+        self,
+        run: RecordedRun,
+        every: int = 1,
+        fps: float = 10.0,
+        size: tuple[float, float] = (6.0, 6.0),
+        dpi: float = 80.0,
+    ):
+        if every < 1:
+            raise ValueError(f"every must be >= 1, got {every}")
+        self.run, self.fps = run, fps
+        self.samples = np.arange(0, len(run.times), every)
+        self._graphs = None
+        if run.topology is not None:
+            replay = neighbour_graphs(run.topology, run.robots, run.times[self.samples])
+            self._graphs = [
+                split_edges(adjacency, run.alive[k])
+                for adjacency, k in zip(replay, self.samples, strict=True)
+            ]
+        self.figure, ax = plt.subplots(figsize=size, dpi=dpi)
+        self.axes = ax
+        box = _limits(run.positions)
+        ax.set_xlim(box[0], box[2])
+        ax.set_ylim(box[1], box[3])
+        map_axes(ax)
+        draw_world(ax, run.config)
+        self.mutual = ax.add_collection(LineCollection([], **EDGE_STYLE))
+        self.one_sided = ax.add_collection(LineCollection([], **ONE_SIDED_STYLE))
+        (self.running,) = ax.plot([], [], **RUNNING_STYLE)
+        (self.down,) = ax.plot([], [], **STOPPED_STYLE)
+        handles = [
+            Line2D([], [], **RUNNING_STYLE, label="running"),
+            Line2D([], [], **STOPPED_STYLE, label="down"),
+        ]
+        if self._graphs is not None:
+            handles += [
+                _edge_handle(EDGE_STYLE, "mutual neighbours"),
+                _edge_handle(ONE_SIDED_STYLE, "one-sided"),
+            ]
+        self.figure.legend(
+            handles=handles, loc="lower center", ncol=len(handles), fontsize=7, frameon=False
+        )
+        self.title = ax.set_title(" ")
+        self.figure.tight_layout(rect=(0.0, 0.04, 1.0, 1.0))
+
+    def __len__(self) -> int:
+        return len(self.samples)
+
+    def draw(self, number: int) -> tuple:
+        """Show frame ``number`` (0-based); returns the artists changed."""
+        run, k = self.run, self.samples[number]
         positions, alive = run.positions[k], run.alive[k]
-        running.set_data(*positions[alive].T)
-        down.set_data(*positions[~alive].T)
-        if graphs is not None:
-            both, one = graphs[number]
-            mutual.set_segments(edge_segments(positions, both))
-            one_sided.set_segments(edge_segments(positions, one))
+        self.running.set_data(*positions[alive].T)
+        self.down.set_data(*positions[~alive].T)
+        if self._graphs is not None:
+            both, one = self._graphs[number]
+            self.mutual.set_segments(edge_segments(positions, both))
+            self.one_sided.set_segments(edge_segments(positions, one))
+        n = run.robots
         stopped = n - int(alive.sum())
         status = f", {stopped} of {n} down" if stopped else f", {n} robots"
-        title.set_text(f"t = {run.times[k]:g} s{status}{note}")
-        return running, down, mutual, one_sided, title
+        note = "" if self._graphs is not None else " (graph not logged)"
+        self.title.set_text(f"t = {run.times[k]:g} s{status}{note}")
+        return self.running, self.down, self.mutual, self.one_sided, self.title
 
-    animation = FuncAnimation(
-        fig, draw, frames=len(frames), interval=1000.0 / fps, blit=False, repeat=False
-    )
-    return fig, animation
+    def animation(self) -> FuncAnimation:
+        """A matplotlib ``FuncAnimation`` playing every frame once at ``fps``."""
+        return FuncAnimation(
+            self.figure,
+            self.draw,
+            frames=len(self),
+            interval=1000.0 / self.fps,
+            blit=False,
+            repeat=False,
+        )
+
+    def close(self) -> None:
+        """Release the figure."""
+        plt.close(self.figure)
 
 
 def _writer(path: Path, fps: float) -> tuple[AbstractMovieWriter, dict]:
@@ -363,11 +388,11 @@ def animate_run(
     """
     out = Path(run_dir) / "run.gif" if out is None else Path(out)
     writer, settings = _writer(out, fps)
-    run = load_run(run_dir)
-    fig, animation = build_animation(run, every=every, fps=fps, size=size, dpi=dpi)
+    movie = RunAnimation(load_run(run_dir), every=every, fps=fps, size=size, dpi=dpi)
     try:
+        animation = movie.animation()
         with matplotlib.rc_context(settings):
             atomic_write(out, lambda tmp: animation.save(tmp, writer=writer, dpi=dpi))
     finally:
-        plt.close(fig)
+        movie.close()
     return out
