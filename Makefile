@@ -5,7 +5,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-all lint bench clean
+.PHONY: demo gif test test-all lint bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -15,6 +15,11 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	$(BIN)/asyncmsn run --out results/demo
+
+# The README's animation of the default scenario (runs it first if results/demo is unfinished).
+gif: $(STAMP)
+	test -f results/demo/summary.json || $(BIN)/asyncmsn run --out results/demo
+	$(BIN)/asyncmsn animate results/demo --out docs/default_scenario.gif --every 4 --dpi 60
 
 lint: $(STAMP)
 	$(BIN)/ruff check asyncmsn tests benchmarks analysis

@@ -97,14 +97,16 @@ def load_run(run_dir: str | Path) -> RecordedRun:
     """Read what an animation needs from a results folder.
 
     Args:
-        run_dir: A folder written by ``asyncmsn run`` (``states.parquet`` and
-            ``manifest.json``; ``topology.parquet`` when topology was logged).
+        run_dir: A folder written by ``asyncmsn run``: ``states.parquet``,
+            ``manifest.json``, ``summary.json`` and, when topology was logged,
+            ``topology.parquet``.
 
     Returns:
         The run's samples, topological events and config.
 
     Raises:
-        AnimateError: ``run_dir`` is missing, is not a run folder, or its files do not read.
+        AnimateError: ``run_dir`` is missing, is not a (finished) run folder, or its files do
+            not read.
     """
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
@@ -112,13 +114,19 @@ def load_run(run_dir: str | Path) -> RecordedRun:
     for name in ("states.parquet", "manifest.json"):
         if not (run_dir / name).is_file():
             raise AnimateError(f"{run_dir}: not a run folder (no {name})")
+    # summary.json is written last (recording.writer): without it the tables may be partial.
+    if not (run_dir / "summary.json").is_file():
+        raise AnimateError(f"{run_dir}: an unfinished run (no summary.json)")
+    path = run_dir / "manifest.json"
     try:
-        manifest = json.loads((run_dir / "manifest.json").read_text())
-        config = ScenarioConfig.model_validate(manifest["config"])
+        config = ScenarioConfig.model_validate(json.loads(path.read_text())["config"])
+    except ValidationError as exc:
+        # A run recorded by another version of asyncmsn, with keys this one does not know.
+        first = exc.errors()[0]
+        key = ".".join(str(part) for part in first["loc"])
+        raise AnimateError(f"{path}: config not valid here: {key}: {first['msg']}") from exc
     except (OSError, ValueError, KeyError, TypeError) as exc:
-        # ValidationError is a ValueError: a config this version does not accept.
-        reason = f"{exc.error_count()} config errors" if isinstance(exc, ValidationError) else exc
-        raise AnimateError(f"{run_dir / 'manifest.json'}: unusable ({reason})") from exc
+        raise AnimateError(f"{path}: unreadable ({type(exc).__name__}: {exc})") from exc
     states = _read_parquet(run_dir / "states.parquet")
     missing = {"t", "robot", "x", "y", "alive"} - set(states.columns)
     if missing or not len(states):
@@ -136,7 +144,9 @@ def load_run(run_dir: str | Path) -> RecordedRun:
     positions = states[["x", "y"]].to_numpy(float).reshape(len(times), n, 2)
     alive = states["alive"].to_numpy(bool).reshape(len(times), n)
     topology = None
-    if config.logging.topology and (run_dir / "topology.parquet").is_file():
+    if config.logging.topology:
+        if not (run_dir / "topology.parquet").is_file():
+            raise AnimateError(f"{run_dir}: not a run folder (no topology.parquet)")
         topology = _read_parquet(run_dir / "topology.parquet")
     return RecordedRun(times, positions, alive, topology, config)
 

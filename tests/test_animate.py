@@ -281,9 +281,46 @@ def test_missing_and_non_run_folders(capsys, tmp_path):
     assert not list(tmp_path.iterdir())
 
 
+def test_unfinished_run_and_missing_topology(capsys, recorded, tmp_path):
+    _, folder = recorded
+    for name in ("manifest.json", "states.parquet"):
+        (tmp_path / name).write_bytes((folder / name).read_bytes())
+    assert animate_cli(capsys, tmp_path) == (
+        2,
+        "",
+        f"asyncmsn animate: {tmp_path}: an unfinished run (no summary.json)\n",
+    )
+    (tmp_path / "summary.json").write_bytes((folder / "summary.json").read_bytes())
+    assert animate_cli(capsys, tmp_path) == (
+        2,
+        "",
+        f"asyncmsn animate: {tmp_path}: not a run folder (no topology.parquet)\n",
+    )
+    assert not (tmp_path / "run.gif").exists()
+
+
+def test_manifest_of_another_version(capsys, recorded, tmp_path):
+    _, folder = recorded
+    for name in ("states.parquet", "summary.json", "topology.parquet"):
+        (tmp_path / name).write_bytes((folder / name).read_bytes())
+    manifest = tmp_path / "manifest.json"
+    manifest.write_text('{"config": {"radio": {"rat": 2}}}')
+    status, _, err = animate_cli(capsys, tmp_path)
+    assert (status, err) == (
+        2,
+        f"asyncmsn animate: {manifest}: config not valid here: radio.rat: "
+        "Extra inputs are not permitted\n",
+    )
+    manifest.write_text("{")
+    status, _, err = animate_cli(capsys, tmp_path)
+    assert status == 2
+    assert err.startswith(f"asyncmsn animate: {manifest}: unreadable (JSONDecodeError: ")
+    assert len(err.splitlines()) == 1
+
+
 def test_broken_states_table(capsys, recorded, tmp_path):
     _, folder = recorded
-    for name in ("manifest.json", "topology.parquet"):
+    for name in ("manifest.json", "summary.json", "topology.parquet"):
         (tmp_path / name).write_bytes((folder / name).read_bytes())
     states = pd.read_parquet(folder / "states.parquet")
     states.iloc[1:].to_parquet(tmp_path / "states.parquet")
