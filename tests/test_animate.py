@@ -250,6 +250,20 @@ def animate_cli(capsys, *args):
     return status, captured.out, captured.err
 
 
+def copy_files(source, target, *names):
+    for name in names:
+        (target / name).write_bytes((source / name).read_bytes())
+
+
+def error_line(capsys, *args):
+    """The one line ``asyncmsn animate ARGS`` prints on stderr, failing with status 2."""
+    status, out, err = animate_cli(capsys, *args)
+    assert (status, out) == (2, "")
+    assert len(err.splitlines()) == 1 and err.endswith("\n")
+    assert err.startswith("asyncmsn animate: ")
+    return err.removeprefix("asyncmsn animate: ").removesuffix("\n")
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [
@@ -262,85 +276,53 @@ def animate_cli(capsys, *args):
 )
 def test_bad_options(capsys, recorded, args, message):
     _, folder = recorded
-    status, out, err = animate_cli(capsys, folder, *args)
-    assert (status, out, err) == (2, "", f"asyncmsn animate: {message}\n")
+    assert error_line(capsys, folder, *args) == message
 
 
 def test_missing_and_non_run_folders(capsys, tmp_path):
     missing = tmp_path / "absent"
-    assert animate_cli(capsys, missing) == (
-        2,
-        "",
-        f"asyncmsn animate: {missing}: no such run folder\n",
-    )
-    assert animate_cli(capsys, tmp_path) == (
-        2,
-        "",
-        f"asyncmsn animate: {tmp_path}: not a run folder (no states.parquet)\n",
-    )
+    assert error_line(capsys, missing) == f"{missing}: no such run folder"
+    assert error_line(capsys, tmp_path) == f"{tmp_path}: not a run folder (no states.parquet)"
     assert not list(tmp_path.iterdir())
 
 
 def test_unfinished_run_and_missing_topology(capsys, recorded, tmp_path):
     _, folder = recorded
-    for name in ("manifest.json", "states.parquet"):
-        (tmp_path / name).write_bytes((folder / name).read_bytes())
-    assert animate_cli(capsys, tmp_path) == (
-        2,
-        "",
-        f"asyncmsn animate: {tmp_path}: an unfinished run (no summary.json)\n",
-    )
-    (tmp_path / "summary.json").write_bytes((folder / "summary.json").read_bytes())
-    assert animate_cli(capsys, tmp_path) == (
-        2,
-        "",
-        f"asyncmsn animate: {tmp_path}: not a run folder (no topology.parquet)\n",
-    )
+    copy_files(folder, tmp_path, "manifest.json", "states.parquet")
+    assert error_line(capsys, tmp_path) == f"{tmp_path}: an unfinished run (no summary.json)"
+    copy_files(folder, tmp_path, "summary.json")
+    assert error_line(capsys, tmp_path) == f"{tmp_path}: not a run folder (no topology.parquet)"
     assert not (tmp_path / "run.gif").exists()
 
 
 def test_manifest_of_another_version(capsys, recorded, tmp_path):
     _, folder = recorded
-    for name in ("states.parquet", "summary.json", "topology.parquet"):
-        (tmp_path / name).write_bytes((folder / name).read_bytes())
+    copy_files(folder, tmp_path, "states.parquet", "summary.json", "topology.parquet")
     manifest = tmp_path / "manifest.json"
     manifest.write_text('{"config": {"radio": {"rat": 2}}}')
-    status, _, err = animate_cli(capsys, tmp_path)
-    assert (status, err) == (
-        2,
-        f"asyncmsn animate: {manifest}: config not valid here: radio.rat: "
-        "Extra inputs are not permitted\n",
+    assert error_line(capsys, tmp_path) == (
+        f"{manifest}: config not valid here: radio.rat: Extra inputs are not permitted"
     )
     manifest.write_text("{")
-    status, _, err = animate_cli(capsys, tmp_path)
-    assert status == 2
-    assert err.startswith(f"asyncmsn animate: {manifest}: unreadable (JSONDecodeError: ")
-    assert len(err.splitlines()) == 1
+    assert error_line(capsys, tmp_path).startswith(f"{manifest}: unreadable (JSONDecodeError: ")
 
 
 def test_broken_states_table(capsys, recorded, tmp_path):
     _, folder = recorded
-    for name in ("manifest.json", "summary.json", "topology.parquet"):
-        (tmp_path / name).write_bytes((folder / name).read_bytes())
-    states = pd.read_parquet(folder / "states.parquet")
-    states.iloc[1:].to_parquet(tmp_path / "states.parquet")
-    status, _, err = animate_cli(capsys, tmp_path)
-    assert status == 2
-    assert err == (
-        f"asyncmsn animate: {tmp_path / 'states.parquet'}: not one row per robot per sample\n"
-    )
-    (tmp_path / "states.parquet").write_text("not parquet")
-    status, _, err = animate_cli(capsys, tmp_path)
-    assert status == 2
-    assert err.startswith(f"asyncmsn animate: {tmp_path / 'states.parquet'}: cannot read it")
-    assert len(err.splitlines()) == 1
+    copy_files(folder, tmp_path, "manifest.json", "summary.json", "topology.parquet")
+    states = tmp_path / "states.parquet"
+    pd.read_parquet(folder / "states.parquet").iloc[1:].to_parquet(states)
+    assert error_line(capsys, tmp_path) == f"{states}: not one row per robot per sample"
+    states.write_text("not parquet")
+    assert error_line(capsys, tmp_path).startswith(f"{states}: cannot read it")
 
 
 def test_unknown_format(capsys, recorded, tmp_path):
     _, folder = recorded
     out = tmp_path / "run.png"
-    status, _, err = animate_cli(capsys, folder, "--out", out)
-    assert (status, err) == (2, f"asyncmsn animate: {out}: unknown format .png; use .gif or .mp4\n")
+    assert error_line(capsys, folder, "--out", out) == (
+        f"{out}: unknown format .png; use .gif or .mp4"
+    )
     assert not out.exists()
 
 
@@ -348,11 +330,9 @@ def test_mp4_without_the_video_extra(capsys, recorded, tmp_path, monkeypatch):
     _, folder = recorded
     monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)  # import raises ImportError
     out = tmp_path / "run.mp4"
-    status, _, err = animate_cli(capsys, folder, "--out", out)
-    assert status == 2
-    assert err.startswith(f"asyncmsn animate: {out}: MP4 needs ffmpeg from the video extra")
-    assert err.endswith("pip install 'asyncmsn[video]'\n")
-    assert len(err.splitlines()) == 1
+    message = error_line(capsys, folder, "--out", out)
+    assert message.startswith(f"{out}: MP4 needs ffmpeg from the video extra")
+    assert message.endswith("pip install 'asyncmsn[video]'")
     assert not out.exists()
 
 
