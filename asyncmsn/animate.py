@@ -36,7 +36,9 @@ from asyncmsn.plots import (
     edge_segments,
     map_axes,
     padded_box,
+    world_box,
 )
+from asyncmsn.plots import draw_world as draw_walls
 from asyncmsn.recording.writer import atomic_write
 
 __all__ = [
@@ -228,7 +230,12 @@ def draw_world(ax, cfg) -> None:
     world = getattr(cfg, "world", None)
     if world is None:
         return
-    # The world section (arena, obstacles) is the lead's to add; it is drawn here.
+    draw_walls(ax, world)
+    box = world_box(world)
+    if box is not None:
+        (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+        ax.set_xlim(min(x0, box[0]), max(x1, box[2]))
+        ax.set_ylim(min(y0, box[1]), max(y1, box[3]))
 
 
 def _limits(positions: np.ndarray) -> tuple[float, float, float, float]:

@@ -23,7 +23,9 @@ from asyncmsn.geometry import delaunay_edges, voronoi_cells
 from asyncmsn.metrics import time_to_converge
 
 if TYPE_CHECKING:
+    from asyncmsn.config.world_models import WorldConfig
     from asyncmsn.simulation import Result
+    from asyncmsn.world.world import World
 
 
 RUNNING_STYLE = dict(linestyle="none", marker="o", color="tab:red", markersize=3.5, zorder=3)
@@ -32,6 +34,49 @@ STOPPED_STYLE = dict(linestyle="none", marker="x", color="black", markersize=5, 
 """How a stopped (crashed) robot is drawn (``Axes.plot`` keywords)."""
 EDGE_STYLE = dict(colors="tab:blue", linewidths=0.9)
 """How a graph edge is drawn (``LineCollection`` keywords)."""
+WALL_COLOUR = "0.25"
+"""Colour of walls and obstacles."""
+
+
+def as_world(world: World | WorldConfig | None) -> World | None:
+    """The walls of a ``world`` config section (or a built world), ``None`` for open space."""
+    if world is None or hasattr(world, "seg_a"):
+        return world
+    from asyncmsn.world.world import World
+
+    return World.from_config(world)
+
+
+def draw_world(ax, world: World | WorldConfig | None) -> None:
+    """Draw the arena's walls and the obstacles (solid grey); nothing for open space.
+
+    Args:
+        ax: Matplotlib axes in metres.
+        world: A ``world`` config section or a built ``World``; ``None`` draws nothing.
+    """
+    world = as_world(world)
+    if world is None:
+        return
+    from matplotlib.patches import Circle, Polygon
+
+    for kind, shape in world.obstacle_outline():
+        if kind == "arena":
+            ax.add_patch(Polygon(shape, closed=True, fill=False, ec=WALL_COLOUR, lw=1.6))
+        elif kind == "polygon":
+            ax.add_patch(Polygon(shape, closed=True, fc="0.75", ec=WALL_COLOUR, lw=1.0))
+        elif kind == "segment":
+            ax.plot(*shape.T, color=WALL_COLOUR, lw=2.0, solid_capstyle="butt")
+        else:
+            ax.add_patch(Circle(shape[:2], shape[2], fc="0.75", ec=WALL_COLOUR, lw=1.0))
+
+
+def world_box(world: World | WorldConfig | None) -> tuple[float, float, float, float] | None:
+    """Bounding box of the arena in metres, ``None`` without one."""
+    world = as_world(world)
+    if world is None or world.arena is None:
+        return None
+    low, high = world.arena.min(axis=0), world.arena.max(axis=0)
+    return (float(low[0]), float(low[1]), float(high[0]), float(high[1]))
 
 
 def padded_box(positions: np.ndarray, pad: float) -> tuple[float, float, float, float]:
@@ -71,6 +116,7 @@ def draw_deployment(
     alive: np.ndarray | None = None,
     pad: float = 20.0,
     title: str | None = None,
+    world: World | WorldConfig | None = None,
 ) -> None:
     """Draw robots, the Voronoi diagram (clipped to a padded box) and a graph.
 
@@ -81,13 +127,16 @@ def draw_deployment(
         alive: Running robots; stopped ones are drawn as crosses and left out of the cells.
         pad: Margin in metres around the robots for the Voronoi box. Default 20.
         title: Axes title.
+        world: Arena and obstacles to draw; the Voronoi box is then the arena's bounding box.
+            Default none.
     """
     alive = np.ones(len(positions), dtype=bool) if alive is None else np.asarray(alive)
     running = positions[alive]
     if edges is None:
         edges = np.flatnonzero(alive)[delaunay_edges(running)] if len(running) else np.zeros((0, 2))
+    draw_world(ax, world)
     if len(running):
-        box = padded_box(running, pad)
+        box = world_box(world) or padded_box(running, pad)
         cells = [cell for cell in voronoi_cells(running, box) if len(cell) >= 3]
         ax.add_collection(
             PolyCollection(cells, facecolors="none", edgecolors="0.6", linewidths=0.6)
@@ -106,7 +155,11 @@ def save_final_deployment(result: Result, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(6, 6), dpi=110)
     alive = result.tables["states"].query("t == t.max()")["alive"].to_numpy()
     draw_deployment(
-        ax, result.final_positions, alive=alive, title="final deployment (DT + Voronoi)"
+        ax,
+        result.final_positions,
+        alive=alive,
+        title="final deployment (DT + Voronoi)",
+        world=result.config.world,
     )
     fig.tight_layout()
     fig.savefig(path, format="png")
@@ -128,6 +181,19 @@ def draw_energy(ax, metrics: pd.DataFrame) -> None:
     ax.grid(True, which="both", alpha=0.3)
 
 
+def run_world(run_dir: Path) -> WorldConfig | None:
+    """The ``world`` section of the scenario a results folder ran, ``None`` if it had none."""
+    import json
+
+    manifest = run_dir / "manifest.json"
+    if not manifest.exists():
+        return None
+    from asyncmsn.config.world_models import WorldConfig
+
+    world = json.loads(manifest.read_text()).get("config", {}).get("world")
+    return None if world is None else WorldConfig.model_validate(world)
+
+
 def plot_run(run_dir: str | Path) -> list[Path]:
     """Draw a results folder: initial and final deployments, and the energy curve.
 
@@ -138,6 +204,7 @@ def plot_run(run_dir: str | Path) -> list[Path]:
         The PNG files written (``deployment.png``, ``energy.png``).
     """
     run_dir = Path(run_dir)
+    world = run_world(run_dir)
     states = pd.read_parquet(run_dir / "states.parquet")
     metrics = pd.read_parquet(run_dir / "metrics.parquet")
     first = states[states["t"] == states["t"].min()].sort_values("robot")
@@ -150,6 +217,7 @@ def plot_run(run_dir: str | Path) -> list[Path]:
             positions,
             alive=frame["alive"].to_numpy(),
             title=f"{label} deployment, t = {frame['t'].iloc[0]:g} s",
+            world=world,
         )
     fig.tight_layout()
     deployment = run_dir / "deployment.png"
@@ -174,7 +242,13 @@ def _frame_at(states: pd.DataFrame, t: float) -> pd.DataFrame:
     return states[states["t"] == nearest].sort_values("robot")
 
 
-def draw_snapshot(ax, states: pd.DataFrame, t: float, title: str | None = None) -> None:
+def draw_snapshot(
+    ax,
+    states: pd.DataFrame,
+    t: float,
+    title: str | None = None,
+    world: World | WorldConfig | None = None,
+) -> None:
     """The deployment at the sample closest to ``t``, with its DT and Voronoi diagram.
 
     Args:
@@ -182,6 +256,7 @@ def draw_snapshot(ax, states: pd.DataFrame, t: float, title: str | None = None) 
         states: A run's ``states`` table (``t``, ``robot``, ``x``, ``y``, ``alive``).
         t: Time in seconds.
         title: Axes title; default ``t = ... s``.
+        world: Arena and obstacles to draw. Default none.
     """
     frame = _frame_at(states, t)
     draw_deployment(
@@ -189,17 +264,25 @@ def draw_snapshot(ax, states: pd.DataFrame, t: float, title: str | None = None) 
         frame[["x", "y"]].to_numpy(),
         alive=frame["alive"].to_numpy(bool),
         title=title or f"t = {frame['t'].iloc[0]:g} s",
+        world=world,
     )
 
 
-def draw_trajectories(ax, states: pd.DataFrame, title: str | None = "trajectories") -> None:
+def draw_trajectories(
+    ax,
+    states: pd.DataFrame,
+    title: str | None = "trajectories",
+    world: World | WorldConfig | None = None,
+) -> None:
     """Every robot's path: a circle at its start, a dot at its end (a cross if it stopped).
 
     Args:
         ax: Matplotlib axes.
         states: A run's ``states`` table.
         title: Axes title.
+        world: Arena and obstacles to draw. Default none.
     """
+    draw_world(ax, world)
     ordered = states.sort_values(["robot", "t"])
     paths = [group[["x", "y"]].to_numpy() for _, group in ordered.groupby("robot", sort=True)]
     ax.add_collection(LineCollection(paths, colors="0.45", linewidths=0.8))
@@ -273,6 +356,7 @@ def paper_figure(
     title: str = "",
     snapshots: Sequence[float] = (),
     labels: Sequence[str] = (),
+    world: World | WorldConfig | None = None,
 ):
     """A run in the paper's style: deployments with DT and Voronoi, trajectories, time series.
 
@@ -283,6 +367,7 @@ def paper_figure(
         snapshots: Times of extra deployment panels between the initial and the final one
             (e.g. just before each fault of Fig. 14).
         labels: A title for each snapshot panel (default ``deployment``); the time is added.
+        world: Arena and obstacles to draw in the deployment and trajectory panels.
 
     Returns:
         The figure: a top row of deployments (initial, the snapshots, final), a bottom row
@@ -301,9 +386,9 @@ def paper_figure(
     for i, (t, name) in enumerate(zip(times, names, strict=True)):
         ax = fig.add_subplot(grid[0, i])
         frame_t = _frame_at(states, t)["t"].iloc[0]
-        draw_snapshot(ax, states, t, title=f"{name}, t = {frame_t:g} s")
+        draw_snapshot(ax, states, t, title=f"{name}, t = {frame_t:g} s", world=world)
     bottom = [fig.add_subplot(grid[1, i]) for i in range(3)]
-    draw_trajectories(bottom[0], states)
+    draw_trajectories(bottom[0], states, world=world)
     draw_energy(bottom[1], metrics)
     if "coverage_area" in metrics:
         draw_coverage(bottom[2], metrics)
