@@ -43,7 +43,7 @@ from asyncmsn.recovery import recovery_summary
 from asyncmsn.robot.fleet import Fleet, RobotSettings
 from asyncmsn.robot.neighbourhood import make_neighbourhood
 from asyncmsn.robot.process import BeaconTrigger, ControlLoop, Robot
-from asyncmsn.robot.state import Kinematics
+from asyncmsn.robot.unicycle import build_kinematics, point_speed_limit
 from asyncmsn.streams import Component, Streams
 
 
@@ -157,7 +157,7 @@ class Simulation:
         self.initial_positions = initial_positions(cfg, streams)
         self.coverage_region = coverage_region(cfg, self.initial_positions)
         """Where coverage is evaluated; ``None`` when ``coverage.enabled`` is false."""
-        self.kin = Kinematics(self.initial_positions)
+        self.kin = build_kinematics(cfg.robots, self.initial_positions, streams)
         radio = cfg.radio
         self.index = RangeIndex(self.kin, radio.range)
         loss = loss_model(radio.loss)
@@ -184,7 +184,9 @@ class Simulation:
             update_on_receive=ctl.update == "on_receive",
             hold=ctl.hold,
             max_accel=math.inf if ctl.max_accel is None else ctl.max_accel,
-            max_speed=math.inf if ctl.max_speed is None else ctl.max_speed,
+            max_speed=min(
+                math.inf if ctl.max_speed is None else ctl.max_speed, point_speed_limit(cfg.robots)
+            ),
         )
         self.fleet = Fleet(
             self.env,
@@ -254,7 +256,9 @@ class Simulation:
         kin = self.kin
         positions, velocities = kin.positions_at(t), kin.velocities_at(t)
         degrees = self.fleet.degrees
-        self.recorder.sample_states(t, positions, velocities, kin.u, degrees, kin.alive)
+        self.recorder.sample_states(
+            t, positions, velocities, kin.u, degrees, kin.alive, kin.state_columns(t)
+        )
         edges = self.edges_in_use()
         ctl = self.cfg.controller
         row = network_metrics(

@@ -22,6 +22,7 @@ class Component(IntEnum):
     FAULTS = 4
     CLOCK = 5
     CHANNEL_MAC = 6
+    HEADING = 7
 
 
 class Streams:

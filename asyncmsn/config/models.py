@@ -20,6 +20,7 @@ from pydantic import (
 from asyncmsn.config.base import FieldError, Strict, kind_or
 from asyncmsn.config.fault_models import ROBOT_FAULTS, Fault, PartitionFault, RobustConfig
 from asyncmsn.config.radio_models import LossSetting, MacSetting, NoMacConfig
+from asyncmsn.config.unicycle_models import UnicycleConfig
 
 # --- robots -----------------------------------------------------------------------------
 
@@ -99,9 +100,13 @@ class RobotsConfig(Strict):
     the number of positions."""
     placement: Placement = Field(default_factory=UniformPlacement)
     """Initial positions: ``kind: uniform`` or ``kind: explicit``. Default uniform."""
-    dynamics: Literal["holonomic"] = "holonomic"
-    """Robot model: ``holonomic`` is the paper's double integrator (eq. 1), unit mass.
+    dynamics: Literal["holonomic", "unicycle"] = "holonomic"
+    """Robot model: ``holonomic`` is the paper's double integrator (eq. 1), unit mass;
+    ``unicycle`` steers a unicycle's point ahead to follow it (see ``unicycle``).
     Default ``holonomic``."""
+    unicycle: UnicycleConfig = Field(default_factory=UnicycleConfig)
+    """Offset, wheel limits and initial headings of unicycle robots; unused by
+    ``holonomic``. Default: ``UnicycleConfig()``."""
     clock: ClockConfig = Field(default_factory=ClockConfig)
     """The robots' clocks. Default: ideal clocks (no offset, no drift)."""
 
@@ -117,6 +122,15 @@ class RobotsConfig(Strict):
             values = getattr(self.clock, name)
             if values is not None and len(values) != self.count:
                 raise ValueError(f"count is {self.count} but clock.{name} has {len(values)} rows")
+        return self
+
+    @model_validator(mode="after")
+    def _one_heading_per_robot(self):
+        headings = self.unicycle.headings
+        if isinstance(headings, list) and len(headings) != self.count:
+            raise FieldError(
+                ("unicycle", "headings"), f"count is {self.count} but {len(headings)} are given"
+            )
         return self
 
 

@@ -43,8 +43,13 @@ class Recorder:
         inputs: np.ndarray,
         degree: np.ndarray,
         alive: np.ndarray,
+        extra: dict[str, np.ndarray] | None = None,
     ) -> None:
-        """Append the state of every robot at time ``t`` (arrays of length n)."""
+        """Append the state of every robot at time ``t`` (arrays of length n).
+
+        ``extra`` columns (``Kinematics.state_columns``, e.g. unicycle headings) follow the
+        standard ones; every sample of a run must give the same names.
+        """
         self._states.append(
             dict(
                 t=np.full(len(positions), t),
@@ -57,6 +62,7 @@ class Recorder:
                 uy=inputs[:, 1].copy(),
                 degree=np.asarray(degree, dtype=np.int64),
                 alive=np.asarray(alive, dtype=bool).copy(),
+                **{name: np.array(values, dtype=float) for name, values in (extra or {}).items()},
             )
         )
 
@@ -110,10 +116,11 @@ class Recorder:
         return frame
 
     def states_table(self) -> pd.DataFrame:
-        """``t, robot, x, y, vx, vy, ux, uy, degree, alive``, one row per robot per sample."""
+        """``t, robot, x, y, vx, vy, ux, uy, degree, alive``, extras, a row per robot per sample."""
         columns = ["t", "robot", "x", "y", "vx", "vy", "ux", "uy", "degree", "alive"]
         if not self._states:
             return pd.DataFrame({name: [] for name in columns})
+        columns = list(self._states[0])
         return pd.DataFrame(
             {name: np.concatenate([chunk[name] for chunk in self._states]) for name in columns}
         )

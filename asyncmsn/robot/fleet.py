@@ -19,7 +19,8 @@ the sender's clock put in the packet.
 
 For the built-in spring law over ``pdt``/``pdt_knn`` the whole update of every receiver of an
 arrival runs in one compiled call (``kernels.receive_and_update``, ``kernels.update_robots``);
-any other strategy or law runs the generic path below, which computes the same numbers
+any other strategy or law, and any kinematics with more state than ``p, v`` (unicycles, see
+``Kinematics.compiled_advance``), runs the generic path below, which computes the same numbers
 (tested bit for bit).
 """
 
@@ -147,8 +148,13 @@ class Fleet:
         self.accept: Callable[[Packet, np.ndarray], np.ndarray] | None = None
         """Receiver-side plausibility check: returns the receivers that accept the packet."""
         selection = neighbourhood.compiled_selection
-        self.compiled = selection is not None and getattr(law, "compiled", False)
-        """Whether updates run the fused compiled kernel (tests switch it off)."""
+        self.compiled = (
+            selection is not None
+            and getattr(law, "compiled", False)
+            and kinematics.compiled_advance
+        )
+        """Whether updates run the fused compiled kernel (tests switch it off). Never with
+        kinematics whose rows hold more than the kernels advance (unicycle headings)."""
         knn, gabriel = selection if selection is not None else (0, False)
         params = [settings.timeout, settings.radio_range**2, law.k, law.c, law.kv, knn, gabriel]
         params += [self.predict, settings.max_accel, settings.max_speed]

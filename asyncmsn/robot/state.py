@@ -30,6 +30,11 @@ class Kinematics:
         alive: Whether the robot is running (crashed robots are frozen in place).
     """
 
+    compiled_advance = True
+    """Whether the fused compiled kernels may advance these rows inline (they rewrite ``p``,
+    ``v`` and ``t`` only). A subclass with more state per row sets it False, and the fleet
+    then runs its generic path, which moves rows through ``advance`` alone."""
+
     def __init__(self, positions: np.ndarray, t0: float = 0.0):
         self.p = np.array(positions, dtype=float).reshape(-1, 2)
         n = len(self.p)
@@ -82,6 +87,10 @@ class Kinematics:
         self.p += tau * (self.v + 0.5 * tau * self.u)
         self.v += tau * self.u
         self.t[:] = t
+
+    def state_columns(self, t: float) -> dict[str, np.ndarray]:
+        """Extra per-robot columns of the states table at ``t`` (none for the point mass)."""
+        return {}
 
     def stop(self, i: int, t: float) -> None:
         """Freeze robot ``i`` where it is at ``t``: zero velocity and input from then on."""
