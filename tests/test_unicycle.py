@@ -22,7 +22,7 @@ from asyncmsn.robot.unicycle import (
     wheel_inputs,
 )
 from asyncmsn.simulation import Simulation, run
-from tests.helpers import scenario
+from tests.helpers import explicit, scenario
 
 TIGHT = dict(method="DOP853", rtol=1e-13, atol=1e-13)
 STATE_COLUMNS = ["t", "robot", "x", "y", "vx", "vy", "ux", "uy", "degree", "alive"]
@@ -62,8 +62,9 @@ def test_heading_under_constant_velocity_follows_the_closed_form(psi0, tau):
     phi, speed = math.atan2(v[1], v[0]), math.hypot(*v)
     theta = heading_after(phi + psi0, v[0], v[1], 0.0, 0.0, tau, b, 0.01)
     psi = 2 * math.atan2(math.exp(-speed * tau / b) * math.sin(psi0 / 2), math.cos(psi0 / 2))
-    # RK4 turning at most 0.05 rad per substep: its local error is below 1e-9 rad.
-    assert abs(wrapped(theta - phi - psi)) < 2e-8
+    # RK4 turning at most 0.02 rad per substep; starting near the unstable rest ψ = π
+    # magnifies its error (up to exp(|q̇| τ / b)) until the heading turns round.
+    assert abs(wrapped(theta - phi - psi)) < 1e-8
     assert -math.pi <= theta < math.pi
 
 
@@ -76,9 +77,9 @@ def heading_by_scipy(theta, v, u, tau, b):
 
 
 def test_heading_integration_converges_at_fourth_order():
-    v, u, b, tau, theta0 = (0.8, 0.3), (-0.1, 0.2), 5.0, 4.0, 2.5
+    v, u, b, tau, theta0 = (0.8, 0.3), (-0.1, 0.2), 40.0, 4.0, 2.5
     exact = heading_by_scipy(theta0, v, u, tau, b)
-    steps = [0.2, 0.1, 0.05]
+    steps = [0.4, 0.2, 0.1]
     # Slow turning, so the time step alone sets the substeps (not the turn bound).
     fastest = max(math.hypot(*v), math.hypot(v[0] + u[0] * tau, v[1] + u[1] * tau)) / b
     assert fastest * max(steps) < MAX_SUBSTEP_TURN
@@ -254,6 +255,32 @@ def test_unlimited_unicycles_deploy_exactly_like_holonomic_robots(controller):
     np.testing.assert_array_equal(Simulation(with_unicycles(sections)).kin.theta, initial)
     other_seed = with_unicycles({**sections, "seed": 4}, offset=0.8)
     assert not np.isin(Simulation(other_seed).kin.theta, initial).any()
+
+
+def test_recorded_headings_obey_the_heading_equation_in_a_deployment():
+    # Synchronous beacons and no latency: every update is at a beacon instant (multiples of
+    # 0.2 s); sampled every 0.1 s, each interval between samples holds one input, the one
+    # recorded at its sample between two beacon instants.
+    cfg = explicit(
+        [[0.0, 0.0], [12.0, 3.0], [4.0, 15.0], [-6.0, 8.0]],
+        robots={"dynamics": "unicycle", "unicycle": {"offset": 0.5, "headings": [0, 2, -2, 3]}},
+        neighbourhood={"kind": "dt"},
+        radio={"rate": 5.0, "jitter": 0.0, "latency": 0.0},
+        logging={"interval": 0.1},
+        duration=6.0,
+    )
+    states = run(cfg).tables["states"]
+    worst, turned = 0.0, 0.0
+    for _, robot in states.groupby("robot"):
+        rows = robot.to_numpy()
+        t, v, u, heading = rows[:, 0], rows[:, 4:6], rows[:, 6:8], robot["heading"].to_numpy()
+        for j in range(len(rows) - 1):
+            between = j if round(t[j] / 0.1) % 2 else j + 1
+            expected = heading_by_scipy(heading[j], v[j], u[between], t[j + 1] - t[j], 0.5)
+            worst = max(worst, abs(wrapped(heading[j + 1] - expected)))
+            turned = max(turned, abs(wrapped(heading[j + 1] - heading[j])))
+    assert turned > 0.5  # they do turn
+    assert worst < 1e-8
 
 
 def wheel_inputs_of(states, offset):

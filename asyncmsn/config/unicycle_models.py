@@ -34,7 +34,7 @@ class UnicycleConfig(Strict):
     ``controller.max_speed``), which keeps both wheel limits whatever the heading."""
     heading_step: float = Field(0.01, gt=0, allow_inf_nan=False)
     """Longest substep of the fixed-step RK4 integration of the heading, seconds; a substep
-    is also short enough that the robot turns at most 0.05 rad in it. Default 0.01."""
+    is also short enough that the robot turns at most 0.02 rad in it. Default 0.01."""
     headings: Literal["random"] | float | list[float] = "random"
     """Initial headings in radians (0 faces +x, counter-clockwise positive): ``random``
     (uniform in [-π, π) from the heading stream), one number for every robot, or one per

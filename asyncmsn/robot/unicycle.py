@@ -54,7 +54,7 @@ from asyncmsn.streams import Component, Streams
 if TYPE_CHECKING:
     from asyncmsn.config.models import RobotsConfig
 
-MAX_SUBSTEP_TURN = 0.05
+MAX_SUBSTEP_TURN = 0.02
 """Most a heading may turn in one RK4 substep at the segment's fastest rate, radians."""
 
 
