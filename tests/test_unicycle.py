@@ -264,7 +264,6 @@ def test_recorded_headings_obey_the_heading_equation_in_a_deployment():
     cfg = explicit(
         [[0.0, 0.0], [12.0, 3.0], [4.0, 15.0], [-6.0, 8.0]],
         robots={"dynamics": "unicycle", "unicycle": {"offset": 0.5, "headings": [0, 2, -2, 3]}},
-        neighbourhood={"kind": "dt"},
         radio={"rate": 5.0, "jitter": 0.0, "latency": 0.0},
         logging={"interval": 0.1},
         duration=6.0,
