@@ -503,3 +503,18 @@ def test_box_cells_with_partial_mirroring_equal_half_plane_cells(layout: str) ->
         assert polygon_area(cell) == pytest.approx(polygon_area(exact), rel=1e-9, abs=1e-12)
         gap = np.abs(cell[:, None, :] - exact[None, :, :]).max(axis=2).min(axis=1)
         assert gap.max() <= 1e-7
+
+
+def test_network_region_is_the_hull_grown_by_the_pad():
+    from asyncmsn.geometry.coverage import network_region
+
+    points = np.array([[0.0, 0.0], [30.0, 0.0], [30.0, 10.0], [0.0, 10.0], [12.0, 4.0]])
+    pad = 5.0
+    region = network_region(points, pad)
+    # Steiner's formula for the hull grown by a disc: area + perimeter pad + pi pad^2, with the
+    # circumscribed 64-gon in place of the disc.
+    polygon_disc = 64 * np.tan(np.pi / 64) * pad**2
+    assert region.area == pytest.approx(300.0 + 80.0 * pad + polygon_disc, rel=1e-12)
+    probes = points[:4] + pad * np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) / np.sqrt(2)
+    assert region.contains(probes, atol=1e-9).all()
+    assert not region.contains([[-1.01 * pad, 5.0], [15.0, 10.0 + 1.01 * pad]]).any()

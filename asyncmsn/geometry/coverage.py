@@ -453,6 +453,32 @@ def cvt_energy(points: ArrayLike, region: ArrayLike | Region) -> float:
     return float(_moments(cells, reg.area).second.sum())
 
 
+def network_region(points: ArrayLike, pad: float, sides: int = 64) -> Region:
+    """The region a network covers: its convex hull grown by ``pad`` metres.
+
+    With ``pad`` half the spacing of the robots (``c / 2``), the outer robots' cells reach
+    as far beyond them as the inner ones do between them, so a relaxed lattice is close to
+    centroidal; a fixed box would give the outer cells whatever space is left.
+
+    Args:
+        points: Shape ``(n, 2)``, metres, at least one.
+        pad: Growth in metres, > 0.
+        sides: Each robot's disc of radius ``pad`` is taken as a regular polygon with this
+            many sides circumscribing it. Default 64.
+
+    Returns:
+        A convex region.
+    """
+    pts = as_points(points)
+    angle = np.pi * (2 * np.arange(sides) + 1) / sides
+    # Circumscribed: the polygon's inscribed circle has radius pad.
+    ring = pad / np.cos(np.pi / sides) * np.column_stack([np.cos(angle), np.sin(angle)])
+    grown = (pts[:, None, :] + ring[None]).reshape(-1, 2)
+    from scipy.spatial import ConvexHull
+
+    return as_region(grown[ConvexHull(grown).vertices])
+
+
 def mean_centroid_distance(points: ArrayLike, region: ArrayLike | Region) -> float:
     """Mean distance of the robots to the centroids of their Voronoi cells in the region.
 

@@ -1,0 +1,98 @@
+"""The paper's experiments (``configs/paper``): each config's qualitative claim holds.
+
+The dispersal / congregation claims are checked on shortened runs by the reproduce notebook
+(tests/test_examples.py); here the claims that need the full run or the world.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from asyncmsn.config import load_config
+from asyncmsn.geometry.coverage import mean_centroid_distance, network_region
+from asyncmsn.metrics import used_edges
+from asyncmsn.simulation import Simulation
+from asyncmsn.world.world import World
+
+PAPER = Path(__file__).resolve().parents[1] / "configs" / "paper"
+
+
+def _paper(name: str, **overrides):
+    cfg = load_config(PAPER / f"{name}.yaml")
+    return cfg.model_copy(update=overrides) if overrides else cfg
+
+
+def _connected(n_alive_ids, edges) -> bool:
+    import networkx as nx
+
+    graph = nx.Graph()
+    graph.add_nodes_from(n_alive_ids)
+    graph.add_edges_from(map(tuple, edges))
+    return nx.is_connected(graph)
+
+
+def test_corridor_robots_stay_inside_pass_no_wall_and_spread_along_it():
+    cfg = _paper("fig13_corridor", duration=60.0)
+    result = Simulation(cfg).run()
+    states = result.tables["states"]
+    world = World.from_config(cfg.world)
+    assert world.free(states[["x", "y"]].to_numpy()).all()
+    first, last = states[states.t == 0], states[states.t == states.t.max()]
+    assert np.ptp(last.x) > 1.8 * np.ptp(first.x)
+    # Sliding along a wall is allowed, passing it is not: the robots that touched one did
+    # so from the inside (all samples are inside, checked above), and every touch counted.
+    assert result.summary["wall_contacts"] >= result.summary["robots_that_touched_walls"]
+
+
+@pytest.mark.slow
+def test_corridor_full_run_spreads_along_the_corridor():
+    cfg = _paper("fig13_corridor")
+    result = Simulation(cfg).run()
+    states = result.tables["states"]
+    assert World.from_config(cfg.world).free(states[["x", "y"]].to_numpy()).all()
+    last = states[states.t == states.t.max()]
+    assert np.ptp(last.x) > 2.5 * np.ptp(states[states.t == 0].x)
+
+
+def test_relaxed_dispersal_is_nearly_centroidal():
+    # Fig. 11 with pdt, full length: the network at rest covers its region almost like a
+    # centroidal Voronoi configuration; its region is its hull grown by half the spacing.
+    cfg = _paper("fig11_disperse_pdt")
+    result = Simulation(cfg).run()
+    assert result.summary["verdict"] == "converged"
+    final = result.final_positions
+    c = cfg.controller.c
+    distance = mean_centroid_distance(final, network_region(final, c / 2))
+    assert distance < 0.1 * c
+    # The start is far from it: the claim is about the deployment, not the metric.
+    start = result.initial_positions
+    assert mean_centroid_distance(start, network_region(start, c / 2)) > 2 * distance
+
+
+def test_after_crashes_nobody_keeps_a_crashed_neighbour_and_the_survivors_reconnect():
+    cfg = _paper("fig14_failures")
+    sim = Simulation(cfg)
+    result = sim.run()
+    timeout = cfg.radio.neighbour_timeout
+    period = 1.0 / cfg.radio.rate
+    topology = result.tables["topology"]
+    crashed = {r for f in cfg.faults for r in f.robots}
+    for fault in cfg.faults:
+        for wreck in fault.robots:
+            edges = topology[topology.neighbour == wreck]
+            before, after = edges[edges.t <= fault.at], edges[edges.t > fault.at]
+            # Nobody gains the wreck after it crashed...
+            assert not (after.event == "gained").any()
+            # ...and every survivor that had it loses it within the timeout (plus the period
+            # at which a robot that hears nothing checks its table).
+            last_event = before.groupby("robot").event.last()
+            had_it = set(last_event[last_event == "gained"].index) - crashed
+            lost = after[after.event == "lost"]
+            assert set(lost.robot) >= had_it
+            assert (lost.t <= fault.at + timeout + period + 1e-9).all()
+    for i in np.flatnonzero(sim.kin.alive):
+        assert not set(sim.fleet.neighbours_of(i).tolist()) & crashed
+        assert not set(sim.fleet.tables.ids_of(i).tolist()) & crashed
+    alive = np.flatnonzero(sim.kin.alive)
+    assert _connected(alive.tolist(), used_edges(sim.fleet.neighbours, sim.kin.alive))
