@@ -1,4 +1,4 @@
-"""Command line: ``asyncmsn validate | run | batch | plot | animate | stability``.
+"""Command line: ``asyncmsn validate | run | batch | plot | animate | reproduce | stability``.
 
 Expected mistakes (a bad scenario, a missing run folder) are reported as one line each on
 stderr with exit status 2, never as a traceback; anything else is a bug and is left to raise.
@@ -122,6 +122,34 @@ def _parser() -> argparse.ArgumentParser:
     )
     animate.set_defaults(handler=_animate)
 
+    reproduce = commands.add_parser(
+        "reproduce", help="run the paper's experiments (configs/paper) and draw every figure"
+    )
+    reproduce.add_argument(
+        "--out",
+        metavar="DIR",
+        type=Path,
+        default=Path("results/reproduce"),
+        help="figures, outcome tables and the batch folder (default: results/reproduce)",
+    )
+    reproduce.add_argument(
+        "--configs",
+        metavar="DIR",
+        type=Path,
+        default=Path("configs/paper"),
+        help="one scenario file per experiment (default: configs/paper)",
+    )
+    reproduce.add_argument(
+        "--workers", metavar="N", type=int, default=2, help="processes (default: 2; 0: here)"
+    )
+    reproduce.add_argument(
+        "--scale",
+        type=float,
+        default=1.0,
+        help="factor on every duration and fault time, for a quick look (default: 1)",
+    )
+    reproduce.set_defaults(handler=_reproduce)
+
     stability = commands.add_parser(
         "stability", help="linear stability of a scenario's initial configuration (ZOH)"
     )
@@ -162,6 +190,21 @@ def _run(args: argparse.Namespace) -> int:
     for line in _summary_lines(getattr(result, "summary", None) or {}):
         print(f"  {line}")
     print(f"results in {out_dir}")
+    return 0
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from asyncmsn.experiments.reproduce import reproduce
+
+    if not args.configs.is_dir():
+        raise UserError(f"{args.configs}: no such folder of scenario files")
+    if args.scale <= 0 or args.workers < 0:
+        raise UserError("--scale must be > 0 and --workers >= 0")
+    try:
+        outcomes = reproduce(args.configs, args.out, scale=args.scale, workers=args.workers)
+    except FileNotFoundError as exc:
+        raise UserError(str(exc)) from None
+    print(f"{len(outcomes)} experiments; figures and outcomes.md in {args.out}")
     return 0
 
 

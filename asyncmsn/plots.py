@@ -375,19 +375,29 @@ def paper_figure(
     """
     start, end = float(states["t"].min()), float(states["t"].max())
     times = [start, *snapshots, end]
-    columns = max(len(times), 3)
-    fig = plt.figure(figsize=(3.6 * columns, 7.4), dpi=100)
-    grid = fig.add_gridspec(2, columns)
     names = [
         "initial",
         *(list(labels) + ["deployment"] * len(snapshots))[: len(snapshots)],
         "final",
     ]
-    for i, (t, name) in enumerate(zip(times, names, strict=True)):
-        ax = fig.add_subplot(grid[0, i])
+    box = world_box(world)
+    if box is not None and (box[2] - box[0]) > 3 * (box[3] - box[1]):
+        # A corridor: every map panel is a full-width strip, the time series below.
+        strip = 12 * (box[3] - box[1]) / (box[2] - box[0]) + 0.9
+        heights = [strip] * (len(times) + 1) + [3.2]
+        fig = plt.figure(figsize=(12, sum(heights)), dpi=100)
+        grid = fig.add_gridspec(len(heights), 2, height_ratios=heights)
+        maps = [fig.add_subplot(grid[row, :]) for row in range(len(times) + 1)]
+        bottom = [maps[-1], fig.add_subplot(grid[-1, 0]), fig.add_subplot(grid[-1, 1])]
+    else:
+        columns = max(len(times), 3)
+        fig = plt.figure(figsize=(3.6 * columns, 7.4), dpi=100)
+        grid = fig.add_gridspec(2, columns)
+        maps = [fig.add_subplot(grid[0, i]) for i in range(len(times))]
+        bottom = [fig.add_subplot(grid[1, i]) for i in range(3)]
+    for ax, t, name in zip(maps, times, names, strict=False):
         frame_t = _frame_at(states, t)["t"].iloc[0]
         draw_snapshot(ax, states, t, title=f"{name}, t = {frame_t:g} s", world=world)
-    bottom = [fig.add_subplot(grid[1, i]) for i in range(3)]
     draw_trajectories(bottom[0], states, world=world)
     draw_energy(bottom[1], metrics)
     if "coverage_area" in metrics:
