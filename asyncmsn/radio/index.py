@@ -43,6 +43,10 @@ class RangeIndex:
         self._out_pos = np.zeros((n, 2))
         self.rebuilds = 0
         self._rebuild(float(kinematics.t.max()) if len(kinematics) else 0.0)
+        if n:
+            # The first compiled call of a process initialises numba (about 0.15 s): a part
+            # of building the scenario, paid here rather than at its first broadcast.
+            self.within_range(0, self.t_ref)
 
     def _rebuild(self, t: float) -> None:
         n = len(self.kin)
