@@ -241,6 +241,36 @@ def same_ids(a, b):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def store_one(ids, seq, data, size, i, src, pseq, x, y, vx, vy, stamp):  # pragma: no cover
+    """Write one packet into robot ``i``'s table (see ``store_packet``).
+
+    Returns:
+        False if the table is full and holds no row of ``src`` (nothing was written).
+    """
+    m = size[i]
+    row = -1
+    for r in range(m):
+        if ids[i, r] == src:
+            row = r
+            break
+    if row < 0:
+        if m == ids.shape[1]:
+            return False
+        row = m
+        size[i] = m + 1
+        ids[i, row] = src
+    elif pseq <= seq[i, row]:
+        return True
+    seq[i, row] = pseq
+    data[i, row, 0] = stamp
+    data[i, row, 1] = x
+    data[i, row, 2] = y
+    data[i, row, 3] = vx
+    data[i, row, 4] = vy
+    return True
+
+
+@njit(cache=True)
 def store_packet(
     ids, seq, data, size, receivers, start, src, pseq, t_send, x, y, vx, vy, stamp
 ):  # pragma: no cover - compiled
@@ -253,29 +283,9 @@ def store_packet(
         -1 when done, else the position in ``receivers`` whose table is full (the caller
         grows the store and calls again from there).
     """
-    capacity = ids.shape[1]
     for q in range(start, receivers.shape[0]):
-        i = receivers[q]
-        m = size[i]
-        row = -1
-        for r in range(m):
-            if ids[i, r] == src:
-                row = r
-                break
-        if row < 0:
-            if m == capacity:
-                return q
-            row = m
-            size[i] = m + 1
-            ids[i, row] = src
-        elif pseq <= seq[i, row]:
-            continue
-        seq[i, row] = pseq
-        data[i, row, 0] = stamp
-        data[i, row, 1] = x
-        data[i, row, 2] = y
-        data[i, row, 3] = vx
-        data[i, row, 4] = vy
+        if not store_one(ids, seq, data, size, receivers[q], src, pseq, x, y, vx, vy, stamp):
+            return q
     return -1
 
 
@@ -301,6 +311,44 @@ def store_packets(ids, seq, data, size, fields, receivers, offsets, start):  # p
         )  # fmt: skip
         if full >= 0:
             return full
+    return -1
+
+
+@njit(cache=True)
+def store_packets_by_receiver(
+    ids, seq, data, size, fields, receivers, offsets, start
+):  # pragma: no cover - compiled  # fmt: skip
+    """``store_packets`` applied robot by robot: the same tables, fetched once per robot.
+
+    A robot's table depends only on the copies it gets, in their order; copies to different
+    robots commute. So the copies are sorted by receiver (a stable counting sort, each
+    robot's copies keeping their order) and applied in that order.
+
+    Returns:
+        -1 when done, else the position in the sorted order whose table is full (grow and
+        call again from there).
+    """
+    n = size.shape[0]
+    first = np.zeros(n + 1, dtype=np.int64)
+    for q in range(receivers.shape[0]):
+        first[receivers[q] + 1] += 1
+    for r in range(n):
+        first[r + 1] += first[r]
+    fill = first[:n].copy()
+    packet = np.empty(receivers.shape[0], dtype=np.int64)
+    for k in range(fields.shape[0]):
+        for q in range(offsets[k], offsets[k + 1]):
+            r = receivers[q]
+            packet[fill[r]] = k
+            fill[r] += 1
+    for r in range(n):
+        for s in range(max(first[r], start), first[r + 1]):
+            k = packet[s]
+            if not store_one(
+                ids, seq, data, size, r, np.int64(fields[k, 0]), np.int64(fields[k, 1]),
+                fields[k, 3], fields[k, 4], fields[k, 5], fields[k, 6], fields[k, 7],
+            ):  # fmt: skip
+                return s
     return -1
 
 
@@ -416,6 +464,16 @@ P_TIMEOUT, P_RANGE2, P_K, P_C, P_KV, P_KNN, P_GABRIEL, P_PREDICT, P_AMAX, P_VMAX
 
 
 @njit(cache=True)
+def update_params(params):  # pragma: no cover - compiled
+    """``spring_update``'s settings from the packed ``params`` (``P_*``), in its order."""
+    return (
+        params[P_TIMEOUT], params[P_RANGE2], params[P_K], params[P_C], params[P_KV],
+        np.int64(params[P_KNN]), params[P_GABRIEL] != 0.0, params[P_PREDICT] != 0.0,
+        params[P_AMAX], params[P_VMAX],
+    )  # fmt: skip
+
+
+@njit(cache=True)
 def update_robots(
     robots, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, drops, nbr,
     nbr_count, times, params, out_int, out_sets,
@@ -432,16 +490,7 @@ def update_robots(
     Returns:
         The number of robots whose neighbour set changed.
     """
-    timeout = params[P_TIMEOUT]
-    range2 = params[P_RANGE2]
-    k = params[P_K]
-    c = params[P_C]
-    kv = params[P_KV]
-    knn = np.int64(params[P_KNN])
-    gabriel = params[P_GABRIEL] != 0.0
-    predict = params[P_PREDICT] != 0.0
-    amax = params[P_AMAX]
-    vmax = params[P_VMAX]
+    timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax = update_params(params)
     count = 0
     for q in range(robots.shape[0]):
         i = robots[q]
@@ -449,18 +498,30 @@ def update_robots(
             i, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, drops, times,
             timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax,
         )  # fmt: skip
-        before = nbr_count[i]
-        if not same_ids(chosen, nbr[i, :before]):
-            after = chosen.shape[0]
-            out_int[0, count] = i
-            out_int[1, count] = before
-            out_int[2, count] = after
-            out_sets[0, count, :before] = nbr[i, :before]
-            out_sets[1, count, :after] = chosen
-            nbr[i, :after] = chosen
-            nbr_count[i] = after
-            count += 1
+        count += note_set(i, chosen, nbr, nbr_count, out_int, out_sets, count)
     return count
+
+
+@njit(cache=True)
+def note_set(i, chosen, nbr, nbr_count, out_int, out_sets, count):  # pragma: no cover
+    """Hold ``chosen`` as robot ``i``'s neighbour set; if it changed, note it as change ``count``.
+
+    Returns:
+        1 if the set changed (the change is in ``out_int[:, count]``, ``out_sets[:, count]``
+        as ``update_robots`` describes), else 0.
+    """
+    before = nbr_count[i]
+    if same_ids(chosen, nbr[i, :before]):
+        return 0
+    after = chosen.shape[0]
+    out_int[0, count] = i
+    out_int[1, count] = before
+    out_int[2, count] = after
+    out_sets[0, count, :before] = nbr[i, :before]
+    out_sets[1, count, :after] = chosen
+    nbr[i, :after] = chosen
+    nbr_count[i] = after
+    return 1
 
 
 @njit(cache=True)
@@ -483,6 +544,50 @@ def receive_and_update(
         receivers, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, drops, nbr,
         nbr_count, times, params, out_int, out_sets,
     )  # fmt: skip
+
+
+@njit(cache=True)
+def receive_copies(
+    times, fields, receivers, start, p, v, u, stamp, snapshot, bounds, ids, seq, data, size,
+    clock, drops, nbr, nbr_count, tms, params, out_int, out_sets, out_time,
+):  # pragma: no cover - compiled  # fmt: skip
+    """``receive_and_update`` for copies taken one at a time, each at its own arrival time.
+
+    Copy ``q`` (from ``start``) brings the packet ``fields[q]`` (``Packet[:STORED]``) to
+    ``receivers[q]`` at ``times[q]``: it is stored, then that robot is updated. One engine
+    event delivering a packet to several robots stores it in all their tables before
+    updating any, but a robot's update reads and writes only its own table and state, so
+    taking the copies one by one, in the same order, gives the same numbers. The q-th change
+    of neighbour set is noted as in ``update_robots``, at time ``out_time[q]``.
+
+    Returns:
+        ``(stop, changes, full)``: copies ``start:stop`` are done. The call stops early after
+        a copy whose update dropped stale rows (``drops`` must be reported at its time), when
+        the change buffers are full, or before a copy whose table is full (``full``: grow the
+        store and call again from ``stop``).
+    """
+    timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax = update_params(params)
+    count = 0
+    for q in range(start, receivers.shape[0]):
+        if count == out_int.shape[1]:
+            return q, count, False
+        i = receivers[q]
+        f = fields[q]
+        if not store_one(
+            ids, seq, data, size, i, np.int64(f[0]), np.int64(f[1]), f[3], f[4], f[5], f[6], f[7]
+        ):
+            return q, count, True
+        t = times[q]
+        chosen = spring_update(
+            i, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, drops, tms,
+            timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax,
+        )  # fmt: skip
+        if note_set(i, chosen, nbr, nbr_count, out_int, out_sets, count):
+            out_time[count] = t
+            count += 1
+        if drops[0, 0] > 0:
+            return q + 1, count, False
+    return receivers.shape[0], count, False
 
 
 @njit(cache=True)

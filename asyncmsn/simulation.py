@@ -285,7 +285,10 @@ class Simulation:
         )
         # After the fault injector, which may install a receiver-side check.
         self.channel.attach(
-            self.fleet.receive, deferred=not self.fleet.reacts, sink_many=self.fleet.receive_many
+            self.fleet.receive,
+            deferred=not self.fleet.reacts,
+            sink_many=self.fleet.receive_many,
+            sink_batch=self.fleet.batch_receiver,
         )
         self.control_loop = None
         if ctl.enabled and ctl.hold != "zoh":

@@ -1,7 +1,9 @@
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from asyncmsn import kernels
 from asyncmsn.radio.packet import Packet
 from asyncmsn.robot.table import TableStore
 
@@ -70,3 +72,31 @@ def test_batched_delivery_equals_one_packet_at_a_time(events):
         for i in range(4):
             rows = slice(0, one.size[i])
             np.testing.assert_array_equal(getattr(one, name)[i, rows], getattr(many, name)[i, rows])
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_applying_copies_robot_by_robot_gives_the_same_tables(seed):
+    """``store_packets_by_receiver`` against ``store_packets``, through growth of the store."""
+    rng = np.random.default_rng(seed)
+    n, groups = 30, 400
+    fields = rng.random((groups, 8))
+    fields[:, 0] = rng.integers(0, n, groups)  # senders
+    fields[:, 1] = rng.permutation(groups)  # sequence numbers, not in arrival order
+    sizes = rng.integers(0, 9, groups)
+    receivers = np.concatenate([rng.choice(n, size, replace=False) for size in sizes])
+    offsets = np.concatenate(([0], np.cumsum(sizes)))
+    tables = []
+    for store in (kernels.store_packets, kernels.store_packets_by_receiver):
+        table = TableStore(n, capacity=2)
+        start = 0
+        while True:
+            args = (fields, receivers.astype(np.int64), offsets.astype(np.int64), start)
+            start = store(table.ids, table.seq, table.data, table.size, *args)
+            if start < 0:
+                break
+            table.grow()
+        tables.append(table)
+    a, b = tables
+    assert a.capacity == b.capacity > 2
+    for name in ("ids", "seq", "data", "size"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))

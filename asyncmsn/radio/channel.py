@@ -12,17 +12,29 @@ A broadcast is offered to every other robot. Each copy ends in exactly one statu
 * ``blocked``: in range and not lost, but cut by an active link fault (``impairments``: a
   partition, a jammed region, a loss burst; see ``asyncmsn.faults``).
 
-Copies that share an arrival time are delivered together; with a constant delay a whole
-broadcast costs one engine event, whatever the number of receivers.
+Copies of a broadcast that share an arrival time are delivered together: one engine event's
+worth (with a constant delay, the whole broadcast).
 
 Same-instant order: arrivals are engine events of *urgent* priority, so at any instant every
 copy due then has arrived before any robot acts or any sample is taken.
 
+The calendar (without a MAC): copies in flight wait in ``radio.calendar``, keyed exactly as
+their engine events would be, ``(arrival, URGENT, eid)``, the eid taken from the engine's
+counter at send time. The engine holds one wake, keyed as the first of them; at a wake the
+channel delivers, in order, the copies that come before the engine's next event. When the
+receiver allows it (``sink_batch``: nothing but the compiled update reads or writes anything,
+the time included), all of them in one call, each at its own arrival time, even ahead of
+``env.now``: nothing happens between two engine events, so that cannot be seen; otherwise one
+engine event's worth at a time, at its instant. For the common models the broadcast itself
+is one compiled call (``radio.compiled``), its draws taken from blocks of the same streams
+(``radio.draws``).
+
 Deferred arrivals: when nothing reacts to an arrival (the controller is off, or robots update
-only at their own beacon instants), arrivals need no engine event at all. They wait in a heap
-keyed by (arrival time, scheduling order) and are applied, in that order, by ``flush(t)`` just
-before anyone reads the tables at ``t``. By the rule above this gives exactly the tables the
-event-driven delivery gives (tested bit for bit); it halves the events of a broadcast.
+only at their own beacon instants), arrivals need no engine event at all. They wait in the
+calendar (with a MAC, a heap keyed by arrival time and scheduling order) and are applied, in
+that order, by ``flush(t)`` just before anyone reads the tables at ``t``, all together when
+only the tables take them (``sink_many``). By the rule above this gives exactly the tables
+the event-driven delivery gives (tested bit for bit).
 
 With a MAC (``mac``), ``broadcast`` hands the beacon to the access policy, which calls
 ``transmit`` when it goes on the air (at once for ALOHA, after backoff for CSMA, through engine
@@ -35,6 +47,7 @@ from __future__ import annotations
 
 import heapq
 import itertools
+import math
 from collections.abc import Callable
 from enum import IntEnum
 from typing import Protocol
@@ -44,11 +57,18 @@ import simpy
 from simpy.core import URGENT
 
 from asyncmsn import kernels
+from asyncmsn.radio import compiled
+from asyncmsn.radio.calendar import COPIES, GROUP_BITS, Calendar
 from asyncmsn.radio.delay import ConstantDelay, DelayModel
+from asyncmsn.radio.draws import UniformBlock
 from asyncmsn.radio.index import RangeIndex
 from asyncmsn.radio.loss import LossModel
 from asyncmsn.radio.mac import SPEED_OF_LIGHT, Aloha, Medium, Reception
 from asyncmsn.radio.packet import STORED, Packet
+
+EARLY_FLUSH = 1 << 21
+"""Deferred copies held before those already due are applied without waiting for a reader
+(large batches let ``TableStore.deliver_many`` apply them robot by robot)."""
 
 
 class CopyStatus(IntEnum):
@@ -102,6 +122,10 @@ class Impairment(Protocol):
     def blocks(self, src: int, receivers: np.ndarray, there: np.ndarray) -> np.ndarray:
         """Boolean mask over ``receivers`` (at positions ``there``, (m, 2), metres)."""
         ...
+
+
+class _Wake(simpy.Event):
+    """The engine event that brings the calendar's copies due at its key (``Channel``)."""
 
 
 class Channel:
@@ -166,6 +190,24 @@ class Channel:
         """Active link faults; a copy any of them blocks ends as ``blocked``."""
         self.extra_delay = 0.0
         """Seconds added to every copy sent now (latency spikes)."""
+        # Without a MAC, copies in flight wait in a calendar (radio.calendar) rather than as
+        # an engine event or heap entry each; the engine holds one wake for its first copy.
+        has_engine_keys = hasattr(env, "_eid") and hasattr(env, "_queue")
+        self._calendar = Calendar() if mac is None and has_engine_keys else None
+        self._packets: dict[int, Packet] = {}
+        """The packet of each broadcast (by eid) that may still have copies in the calendar."""
+        self._wakes: set[tuple[float, int]] = set()
+        """Engine keys ``(time, eid)`` of the wakes in the engine's queue."""
+        self._sink_batch: Callable[[], Callable | None] | None = None
+        self._loss_draws = UniformBlock(loss_rng)
+        self._delay_draws = UniformBlock(delay_rng)
+        self._fast = None
+        """``radio.compiled.broadcast``'s parameters when it can run the models, else None."""
+        if self._calendar is not None and self._loss_draws.buffered:
+            if self._delay_draws.buffered:
+                self._fast = compiled.params_of(loss, delay)
+        self._out = np.zeros(3, dtype=np.int64)
+        self._early_flush = self.flush_at = EARLY_FLUSH
 
     def set_listening(self, robot_id: int, listening: bool) -> None:
         """Let robot ``robot_id`` take copies or not (failures, deaf receivers)."""
@@ -178,6 +220,7 @@ class Channel:
         sink: Callable[[Packet, np.ndarray], None],
         deferred: bool = False,
         sink_many: Callable[[np.ndarray, np.ndarray, np.ndarray], None] | None = None,
+        sink_batch: Callable[[], Callable | None] | None = None,
     ) -> None:
         """Register ``sink(packet, receivers)``, called at every arrival instant.
 
@@ -187,15 +230,26 @@ class Channel:
             sink_many: With ``deferred``, the same for many arrivals in order in one call,
                 ``sink_many(fields, receivers, offsets)``: packet k's first ``STORED`` fields
                 as floats in ``fields[k]``, its receivers ``receivers[offsets[k]:offsets[k+1]]``.
-                ``flush`` uses it when nothing else must see each copy (no MAC, no packet log,
-                every robot listening). Default none.
+                ``flush`` uses it when nothing else must see each copy (no MAC, no packet
+                log). Default none.
+            sink_batch: Without ``deferred``: asked at each wake of the calendar, returns
+                ``receive(times, fields, receivers)`` if copies may be handed over ahead of
+                their own engine instants (copy k reaches ``receivers[k]`` at ``times[k]``;
+                the receiver must then use no engine state, the time included), else None.
+                With it, every copy due before the engine's next event is taken in one call.
+                Used when there is no MAC and no packet log. Default none.
         """
         self.sink = sink
         self.deferred = deferred
         self._sink_many = sink_many if deferred else None
+        self._sink_batch = None if deferred else sink_batch
 
     def flush(self, t: float, inclusive: bool = True) -> None:
         """Apply the deferred arrivals due by ``t`` (``inclusive``: at ``t`` too)."""
+        if self._calendar is not None:
+            if self.deferred:
+                self._flush_calendar(t, inclusive)
+            return
         pending = self._pending
         if not pending:
             return
@@ -223,6 +277,146 @@ class Channel:
         self.counts[CopyStatus.DELIVERED] += total
         self._sink_many(fields, np.concatenate(parts), offsets)
 
+    def _flush_calendar(self, t: float, inclusive: bool) -> None:
+        calendar = self._calendar
+        first = calendar.first_arrival()
+        if first > t or (first == t and not inclusive):
+            return
+        if self.fast_flush:
+            fields, receivers, offsets = calendar.take_due(t, inclusive)
+            keep = self._arrived(receivers)
+            if keep is not None:
+                per_group = np.add.reduceat(keep.astype(np.int64), offsets[:-1])
+                offsets = np.concatenate(([0], np.cumsum(per_group)))
+                receivers = receivers[keep]
+            self._sink_many(fields, receivers, offsets)
+            return
+        while len(calendar):
+            first = calendar.first_arrival()
+            if first > t or (first == t and not inclusive):
+                return
+            arrival, order, fields, receivers = calendar.take_group()
+            self._deliver(arrival, self._packet(order, fields), receivers, None)
+
+    def _packet(self, order: int, fields: np.ndarray) -> Packet:
+        """The packet of a group of the calendar.
+
+        As sent, or, sent by ``robot.beacons`` (which keeps no object), rebuilt from its
+        stored fields: the very values it had.
+        """
+        packet = self._packets.get(order >> GROUP_BITS)
+        if packet is None:
+            src, seq, *rest = fields.tolist()
+            packet = Packet(int(src), int(seq), *rest)
+        return packet
+
+    def _hold(self, delays: np.ndarray, packet: Packet, receivers: np.ndarray) -> None:
+        """Put copies into the calendar: receiver ``receivers[k]`` after ``delays[k]`` s."""
+        calendar = self._calendar
+        eid = next(self.env._eid)
+        before = calendar.head() if len(calendar) else None
+        calendar.add(self.env.now, eid, delays, receivers, packet[:STORED])
+        self._held(eid, packet, before != calendar.head())
+
+    def _held(self, eid: int, packet: Packet, new_head: bool) -> None:
+        # What follows putting a broadcast's copies into the calendar.
+        packets, calendar = self._packets, self._calendar
+        packets[eid] = packet
+        if len(packets) > 2 * len(calendar) + 1024:
+            live = set((calendar.orders() >> GROUP_BITS).tolist())
+            self._packets = {e: p for e, p in packets.items() if e in live}
+        if not self.deferred:
+            if new_head:
+                self._wake_for_head()
+        elif calendar.meta[COPIES] > self.flush_at:
+            self.flush_early(self.env.now)
+
+    @property
+    def early_flush(self) -> int:
+        """Deferred copies held before those already due are applied (``EARLY_FLUSH``)."""
+        return self._early_flush
+
+    @early_flush.setter
+    def early_flush(self, copies: int) -> None:
+        self._early_flush = self.flush_at = copies
+
+    @property
+    def fast_flush(self) -> bool:
+        """Whether applying deferred copies reads nothing but them (``sink_many`` applies)."""
+        return self._sink_many is not None and self._plain
+
+    def _arrived(self, receivers: np.ndarray) -> np.ndarray | None:
+        """Account for copies taken from the calendar as they arrive, without a MAC or log.
+
+        Copies to robots that do not listen end as ``receiver_down`` (listening changes only
+        at an engine event, after a flush); the others are delivered.
+
+        Returns:
+            The mask of the copies delivered, or None when all are.
+        """
+        counts, total = self.counts, len(receivers)
+        counts[CopyStatus.IN_FLIGHT] -= total
+        if self._all_listening or not total:
+            counts[CopyStatus.DELIVERED] += total
+            return None
+        keep = self.listening[receivers]
+        delivered = int(np.count_nonzero(keep))
+        counts[CopyStatus.RECEIVER_DOWN] += total - delivered
+        counts[CopyStatus.DELIVERED] += delivered
+        return keep
+
+    def flush_early(self, t: float) -> None:
+        """Apply the deferred copies due before ``t`` (the time now or of what runs next).
+
+        Any reader flushes first, and copies sent from now on arrive later, so the order in
+        which copies are applied is unchanged; done only with the fast flush (nothing else is
+        read). ``flush_at`` is then twice the copies still held, at least ``early_flush``.
+        """
+        if self.fast_flush:
+            self._flush_calendar(t, inclusive=False)
+        self.flush_at = max(self._early_flush, 2 * self._calendar.copies)
+
+    def _wake_for_head(self) -> None:
+        """Make sure the engine holds a wake at the calendar's first copy, keyed as its event."""
+        arrival, order = self._calendar.head()
+        key = (arrival, order >> GROUP_BITS)
+        if key in self._wakes:
+            return
+        self._wakes.add(key)
+        wake = _Wake(self.env)
+        wake._ok = True
+        wake._value = key
+        wake.callbacks.append(self._woken)
+        heapq.heappush(self.env._queue, (arrival, URGENT, key[1], wake))
+
+    def _woken(self, event: simpy.Event) -> None:
+        self._wakes.discard(event._value)
+        env, calendar, queue = self.env, self._calendar, self.env._queue
+        while len(calendar):
+            # The engine's next event, our own wakes aside (they only bring copies).
+            while queue and type(queue[0][3]) is _Wake:
+                self._wakes.discard(heapq.heappop(queue)[3]._value)
+            t, priority, eid = queue[0][:3] if queue else (math.inf, 0, 0)
+            take = None
+            if self._sink_batch is not None and self._plain:
+                take = self._sink_batch()
+            if take is not None:
+                times, fields, receivers = calendar.take_before(t, priority, eid)
+                keep = self._arrived(receivers)
+                if keep is not None:
+                    times, fields, receivers = times[keep], fields[keep], receivers[keep]
+                if len(receivers):
+                    take(times, fields, receivers)
+                break
+            # One engine event's worth of copies at a time, each at its own instant.
+            arrival, order = calendar.head()
+            if arrival != env.now or (arrival, URGENT, order >> GROUP_BITS) > (t, priority, eid):
+                break
+            arrival, order, fields, receivers = calendar.take_group()
+            self._deliver(arrival, self._packet(order, fields), receivers, None)
+        if len(calendar):
+            self._wake_for_head()
+
     def after(self, delay: float, callback: Callable, *args) -> None:
         """Call ``callback(*args)`` after ``delay`` seconds, as a normal-priority timeout."""
         self.env.timeout(delay).callbacks.append(lambda _: callback(*args))
@@ -234,6 +428,9 @@ class Channel:
             self.mac.access(self, packet)
             return
         self.broadcasts += 1
+        if self._fast is not None and self.log is None and not self.impairments:
+            self._broadcast_compiled(packet)
+            return
         src = packet.src
         receivers, there = self.index.within_range(src, self.env.now)
         counts = self.counts
@@ -249,11 +446,47 @@ class Channel:
         receivers, there = self._survivors(packet, here, receivers, there)
         if len(receivers) == 0:
             return
+        self._delay_draws.release()
         delays = self.delay.delay(here, there, self.delay_rng)
         if self.extra_delay:
             delays = delays + self.extra_delay
         counts[CopyStatus.IN_FLIGHT] += len(receivers)
         self._schedule_all(delays, self.delay.constant, packet, receivers, None)
+
+    def _broadcast_compiled(self, packet: Packet) -> None:
+        """``broadcast`` in one compiled call (``radio.compiled``): same copies, same draws."""
+        index, calendar, out = self.index, self._calendar, self._out
+        kin, now, eid = index.kin, self.env.now, next(self.env._eid)
+        loss, delay = self._loss_draws, self._delay_draws
+        while True:
+            code = compiled.broadcast(
+                *packet[:STORED], now, eid, self.extra_delay, self._fast, index.t_ref,
+                index.margin, index.bounds, index.indptr, index.indices, kin.p, kin.v, kin.u,
+                kin.t, index.range2, index.scratch_ids, index.scratch_pos, index.scratch_work,
+                calendar.rows, calendar.ints, calendar.links, calendar.arena, calendar.meta,
+                loss.values, loss.position, delay.values, delay.position, out,
+            )  # fmt: skip
+            if code >= 0:
+                break
+            self.prepare(code, now)
+        in_range, kept, new_head = out.tolist()
+        counts = self.counts
+        counts[CopyStatus.OUT_OF_RANGE] += self.n - 1 - in_range
+        counts[CopyStatus.LOST] += in_range - kept
+        if kept:
+            counts[CopyStatus.IN_FLIGHT] += kept
+            self._held(eid, packet, new_head)
+
+    def prepare(self, code: int, t: float) -> None:
+        """Do what ``radio.compiled.broadcast`` asked for by returning ``code`` at time ``t``."""
+        if code == compiled.REBUILD:
+            self.index.refresh(t)
+        elif code == compiled.GROW:
+            self._calendar.reserve(int(self._out[0]), int(self._out[0]))
+        elif code == compiled.MORE_LOSS_DRAWS:
+            self._loss_draws.refill()
+        else:
+            self._delay_draws.refill()
 
     def _survivors(
         self, packet: Packet, here: np.ndarray, receivers: np.ndarray, there: np.ndarray
@@ -263,6 +496,7 @@ class Channel:
         The copies dropped are counted, and logged when packets are.
         """
         if not self._lossless:
+            self._loss_draws.release()
             kept = self.loss.keep(packet.src, receivers, here, there, self.env.now, self.loss_rng)
             receivers, there = self._drop(packet, receivers, there, kept, CopyStatus.LOST)
         for impairment in self.impairments:
@@ -336,6 +570,9 @@ class Channel:
         copies: list[Reception] | None,
     ) -> None:
         """One arrival per distinct delay, copies of equal delay together."""
+        if self._calendar is not None:
+            self._hold(delays, packet, receivers)
+            return
         if constant or len(receivers) == 1:
             self._schedule(float(delays[0]), packet, receivers, copies)
             return
@@ -355,6 +592,9 @@ class Channel:
         self, delay: float, packet: Packet, receivers: np.ndarray, copies: list[Reception] | None
     ) -> None:
         env = self.env
+        if self._calendar is not None:
+            self._hold(np.full(len(receivers), delay), packet, receivers)
+            return
         if self.deferred:
             entry = (env.now + delay, next(self._order), packet, receivers, copies)
             heapq.heappush(self._pending, entry)

@@ -39,14 +39,21 @@ class RangeIndex:
         self.range2 = self.range * self.range
         self.margin = 0.1 * self.range if margin is None else float(margin)
         n = len(kinematics)
-        self._out_ids = np.zeros(n, dtype=np.int64)
-        self._out_pos = np.zeros((n, 2))
+        self.scratch_ids = np.zeros(n, dtype=np.int64)
+        """Room for one query's receivers (the compiled broadcast writes them here too)."""
+        self.scratch_pos = np.zeros((n, 2))
+        self.scratch_work = np.zeros(n, dtype=np.int64)
+        """More room of the same size, for whoever uses the query's results."""
         self.rebuilds = 0
         self._rebuild(float(kinematics.t.max()) if len(kinematics) else 0.0)
         if n:
             # The first compiled call of a process initialises numba (about 0.15 s): a part
             # of building the scenario, paid here rather than at its first broadcast.
             self.within_range(0, self.t_ref)
+
+    def refresh(self, t: float) -> None:
+        """Retake the snapshot at ``t`` (when ``kernels.query_range`` says it no longer holds)."""
+        self._rebuild(t)
 
     def _rebuild(self, t: float) -> None:
         n = len(self.kin)
@@ -85,7 +92,7 @@ class RangeIndex:
             Sorted receiver ids (exact for true positions at ``t``) and their positions
             at ``t``, shape (m, 2).
         """
-        kin, ids, pos = self.kin, self._out_ids, self._out_pos
+        kin, ids, pos = self.kin, self.scratch_ids, self.scratch_pos
         while True:
             m = kernels.query_range(
                 i, t, self.t_ref, self.margin, self.bounds, self.indptr, self.indices,

@@ -125,6 +125,7 @@ class Fleet:
         # Output buffers of the compiled update (see kernels.update_robots).
         self._out_int = np.zeros((3, n), dtype=np.int64)
         self._out_sets = np.zeros((2, n, self.tables.capacity), dtype=np.int64)
+        self._out_time = np.zeros(n)
         # Senders whose rows timed out during one compiled call (kernels.note_drops): one row
         # per table row of every robot, the most a single call can drop.
         self._drops = np.zeros((1 + n * self.tables.capacity, 3))
@@ -229,11 +230,51 @@ class Fleet:
             self._fit_neighbour_store(tables.capacity)
         self._after_update(t, receivers, changed)
 
-    def _record_changes(self, t: float, changed: int) -> None:
+    def batch_receiver(self) -> Callable[[np.ndarray, np.ndarray, np.ndarray], None] | None:
+        """``receive_batch`` when copies may be taken ahead of their engine instants, or None.
+
+        That needs an update that touches nothing but the arrays the compiled kernel writes:
+        no check, listener, stuck actuator, wall or speed limit acting on each arrival.
+        """
+        if not (self.reacts and self.compiled) or self.accept is not None:
+            return None
+        if self._heard is not None or self._any_frozen or self.walls is not None:
+            return None
+        return None if self.limits_speed else self.receive_batch
+
+    def receive_batch(self, times: np.ndarray, fields: np.ndarray, receivers: np.ndarray) -> None:
+        """Copy k brings packet ``fields[k]`` to ``receivers[k]`` at ``times[k]``, seconds.
+
+        ``fields[k]`` is ``Packet[:STORED]``. The copies are taken in order, each as
+        ``receive`` takes it at its own time (``kernels.receive_copies``); only for the
+        fleets ``batch_receiver`` says may.
+        """
+        kin, index, tables = self.kin, self.index, self.tables
+        start, total = 0, len(receivers)
+        while start < total:
+            self._fit_neighbour_store(tables.capacity)
+            stop, changed, full = kernels.receive_copies(
+                times, fields, receivers, start, kin.p, kin.v, kin.u, kin.t, index.snapshot,
+                index.bounds, tables.ids, tables.seq, tables.data, tables.size, self.clock,
+                self._drops, self._nbr, self._nbr_count, self._times, self._params,
+                self._out_int, self._out_sets, self._out_time,
+            )  # fmt: skip
+            if changed:
+                self._record_changes(self._out_time, changed)
+            if self._drops[0, 0]:
+                self._report_drops(float(times[stop - 1]))
+            self.updates += stop - start
+            if full:
+                tables.grow()
+            start = stop
+
+    def _record_changes(self, t: float | np.ndarray, changed: int) -> None:
+        # t: the time of every change, or each change's time (``receive_batch``).
         ids, sizes, sets = self._out_int[0], self._out_int[1:], self._out_sets
         record = self.recorder.topology_change
+        times = t[:changed].tolist() if isinstance(t, np.ndarray) else [t] * changed
         for q, (before, after) in enumerate(sizes[:, :changed].T.tolist()):
-            record(t, int(ids[q]), sets[0, q, :before].copy(), sets[1, q, :after].copy())
+            record(times[q], int(ids[q]), sets[0, q, :before].copy(), sets[1, q, :after].copy())
 
     def _fit_neighbour_store(self, size: int) -> None:
         width = self._nbr.shape[1]

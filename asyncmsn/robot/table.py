@@ -16,6 +16,9 @@ from asyncmsn import kernels
 from asyncmsn.radio.packet import STORED, Packet
 
 COLUMNS = ("stamp", "x", "y", "vx", "vy")
+SORTED_FROM = 1 << 14
+"""Copies in a ``deliver_many`` batch (and at least one per robot) from which they are
+applied robot by robot."""
 
 
 class TableStore:
@@ -70,9 +73,14 @@ class TableStore:
         Packet ``k``'s stored fields (``Packet[:STORED]`` as floats) are ``fields[k]`` and its
         receivers ``receivers[offsets[k]:offsets[k+1]]`` (``kernels.store_packets``).
         """
+        # Copies to different robots commute: a large batch is applied robot by robot, each
+        # table then fetched once for all its copies rather than once per copy.
+        store = kernels.store_packets
+        if len(receivers) >= max(SORTED_FROM, len(self.size)):
+            store = kernels.store_packets_by_receiver
         start = 0
         while True:
-            start = kernels.store_packets(
+            start = store(
                 self.ids, self.seq, self.data, self.size, fields, receivers, offsets, start
             )
             if start < 0:
@@ -103,5 +111,6 @@ class TableStore:
             now: Each robot's clock reading, indexed by robot id (length n), seconds.
             robots: Whose rows, in this order.
         """
-        parts = [now[i] - self.data[i, : self.size[i], 0] for i in robots.tolist()]
-        return np.concatenate(parts) if parts else np.zeros(0)
+        # Row by row, robots in the given order: the rows of robot i are data[i, :size[i]].
+        held = np.arange(self.capacity) < self.size[robots][:, None]
+        return (now[robots][:, None] - self.data[robots, :, 0])[held]

@@ -1,0 +1,134 @@
+"""Each compiled fast path gives bit for bit the results of the path it stands in for.
+
+The compiled broadcast (``radio.compiled``) against the generic one; copies taken in batches
+ahead of their instants (``Fleet.receive_batch``) against one engine instant at a time; early
+flushes of deferred copies against flushes by readers only; deferred copies applied together
+against one engine event's worth at a time.
+"""
+
+import json
+
+import numpy as np
+import pytest
+
+from asyncmsn.simulation import Simulation
+from tests.helpers import scenario
+
+
+def run_with(cfg, broadcast=True, batch=True, many=True, early_flush=None):
+    sim = Simulation(cfg)
+    if not broadcast:
+        sim.channel._fast = None
+    if not batch:
+        sim.channel._sink_batch = None
+    if not many:
+        sim.channel._sink_many = None
+    if early_flush is not None:
+        sim.channel.early_flush = early_flush
+    return sim, sim.run()
+
+
+def assert_same(a, b):
+    assert json.dumps(a.summary, sort_keys=True) == json.dumps(b.summary, sort_keys=True)
+    for name, table in a.tables.items():
+        assert table.equals(b.tables[name]), name
+
+
+def static(faults=(), duration=3.0, clock=None, **radio):
+    settings = dict(rate=10.0, range=80.0, jitter=0.3, loss=0.2, neighbour_timeout=0.5)
+    settings.update(radio)
+    settings.setdefault("latency", {"kind": "uniform", "high": 0.01})
+    robots = {"count": 40, "placement": {"kind": "uniform", "box": [0, 0, 250, 250]}}
+    if clock is not None:
+        robots["clock"] = clock
+    return scenario(
+        seed=3,
+        robots=robots,
+        controller={"enabled": False},
+        radio=settings,
+        faults=list(faults),
+        logging={"interval": 0.25},
+        duration=duration,
+    )
+
+
+RADIOS = {
+    "uniform": {},
+    "constant": {"latency": 0.002, "loss": 0.0},
+    "synchronous": {"jitter": 0.0, "latency": 0.001},  # every robot beacons at the same instants
+    "zero-latency": {"latency": 0.0},
+}
+
+
+FAULTS = {
+    "crash": [{"kind": "crash", "robots": [3, 17], "at": 1.05}],
+    "mute": [{"kind": "mute", "robots": [5], "at": 0.5, "duration": 1.0}],
+    "deaf": [{"kind": "deaf", "robots": [8, 9], "at": 0.7, "duration": 1.2}],
+    "reboot": [{"kind": "reboot", "robots": [2], "at": 1.0, "duration": 0.5}],
+    "byzantine": [{"kind": "byzantine", "robots": [1], "at": 0.4, "mode": "offset",
+                   "offset": [7.0, -3.0]}],
+    "clock_skew": [{"kind": "clock_skew", "robots": [4], "at": 0.9, "jump": 0.3}],
+    "partition": [{"kind": "partition", "groups": [list(range(20)), list(range(20, 40))],
+                   "at": 1.2, "duration": 0.6}],
+    "latency_spike": [{"kind": "latency_spike", "at": 1.0, "duration": 0.5, "delay": 0.05}],
+    "crash_mtbf": [{"kind": "crash", "fraction": 0.25, "mtbf": 2.0}],
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("faults", ["crash", "deaf", "reboot"])
+def test_deferred_copies_applied_together_equal_one_instant_at_a_time(faults):
+    """With robots not listening, the copies to them end as receiver_down either way."""
+    _, fast = run_with(static(FAULTS[faults]))
+    _, slow = run_with(static(FAULTS[faults]), many=False)
+    assert fast.summary["packets"]["receiver_down"] > 0
+    assert_same(fast, slow)
+
+
+@pytest.mark.parametrize("radio", RADIOS.values(), ids=RADIOS.keys())
+def test_early_flushes_apply_deferred_copies_in_the_same_order(radio):
+    _, early = run_with(static(**radio), early_flush=25)
+    _, late = run_with(static(**radio))
+    assert_same(early, late)
+
+
+def mobile(faults=(), **controller):
+    settings = dict(enabled=True, k=0.25, c=40.0, kv=1.0, update="on_receive")
+    settings.update(controller)
+    return scenario(
+        seed=5,
+        robots={"count": 30, "placement": {"kind": "uniform", "box": [0, 0, 150, 150]}},
+        controller=settings,
+        neighbourhood={"kind": "pdt"},
+        radio={"rate": 10.0, "range": 60.0, "jitter": 0.2, "loss": 0.1,
+               "latency": {"kind": "uniform", "low": 0.0005, "high": 0.004}},
+        faults=list(faults),
+        duration=4.0,
+    )  # fmt: skip
+
+
+MOBILE = {
+    "plain": mobile(),
+    "deaf": mobile(FAULTS["deaf"]),  # not every robot listens: one instant at a time
+    "freeze": mobile([{"kind": "freeze", "robots": [0], "at": 1.0, "duration": 1.0}]),
+    # Silent robots: their neighbours' timeouts drop them, and detection records each drop.
+    "crash": mobile([{"kind": "crash", "robots": [3, 11], "at": 1.0}]),
+    "mute": mobile([{"kind": "mute", "robots": [6], "at": 0.8, "duration": 1.5}]),
+    "speed_limit": mobile(max_speed=0.3),  # saturation events: one instant at a time
+    "latency_spike": mobile(FAULTS["latency_spike"]),
+}
+
+
+@pytest.mark.parametrize("cfg", MOBILE.values(), ids=MOBILE.keys())
+def test_copies_taken_in_batches_equal_one_instant_at_a_time(cfg):
+    _, fast = run_with(cfg)
+    _, slow = run_with(cfg, batch=False)
+    assert fast.summary["control_updates"] > 1000
+    assert_same(fast, slow)
+
+
+@pytest.mark.parametrize("cfg", [static(), mobile(), static(latency=0.002)], ids=str)
+def test_compiled_broadcast_equals_the_generic_one(cfg):
+    _, fast = run_with(cfg)
+    _, slow = run_with(cfg, broadcast=False)
+    assert_same(fast, slow)
+    assert np.isfinite(fast.final_positions).all()
