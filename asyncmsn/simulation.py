@@ -41,6 +41,7 @@ from asyncmsn.radio.delay import ConstantDelay, DelayModel, ExponentialDelay, Un
 from asyncmsn.radio.index import RangeIndex
 from asyncmsn.recording.recorder import Recorder
 from asyncmsn.recovery import recovery_summary
+from asyncmsn.robot.beacons import beacon_calendar
 from asyncmsn.robot.fleet import Fleet, RobotSettings
 from asyncmsn.robot.neighbourhood import make_neighbourhood
 from asyncmsn.robot.process import BeaconTrigger, ControlLoop, Robot
@@ -262,6 +263,7 @@ class Simulation:
         trigger = radio.trigger and BeaconTrigger(
             radio.trigger.distance, radio.trigger.max_interval
         )
+        beacons = beacon_calendar(self.env, self.fleet, self.channel, trigger)
         self.robots = [
             Robot(
                 i,
@@ -270,6 +272,7 @@ class Simulation:
                 self.channel,
                 streams.generator(Component.ROBOT, i),
                 trigger=trigger,
+                beacons=beacons,
             )
             for i in range(len(self.kin))
         ]

@@ -1,9 +1,9 @@
 """Each compiled fast path gives bit for bit the results of the path it stands in for.
 
-The compiled broadcast (``radio.compiled``) against the generic one; copies taken in batches
-ahead of their instants (``Fleet.receive_batch``) against one engine instant at a time; early
-flushes of deferred copies against flushes by readers only; deferred copies applied together
-against one engine event's worth at a time.
+The beacon calendar (``robot.beacons``) against a SimPy process per robot; the compiled
+broadcast (``radio.compiled``) against the generic one; copies taken in batches ahead of their
+instants (``Fleet.receive_batch``) against one engine instant at a time; early flushes of
+deferred copies against flushes by readers only.
 """
 
 import json
@@ -11,12 +11,18 @@ import json
 import numpy as np
 import pytest
 
+import asyncmsn.simulation as simulation_module
 from asyncmsn.simulation import Simulation
 from tests.helpers import scenario
 
 
-def run_with(cfg, broadcast=True, batch=True, many=True, early_flush=None):
-    sim = Simulation(cfg)
+def run_with(
+    cfg, monkeypatch, beacons=True, broadcast=True, batch=True, many=True, early_flush=None
+):
+    with monkeypatch.context() as patch:
+        if not beacons:
+            patch.setattr(simulation_module, "beacon_calendar", lambda *args: None)
+        sim = Simulation(cfg)
     if not broadcast:
         sim.channel._fast = None
     if not batch:
@@ -60,6 +66,34 @@ RADIOS = {
 }
 
 
+@pytest.mark.parametrize("radio", RADIOS.values(), ids=RADIOS.keys())
+def test_beacon_calendar_equals_a_process_per_robot(radio, monkeypatch):
+    sim, fast = run_with(static(**radio), monkeypatch)
+    assert sim.robots[0].in_calendar  # the calendar ran them all
+    _, slow = run_with(static(**radio), monkeypatch, beacons=False)
+    assert fast.summary["broadcasts"] > 1000
+    assert_same(fast, slow)
+    assert [r.seq for r in sim.robots] == [int(s) for s in sim.robots[0]._beacons.seq]
+
+
+def test_beacon_calendar_with_drifting_clocks(monkeypatch):
+    cfg = static(clock={"offset_std": 0.05, "drift_std": 200.0})
+    _, fast = run_with(cfg, monkeypatch)
+    _, slow = run_with(cfg, monkeypatch, beacons=False)
+    assert_same(fast, slow)
+
+
+def test_robots_asked_for_their_process_before_the_start_keep_their_turn(monkeypatch):
+    cfg = static(jitter=0.0)  # synchronous: the order of same-instant beacons shows
+    with monkeypatch.context():
+        sim = Simulation(cfg)
+    for i in (0, 7, 39):
+        assert sim.robots[i].process.is_alive and not sim.robots[i].in_calendar
+    fast = sim.run()
+    _, slow = run_with(cfg, monkeypatch, beacons=False)
+    assert_same(fast, slow)
+
+
 FAULTS = {
     "crash": [{"kind": "crash", "robots": [3, 17], "at": 1.05}],
     "mute": [{"kind": "mute", "robots": [5], "at": 0.5, "duration": 1.0}],
@@ -75,20 +109,30 @@ FAULTS = {
 }  # fmt: skip
 
 
+@pytest.mark.parametrize("faults", FAULTS.values(), ids=FAULTS.keys())
+def test_robots_leave_the_calendar_for_faults_exactly(faults, monkeypatch):
+    """A fault hands its robots (or, for link faults, every robot) a process mid-run."""
+    _, fast = run_with(static(faults), monkeypatch)
+    _, slow = run_with(static(faults), monkeypatch, beacons=False)
+    assert_same(fast, slow)
+    assert len(fast.tables["faults"]) > 0
+
+
 @pytest.mark.parametrize("faults", ["crash", "deaf", "reboot"])
-def test_deferred_copies_applied_together_equal_one_instant_at_a_time(faults):
+def test_deferred_copies_applied_together_equal_one_instant_at_a_time(faults, monkeypatch):
     """With robots not listening, the copies to them end as receiver_down either way."""
-    _, fast = run_with(static(FAULTS[faults]))
-    _, slow = run_with(static(FAULTS[faults]), many=False)
+    _, fast = run_with(static(FAULTS[faults]), monkeypatch)
+    _, slow = run_with(static(FAULTS[faults]), monkeypatch, many=False)
     assert fast.summary["packets"]["receiver_down"] > 0
     assert_same(fast, slow)
 
 
 @pytest.mark.parametrize("radio", RADIOS.values(), ids=RADIOS.keys())
-def test_early_flushes_apply_deferred_copies_in_the_same_order(radio):
-    _, early = run_with(static(**radio), early_flush=25)
-    _, late = run_with(static(**radio))
-    assert_same(early, late)
+def test_early_flushes_apply_deferred_copies_in_the_same_order(radio, monkeypatch):
+    for beacons in (True, False):
+        _, early = run_with(static(**radio), monkeypatch, beacons=beacons, early_flush=25)
+        _, late = run_with(static(**radio), monkeypatch, beacons=beacons)
+        assert_same(early, late)
 
 
 def mobile(faults=(), **controller):
@@ -119,16 +163,16 @@ MOBILE = {
 
 
 @pytest.mark.parametrize("cfg", MOBILE.values(), ids=MOBILE.keys())
-def test_copies_taken_in_batches_equal_one_instant_at_a_time(cfg):
-    _, fast = run_with(cfg)
-    _, slow = run_with(cfg, batch=False)
+def test_copies_taken_in_batches_equal_one_instant_at_a_time(cfg, monkeypatch):
+    _, fast = run_with(cfg, monkeypatch)
+    _, slow = run_with(cfg, monkeypatch, batch=False)
     assert fast.summary["control_updates"] > 1000
     assert_same(fast, slow)
 
 
 @pytest.mark.parametrize("cfg", [static(), mobile(), static(latency=0.002)], ids=str)
-def test_compiled_broadcast_equals_the_generic_one(cfg):
-    _, fast = run_with(cfg)
-    _, slow = run_with(cfg, broadcast=False)
+def test_compiled_broadcast_equals_the_generic_one(cfg, monkeypatch):
+    _, fast = run_with(cfg, monkeypatch, beacons=False)
+    _, slow = run_with(cfg, monkeypatch, beacons=False, broadcast=False)
     assert_same(fast, slow)
     assert np.isfinite(fast.final_positions).all()

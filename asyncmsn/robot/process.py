@@ -32,6 +32,7 @@ from asyncmsn.radio.packet import Packet
 
 if TYPE_CHECKING:
     from asyncmsn.radio.channel import Channel
+    from asyncmsn.robot.beacons import Beacons
     from asyncmsn.robot.fleet import Fleet
 
 
@@ -60,6 +61,8 @@ class Robot:
         channel: The radio it beacons on.
         rng: The robot's own random stream (beacon phase and jitter).
         trigger: Event-triggered beaconing; ``None`` beacons at every instant. Default None.
+        beacons: A calendar to hold the robot's beacon instants instead of a process of its
+            own (``robot.beacons``), until anything asks for its process. Default None.
     """
 
     def __init__(
@@ -70,6 +73,7 @@ class Robot:
         channel: Channel,
         rng: np.random.Generator,
         trigger: BeaconTrigger | None = None,
+        beacons: Beacons | None = None,
     ):
         self.id = robot_id
         self.env = env
@@ -78,17 +82,65 @@ class Robot:
         self.channel = channel
         self.rng = rng
         self.trigger = trigger
-        self.seq = 0
+        self._seq = 0
         self.muted = False
         """A dead transmitter: beacon instants pass without a packet."""
         self.lie: Callable[[float, float, float, float], tuple[float, ...]] | None = None
         """What a byzantine robot reports instead of ``(x, y, vx, vy)``; ``None``: the truth."""
         self._last_sent: tuple[float, float, float] | None = None
         self._me = np.array([robot_id], dtype=np.int64)
-        self.process = env.process(self.run())
+        self._beacons = beacons
+        self.first_wake: simpy.Event | None = None
+        """The first beacon instant, when a calendar started the robot (``run_from_start``)."""
+        self._process: simpy.Process | None = None
+        if beacons is None:
+            self._process = env.process(self.run())
+        else:
+            beacons.add(self)
 
-    def run(self) -> Generator[simpy.Event, object, None]:
-        """Beacon every period (with phase and jitter if configured) until interrupted."""
+    @property
+    def process(self) -> simpy.Process:
+        """The robot's SimPy process (taking the robot out of a beacon calendar first)."""
+        self.leave_calendar()
+        return self._process
+
+    @process.setter
+    def process(self, process: simpy.Process) -> None:
+        self._process = process
+
+    @property
+    def in_calendar(self) -> bool:
+        """Whether a beacon calendar holds the robot's instants (it has no process yet)."""
+        return self._beacons is not None
+
+    def leave_calendar(self) -> None:
+        """Give the robot a process of its own if a calendar held it (``Beacons.give_process``)."""
+        if self._beacons is not None:
+            beacons, self._beacons = self._beacons, None
+            self._process = beacons.give_process(self)
+
+    @property
+    def seq(self) -> int:
+        """The sequence number of the robot's next packet."""
+        if self._beacons is not None:
+            return int(self._beacons.seq[self.id])
+        return self._seq
+
+    @seq.setter
+    def seq(self, value: int) -> None:
+        self._seq = value
+
+    def run_from_start(self) -> Generator[simpy.Event, object, None]:
+        """``run`` from the first instant a calendar's start drew (``first_wake``)."""
+        return (yield from self.run(self.first_wake))
+
+    def run(self, wake: simpy.Event | None = None) -> Generator[simpy.Event, object, None]:
+        """Beacon every period (with phase and jitter if configured) until interrupted.
+
+        Args:
+            wake: The pending beacon instant to wait for first; None (default) starts afresh,
+                with the phase.
+        """
         settings = self.fleet.settings
         # A period on the robot's own clock lasts period / rate of true time.
         period = settings.period / self.fleet.clock[self.id, 1]
@@ -98,7 +150,8 @@ class Robot:
         last_update, timeout = self.fleet.last_update, settings.timeout
         # Even a zero phase is a timeout: robot actions are normal-priority events, after
         # the urgent arrivals due at the same instant (see radio.channel).
-        wake = self.env.timeout(self.rng.uniform(0.0, period) if jitter > 0 else 0.0)
+        if wake is None:
+            wake = self.env.timeout(self.rng.uniform(0.0, period) if jitter > 0 else 0.0)
         while True:
             # Sleep until the beacon instant, taking fault interrupts on the way (inline, not
             # a helper generator: this is every beacon's path).
