@@ -271,3 +271,37 @@ def test_inside_polygon_and_closest_on_segments_on_a_square():
     ]
     _, d = closest_on_segments(np.array([[0.0, 0.0]]), sq, np.roll(sq, -1, axis=0))
     assert d.min() == pytest.approx(math.hypot(40, 40))
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    st.lists(st.tuples(small, small, st.floats(0.05, 3.0)), min_size=1, max_size=8),
+    st.floats(5, 95),
+    st.floats(5, 35),
+)
+def test_random_inputs_never_take_a_robot_through_a_wall(inputs, x0, y0):
+    # A robot driven by random accelerations, each held for a random time, in a room with a
+    # pillar, a crate and a thin wall: at no sampled instant is it outside free space.
+    world = World.from_config(EVERY_KIND)
+    if not world.free([[x0, y0]], margin=1e-3)[0]:
+        return
+    env = simpy.Environment()
+    kin = Kinematics(np.array([[x0, y0]]))
+    walls = WallContacts(env, kin, world)
+    scale = 8.0
+
+    def driver():
+        for ux, uy, hold in inputs:
+            kin.advance(0, env.now)
+            kin.u[0] = (scale * ux, scale * uy)
+            walls.constrain([0])
+            walls.schedule([0])
+            yield env.timeout(hold)
+
+    env.process(driver())
+    end = sum(hold for *_, hold in inputs)
+    samples = []
+    for t in np.linspace(0.0, end, 400)[1:]:
+        env.run(until=t)
+        samples.append(kin.positions_at(t)[0])
+    assert world.free(np.array(samples)).all()
