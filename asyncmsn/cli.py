@@ -211,6 +211,10 @@ def _plot(args: argparse.Namespace) -> int:
 
 def _stability(args: argparse.Namespace) -> int:
     cfg = load_config(args.config, args.overrides, args.seed)
+    if cfg.controller.kind != "spring":
+        raise UserError(
+            f"the stability theory is for the spring law; controller.kind is {cfg.controller.kind}"
+        )
 
     # Imported here so that 'validate' works without scipy.linalg and the simulation stack.
     from asyncmsn.theory import scenario_prediction

@@ -6,6 +6,9 @@ using (the union of every running robot's current neighbour set):
     V = ½ Σ_edges k (d - c)² + ½ Σ_i |v_i|²
 
 so that, with continuous communication and a fixed graph, ``dV/dt = -k_v Σ |v_i|² ≤ 0``.
+Under another ``controller.kind`` the potential term is that law's ``potential_energy`` on the
+same graph (the repulsive pair potential; 0 for ``lloyd``, whose objective is the coverage
+column ``cvt_energy``).
 """
 
 from __future__ import annotations
@@ -51,6 +54,7 @@ def network_metrics(
     ages: np.ndarray,
     k: float,
     c: float,
+    potential: float | None = None,
 ) -> dict[str, float]:
     """One row of ``metrics.parquet``.
 
@@ -64,13 +68,16 @@ def network_metrics(
         ages: Age in seconds of every fresh table entry of every running robot.
         k: Spring gain, 1/s².
         c: Natural length, metres.
+        potential: The control law's potential energy of ``edges``, m²/s²; ``None`` (the
+            default) for the spring law's ``½ Σ_edges k (d - c)²``.
 
     Returns:
         ``t, potential_energy, kinetic_energy, total_energy, mean_abs_distance_error,
         n_components, mean_degree, mean_age_of_information, n_edges, n_alive``.
     """
     lengths = edge_lengths(positions, edges) if len(edges) else np.zeros(0)
-    potential = float(0.5 * k * np.sum((lengths - c) ** 2))
+    if potential is None:
+        potential = float(0.5 * k * np.sum((lengths - c) ** 2))
     speeds2 = np.einsum("ij,ij->i", velocities[alive], velocities[alive])
     kinetic = float(0.5 * np.sum(speeds2))
     graph = nx.Graph()

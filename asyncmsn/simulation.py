@@ -22,7 +22,7 @@ from asyncmsn.config.models import (
     ScenarioConfig,
     UniformLatency,
 )
-from asyncmsn.control.spring import SpringLaw
+from asyncmsn.control import make_law
 from asyncmsn.faults import FaultInjector
 from asyncmsn.geometry import as_points
 from asyncmsn.geometry.coverage import Region, as_region
@@ -172,7 +172,8 @@ class Simulation:
             mac=mac_model(radio.mac, loss, streams.generator(Component.CHANNEL_MAC)),
         )
         ctl = cfg.controller
-        self.law = SpringLaw(ctl.k, ctl.c, ctl.kv)
+        region = None if cfg.coverage.region is None else as_region(cfg.coverage.region)
+        self.law = make_law(ctl, region, radio.range)
         nbhd = cfg.neighbourhood
         self.neighbourhood = make_neighbourhood(nbhd.kind, nbhd.knn, self.kin, nbhd.consistency)
         settings = RobotSettings(
@@ -258,8 +259,9 @@ class Simulation:
         edges = self.edges_in_use()
         ctl = self.cfg.controller
         row = network_metrics(
-            t, positions, velocities, kin.alive, edges, degrees, self.table_ages(t), ctl.k, ctl.c
-        )
+            t, positions, velocities, kin.alive, edges, degrees, self.table_ages(t), ctl.k, ctl.c,
+            potential=self.law.potential_energy(positions, edges),
+        )  # fmt: skip
         if self.coverage_region is not None:
             radius = self.cfg.coverage.sensing_radius
             row.update(coverage_metrics(positions, kin.alive, self.coverage_region, radius))

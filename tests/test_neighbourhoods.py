@@ -48,6 +48,16 @@ def test_local_and_oracle_dt_are_the_delaunay_graph_with_full_visibility(kind):
     assert [set(ids.tolist()) for ids in neighbours] == expected
 
 
+def test_all_in_range_is_the_disc_graph():
+    radio_range = 40.0
+    positions, neighbours = neighbours_after_first_round("all_in_range", radio_range=radio_range)
+    for i, ids in enumerate(neighbours):
+        d = np.linalg.norm(positions - positions[i], axis=1)
+        expected = {j for j in np.flatnonzero(d <= radio_range).tolist() if j != i}
+        assert set(ids.tolist()) == expected
+    assert 0 < sum(map(len, neighbours)) < len(positions) * (len(positions) - 1)
+
+
 def test_pdt_knn_is_gabriel_over_the_nearest_k():
     positions, neighbours = neighbours_after_first_round("pdt_knn", knn=4)
     for i, ids in enumerate(neighbours):

@@ -166,6 +166,7 @@ def test_results_folder_has_no_temporary_files(tmp_path):
     [
         ("pdt", "zoh", {}),
         ("pdt_knn", "zoh", {}),
+        ("all_in_range", "zoh", {}),
         ("pdt", "neighbours", {}),
         ("pdt", "predict", {"offset_std": 0.05, "drift_std": 100.0}),
     ],

@@ -123,17 +123,59 @@ class RobotsConfig(Strict):
 # --- controller ---------------------------------------------------------------------------
 
 
-class ControllerConfig(Strict):
-    """The virtual-spring deployment law (paper eq. 4)."""
+class LloydConfig(Strict):
+    """Settings of the ``lloyd`` law (Cortés et al. 2004/2005; ``asyncmsn.control.lloyd``)."""
 
+    kp: float = Field(0.25, gt=0)
+    """Gain k_p in 1/s² of the pull towards the cell's centroid (unit mass); with the default
+    ``controller.kv`` = 1 the pull is critically damped. Default 0.25."""
+    radius: float | None = Field(None, gt=0)
+    """Radius r in metres of the disc each robot's cell is clipped to (the limited-range
+    cell). Exact from what a robot hears when ``r <= radio.range / 2``; larger radii use robots
+    the robot cannot hear of, so its cell may come out too large. Default none:
+    ``radio.range / 2``."""
+
+
+class RepulsiveConfig(Strict):
+    """Settings of the ``repulsive`` law (Howard et al. 2002; ``asyncmsn.control.repulsive``)."""
+
+    gain: float = Field(100.0, gt=0)
+    """Gain k_rep in m³/s² of the inverse-square repulsion between robots: a neighbour at
+    distance d pushes with k_rep / d² m/s². Default 100."""
+    obstacle_gain: float | None = Field(None, gt=0)
+    """Gain in m³/s² of the same repulsion from sensed obstacle points. Default none: ``gain``."""
+    min_distance: float = Field(1.0, gt=0)
+    """Softening distance in metres: closer pairs are pushed as if this far apart (the force
+    is capped at gain / min_distance²), so that near-coincident robots get a finite push.
+    Default 1."""
+
+
+class ControllerConfig(Strict):
+    """The deployment law (``kind``) and when and how it runs.
+
+    The settings of the kinds not selected are validated but unused, so that one file can carry
+    every kind's settings and a sweep can vary ``controller.kind`` alone.
+    """
+
+    kind: Literal["spring", "lloyd", "repulsive"] = "spring"
+    """``spring``: the paper's virtual springs (eq. 4, gains ``k``, ``c``); ``lloyd``: move to
+    the centroid of the own limited-range Voronoi cell (section ``lloyd``); ``repulsive``:
+    inverse-square repulsion from neighbours and obstacles (section ``repulsive``). Every kind
+    is damped by ``kv``. Default ``spring``."""
     enabled: bool = True
     """If false, robots stay put and only the radio runs. Default true."""
     k: float = Field(0.25, gt=0)
-    """Spring gain k in 1/s² (force per metre of stretch, unit mass). Default 0.25."""
+    """Spring gain k in 1/s² (force per metre of stretch, unit mass) of the ``spring`` kind;
+    the metrics' distance error uses it whatever the kind. Default 0.25."""
     c: float = Field(40.0, gt=0)
-    """Natural length c of every spring in metres. Default 40."""
+    """Natural length c of every spring in metres (``spring`` kind; also the padding of the
+    default coverage region and the metrics' reference length). Default 40."""
     kv: float = Field(1.0, ge=0)
-    """Velocity damping k_v in 1/s. Default 1.0."""
+    """Velocity damping k_v in 1/s, of every kind. Default 1.0."""
+    lloyd: LloydConfig = Field(default_factory=LloydConfig)
+    """Settings of the ``lloyd`` kind. Default: ``LloydConfig()``."""
+    repulsive: RepulsiveConfig = Field(default_factory=RepulsiveConfig)
+    """Settings of the ``repulsive`` kind. Default: ``RepulsiveConfig()``."""
     update: Literal["on_receive", "periodic"] = "on_receive"
     """When u is recomputed: ``on_receive`` at every packet arrival, ``periodic`` at the robot's
     own beacon instants. Default ``on_receive``."""
@@ -161,11 +203,12 @@ class ControllerConfig(Strict):
 class NeighbourhoodConfig(Strict):
     """How each robot chooses the neighbours its springs attach to."""
 
-    kind: Literal["dt", "local_dt", "pdt", "pdt_knn"] = "pdt"
+    kind: Literal["dt", "local_dt", "pdt", "pdt_knn", "all_in_range"] = "pdt"
     """``dt``: global Delaunay of true positions (centralised oracle baseline, paper Fig. 11b);
     ``local_dt``: Delaunay of the robot and the table entries in range; ``pdt``: Gabriel test
     over the table (paper's partial DT); ``pdt_knn``: Gabriel test over the ``knn`` closest
-    table entries. Default ``pdt``."""
+    table entries; ``all_in_range``: every table entry in range (the disc graph, for the
+    ``repulsive`` and ``lloyd`` controllers). Default ``pdt``."""
     knn: int = Field(8, ge=1)
     """Number of closest table entries ``pdt_knn`` considers (dimensionless). Default 8."""
     consistency: Literal["none", "mutual"] = "none"
@@ -364,7 +407,7 @@ class ScenarioConfig(Strict):
     robots: RobotsConfig = Field(default_factory=RobotsConfig)
     """The robot population. Default: ``RobotsConfig()`` (50 uniform robots)."""
     controller: ControllerConfig = Field(default_factory=ControllerConfig)
-    """The spring deployment law. Default: ``ControllerConfig()``."""
+    """The deployment law. Default: ``ControllerConfig()`` (the spring law)."""
     neighbourhood: NeighbourhoodConfig = Field(default_factory=NeighbourhoodConfig)
     """Neighbour selection. Default: ``pdt``."""
     radio: RadioConfig = Field(default_factory=RadioConfig)
@@ -442,4 +485,18 @@ class ScenarioConfig(Strict):
                     f"{at:g} s is not before the end of the run (duration {self.duration:g} s)",
                 )
         self._faults_do_not_contradict()
+        return self
+
+    @model_validator(mode="after")
+    def _lloyd_cells_are_bounded(self):
+        ctl = self.controller
+        if ctl.kind != "lloyd" or self.coverage.region is not None:
+            return self
+        radius = ctl.lloyd.radius if ctl.lloyd.radius is not None else self.radio.range / 2
+        if not math.isfinite(radius):
+            raise FieldError(
+                ("controller", "lloyd", "radius"),
+                "lloyd cells are unbounded: give a finite radius (or radio.range) "
+                "or a coverage.region",
+            )
         return self

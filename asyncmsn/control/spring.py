@@ -70,6 +70,10 @@ class SpringLaw:
         """``u_i`` of eq. 4 in m/s², shape (2,)."""
         return -self.spring_force(own_id, own, nbr_ids, nbr_pos) - self.kv * velocity
 
+    def potential_energy(self, positions: np.ndarray, edges: np.ndarray) -> float:
+        """``½ Σ_edges k (d - c)²`` over the undirected ``edges`` (each once), m²/s²."""
+        return potential_energy(positions, edges, self.k, self.c)
+
 
 def edge_lengths(positions: np.ndarray, edges: np.ndarray) -> np.ndarray:
     """Length in metres of each edge ``(i, j)`` of ``edges`` (shape (m, 2))."""

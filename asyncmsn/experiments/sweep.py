@@ -187,7 +187,7 @@ def theory_columns(cfg: ScenarioConfig) -> dict[str, Any]:
     The scenario is linearised about the equilibrium its initial configuration is near: the
     graph of :func:`asyncmsn.theory.scenario_edges` with every spring at rest
     (:func:`asyncmsn.theory.equilibrium_stiffness`). The columns are filled only when that is
-    meaningful: the controller runs, the hold is ``zoh`` (with a constant latency) or
+    meaningful: the spring controller runs, the hold is ``zoh`` (with a constant latency) or
     ``neighbours`` (without latency), and every initial edge is within
     ``NEAR_EQUILIBRIUM · c`` of its natural length (a dispersal from a packed start is not).
 
@@ -210,7 +210,7 @@ def theory_columns(cfg: ScenarioConfig) -> dict[str, Any]:
     ctl, radio = cfg.controller, cfg.radio
     hold = getattr(ctl, "hold", "zoh")
     latency = radio.latency
-    if not ctl.enabled or not isinstance(latency, ConstantLatency):
+    if not ctl.enabled or ctl.kind != "spring" or not isinstance(latency, ConstantLatency):
         return row
     tau = float(latency.value)
     if hold not in ("zoh", "neighbours") or (hold == "neighbours" and tau > 0):

@@ -26,6 +26,7 @@ centroid. No robots give zero areas and NaN energy and distance.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import NamedTuple
@@ -52,6 +53,7 @@ __all__ = [
     "coverage",
     "cvt_energy",
     "disc_polygon_area",
+    "disc_polygon_moments",
     "disc_union_area",
     "mean_centroid_distance",
     "polygon_second_moment",
@@ -310,13 +312,14 @@ def _sector_angle(u: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.
     return np.arctan2(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0], np.einsum("ij,ij->i", u, v))
 
 
-def _disc_edge_areas(
+def _disc_edge_split(
     a: NDArray[np.float64], b: NDArray[np.float64], radius: float
-) -> NDArray[np.float64]:
-    """Signed area of ``triangle(0, a, b) ∩ disc(0, radius)`` for each row.
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Where each edge ``a → b`` enters (``p1``) and leaves (``p2``) ``disc(0, radius)``.
 
-    The edge ``a → b`` splits where it crosses the circle: the part inside contributes its
-    triangle with the centre, each part outside the circular sector it subtends.
+    The edge splits into ``a → p1`` and ``p2 → b`` outside the circle (each subtending a
+    circular sector of the disc) and ``p1 → p2`` inside it (a triangle with the centre). An
+    edge whose line misses the circle has ``p1 = p2 = a``, leaving one sector ``a → b``.
     """
     d = b - a
     qa = np.einsum("ij,ij->i", d, d)
@@ -326,16 +329,88 @@ def _disc_edge_areas(
     meets = (disc > 0) & (qa > 0)
     root = np.sqrt(np.where(meets, disc, 0.0))
     safe = np.where(qa > 0, qa, 1.0)
-    # Where the line misses the circle both ends collapse onto a, leaving one sector a → b.
     t1 = np.where(meets, np.clip((-qb - root) / safe, 0.0, 1.0), 0.0)
     t2 = np.where(meets, np.clip((-qb + root) / safe, 0.0, 1.0), 0.0)
     # Clamped ends are taken as the vertices themselves: a + 1·(b − a) is b only up to rounding,
     # and near the centre a rounding-sized gap subtends a large, spurious sector angle.
     p1 = np.where((t1 > 0)[:, None], a + t1[:, None] * d, a)
     p2 = np.where((t2 < 1)[:, None], a + t2[:, None] * d, b)
+    return p1, p2
+
+
+def _disc_edge_areas(
+    a: NDArray[np.float64], b: NDArray[np.float64], radius: float
+) -> NDArray[np.float64]:
+    """Signed area of ``triangle(0, a, b) ∩ disc(0, radius)`` for each row."""
+    p1, p2 = _disc_edge_split(a, b, radius)
     triangle = 0.5 * (p1[:, 0] * p2[:, 1] - p1[:, 1] * p2[:, 0])
     sectors = 0.5 * radius * radius * (_sector_angle(a, p1) + _sector_angle(p2, b))
     return triangle + sectors
+
+
+def _unit(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rows scaled to unit length; zero rows stay zero."""
+    norm = np.hypot(v[:, 0], v[:, 1])
+    return v / np.where(norm > 0, norm, 1.0)[:, None]
+
+
+def _sector_moment(u: NDArray[np.float64], v: NDArray[np.float64], radius: float):
+    """First moment ``∫ q dq`` of the signed sector of ``disc(0, radius)`` from ``u`` to ``v``.
+
+    For the sector from angle α to β it is ``(r³/3) (sin β − sin α, cos α − cos β)``, which
+    needs only the directions of ``u`` and ``v``; equal rows give zero.
+    """
+    du, dv = _unit(u), _unit(v)
+    return (radius**3 / 3.0) * np.column_stack([dv[:, 1] - du[:, 1], du[:, 0] - dv[:, 0]])
+
+
+def disc_polygon_moments(
+    vertices: ArrayLike, centre: ArrayLike, radius: float
+) -> tuple[float, NDArray[np.float64]]:
+    """Exact area and centroid of a disc intersected with a convex (or any simple) polygon.
+
+    Each edge seen from the centre contributes its triangle inside the circle and its circular
+    sectors outside it (as for :func:`disc_polygon_area`); a triangle ``(0, p, q)`` has first
+    moment ``area · (p + q) / 3``, a sector the closed form of :func:`_sector_moment`.
+
+    Args:
+        vertices: Shape ``(k, 2)``, in either orientation.
+        centre: The disc's centre, shape ``(2,)``.
+        radius: The disc's radius, ``>= 0`` (``inf``: the polygon itself).
+
+    Returns:
+        ``(area, centroid)``: the area in the squared unit of the coordinates and the centroid,
+        shape ``(2,)``; the centroid is NaN when the area is 0.
+
+    Raises:
+        GeometryError: If an input is malformed or the radius is negative or NaN.
+    """
+    v = as_points(vertices)
+    r = float(radius)
+    if not r >= 0:
+        raise GeometryError(f"the disc radius must be >= 0, got {radius}")
+    c = as_points(np.asarray(centre, dtype=np.float64).reshape(1, 2))[0]
+    nan = np.full(2, np.nan)
+    if len(v) < 3 or r == 0:
+        return 0.0, nan
+    w = v - c
+    wn = np.roll(w, -1, axis=0)
+    if math.isinf(r) or np.einsum("ij,ij->i", w, w).max() <= r * r:
+        # The disc holds the whole (convex) polygon: the intersection is the polygon.
+        cross = w[:, 0] * wn[:, 1] - wn[:, 0] * w[:, 1]
+        area, first = 0.5 * cross.sum(), ((w + wn) * cross[:, None]).sum(axis=0) / 6.0
+    else:
+        p1, p2 = _disc_edge_split(w, wn, r)
+        triangle = 0.5 * (p1[:, 0] * p2[:, 1] - p1[:, 1] * p2[:, 0])
+        sectors = 0.5 * r * r * (_sector_angle(w, p1) + _sector_angle(p2, wn))
+        area = float((triangle + sectors).sum())
+        first = (triangle[:, None] * (p1 + p2)).sum(axis=0) / 3.0
+        first = first + (_sector_moment(w, p1, r) + _sector_moment(p2, wn, r)).sum(axis=0)
+    area = float(area)
+    if area == 0.0:
+        return 0.0, nan
+    # The signs of area and moment both follow the orientation, so their ratio does not.
+    return abs(area), c + first / area
 
 
 def _check_radius(radius: float) -> float:

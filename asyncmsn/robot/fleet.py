@@ -40,7 +40,7 @@ from asyncmsn.robot.table import TableStore
 if TYPE_CHECKING:
     import simpy
 
-    from asyncmsn.control.spring import SpringLaw
+    from asyncmsn.control import ControlLaw
     from asyncmsn.radio.index import RangeIndex
     from asyncmsn.recording.recorder import Recorder
     from asyncmsn.robot.neighbourhood import Neighbourhood
@@ -82,7 +82,7 @@ class Fleet:
         kinematics: Shared state arrays.
         index: The radio's range index (its motion bounds are raised on every update).
         neighbourhood: Neighbour-selection strategy.
-        law: The control law.
+        law: The control law (see ``asyncmsn.control.ControlLaw``).
         settings: Shared scenario settings.
         recorder: Where topological events go.
         clock: Every robot's clock ``(offset s, rate)``, shape (n, 2). Default ideal clocks.
@@ -94,7 +94,7 @@ class Fleet:
         kinematics: Kinematics,
         index: RangeIndex,
         neighbourhood: Neighbourhood,
-        law: SpringLaw,
+        law: ControlLaw,
         settings: RobotSettings,
         recorder: Recorder,
         clock: np.ndarray | None = None,
@@ -150,7 +150,9 @@ class Fleet:
         self.compiled = selection is not None and getattr(law, "compiled", False)
         """Whether updates run the fused compiled kernel (tests switch it off)."""
         knn, gabriel = selection if selection is not None else (0, False)
-        params = [settings.timeout, settings.radio_range**2, law.k, law.c, law.kv, knn, gabriel]
+        # Only the compiled kernels read the spring gains; other laws need not have them.
+        gains = (law.k, law.c, law.kv) if self.compiled else (math.nan,) * 3
+        params = [settings.timeout, settings.radio_range**2, *gains, knn, gabriel]
         params += [self.predict, settings.max_accel, settings.max_speed]
         self._params = np.array(params, dtype=float)
         self._heard = getattr(neighbourhood, "heard", None)

@@ -1,4 +1,4 @@
-"""Neighbour selection: which robots a robot's springs attach to.
+"""Neighbour selection: which robots a robot's control law takes into account.
 
 Local strategies see only what the robot has heard (its table, already filtered to fresh
 entries within range) plus its own position. The ``dt`` strategy is the centralised oracle
@@ -73,6 +73,21 @@ class PartialDelaunayKNN:
             return ids, pos
         keep = gabriel_keep(own[0], own[1], pos)
         return ids[keep], pos[keep]
+
+
+class AllInRange:
+    """Every candidate: all fresh table entries within range (the disc graph).
+
+    What the ``repulsive`` law's source assumes (every robot within sensing range pushes), and
+    what gives the ``lloyd`` law its exact limited-range cell.
+    """
+
+    oracle = False
+    compiled_selection = (0, False)
+
+    def select(self, robot_id, t, own, ids, pos):
+        """The candidates themselves."""
+        return ids, pos
 
 
 class LocalDelaunay:
@@ -190,6 +205,8 @@ def make_neighbourhood(
         strategy = PartialDelaunayKNN(knn)
     elif kind == "local_dt":
         strategy = LocalDelaunay()
+    elif kind == "all_in_range":
+        strategy = AllInRange()
     elif kind == "dt":
         strategy = GlobalDelaunayOracle(kinematics)
     else:
