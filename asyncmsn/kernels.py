@@ -102,6 +102,19 @@ def gabriel_keep(cx, cy, pos):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def tie_break(own_id, other):  # pragma: no cover - compiled
+    """Unit vector from ``other`` towards ``own_id`` for a coincident pair.
+
+    Compiled twin of ``control.spring.tie_break_directions`` (one pair).
+    """
+    low = min(own_id, other)
+    high = max(own_id, other)
+    angle = _GOLDEN_ANGLE * (low * 7919 + high)
+    sign = 1.0 if own_id < other else -1.0
+    return sign * math.cos(angle), sign * math.sin(angle)
+
+
+@njit(cache=True)
 def spring_force(own_id, ox, oy, ids, pos, k, c):  # pragma: no cover - compiled
     """``F_i`` of eq. 5, ``Σ_j k (d - c) ê_ij``; compiled twin of ``SpringLaw`` (numpy).
 
@@ -114,13 +127,7 @@ def spring_force(own_id, ox, oy, ids, pos, k, c):  # pragma: no cover - compiled
         dy = oy - pos[r, 1]
         d = math.sqrt(dx * dx + dy * dy)
         if d < COINCIDENT:
-            other = ids[r]
-            low = min(own_id, other)
-            high = max(own_id, other)
-            angle = _GOLDEN_ANGLE * (low * 7919 + high)
-            sign = 1.0 if own_id < other else -1.0
-            ex = sign * math.cos(angle)
-            ey = sign * math.sin(angle)
+            ex, ey = tie_break(own_id, ids[r])
         else:
             ex = dx / d
             ey = dy / d

@@ -19,7 +19,7 @@ import pytest
 from asyncmsn import cli
 from asyncmsn.config import ConfigError, load_config
 from asyncmsn.control import LloydLaw, RepulsiveLaw, SpringLaw, make_law
-from asyncmsn.geometry.cell import local_cell_centroid
+from asyncmsn.geometry.cell import local_cell, local_cell_centroid
 from asyncmsn.geometry.coverage import as_region, disc_polygon_area, disc_polygon_moments
 from asyncmsn.simulation import Simulation, run
 from tests.helpers import scenario
@@ -98,6 +98,25 @@ def test_cell_centroid_matches_a_fine_grid(seed, radius):
     # 0.2 % of the area and 0.01 m for the centroid, whose scale is the radius or 10 m.
     assert area == pytest.approx(grid_area, rel=2e-3)
     np.testing.assert_allclose(centroid, grid_centroid, atol=1e-2)
+
+
+@pytest.mark.parametrize("with_region", [True, False])
+def test_compiled_cell_agrees_with_the_numpy_references(with_region):
+    rng = np.random.default_rng(7)
+    region = as_region(REGION) if with_region else None
+    for _ in range(200):
+        own = rng.uniform(0.0, 20.0, 2)
+        others = rng.uniform(-5.0, 25.0, (rng.integers(0, 12), 2))
+        radius = float(rng.choice([rng.uniform(0.5, 15.0), math.inf if with_region else 30.0]))
+        area, centroid = local_cell_centroid(own, others, region, radius)
+        ref_area, ref_centroid = disc_polygon_moments(
+            local_cell(own, others, region, radius), own, radius
+        )
+        assert area == pytest.approx(ref_area, rel=1e-9, abs=1e-9)
+        if ref_area > 0:
+            np.testing.assert_allclose(centroid, ref_centroid, rtol=0, atol=1e-9)
+        else:
+            assert np.isnan(centroid).all()
 
 
 def test_cell_ignores_coincident_and_far_robots_and_needs_a_bound():

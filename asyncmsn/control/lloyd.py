@@ -21,18 +21,21 @@ that every robot that can cut ``W_i`` is within range). The centroid is exact (s
 0.25), ``k_v`` in 1/s (``controller.kv``, default 1), ``r`` in metres
 (``controller.lloyd.radius``).
 
-The cell is the true limited-range cell only if the neighbours are all the Voronoi neighbours
-within ``2r``: true with the ``dt`` oracle and with ``local_dt`` over a table holding every
-robot in range; ``pdt`` keeps only the Gabriel subset of the Delaunay neighbours, so a
-robot's cell may come out larger than it is. A cell without area (the robot sees no part of
-the region) has no centroid; the robot then only brakes (``C_i = p_i``), which is what the
-gradient of the limited-range energy gives for a cell of zero mass.
+The cell is the true limited-range cell only if the neighbours include every robot within
+``2r`` that cuts it: ``neighbourhood.kind: all_in_range`` (every robot heard in range) gives
+exactly that when ``r <= radio.range / 2``, as do ``local_dt`` (the Delaunay neighbours among
+those heard) and the ``dt`` oracle; ``pdt`` keeps only the Gabriel subset of the Delaunay
+neighbours, so a robot's cell may come out larger than it is. A cell without area (the robot
+sees no part of the region) has no centroid; the robot then only brakes (``C_i = p_i``),
+which is what the gradient of the limited-range energy gives for a cell of zero mass.
 
-With the first-order law ``H = Σ_i ∫_{W_i} ‖q − p_i‖² dq`` never increases; with the double
-integrator it does only approximately, the more so the more heavily the pull is damped
-(``k_v² ≥ 4 k_p`` is critically damped or more). The law has no potential energy in m²/s²
-(its objective H is in m⁴ and is logged as ``cvt_energy``), so the metrics' potential energy
-is 0 under it and the total energy is the kinetic energy.
+Under the first-order law and continuous communication the coverage energy
+``H = Σ_i ∫_{W_i} ‖q − p_i‖² dq`` (with the points beyond the discs weighted ``r²``, in the
+limited-range version) never increases. With the double integrator it does so only
+approximately, the better the more heavily the pull is damped (``k_v² >= 4 k_p``: critically
+damped or more; tested in a square). The law has no potential energy in m²/s² (its objective
+H is in m⁴ and is logged as ``cvt_energy`` when coverage is evaluated), so the metrics'
+potential energy is 0 under it and the total energy is the kinetic energy.
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ import math
 
 import numpy as np
 
-from asyncmsn.geometry.cell import local_cell_centroid
+from asyncmsn.geometry.cell import cell_moments, start_polygon
 from asyncmsn.geometry.coverage import Region
 
 
@@ -73,14 +76,18 @@ class LloydLaw:
         self.region = region
         if region is None and not math.isfinite(self.radius):
             raise ValueError("lloyd cells need a finite radius or a region to be bounded")
+        self._start = None if region is None else start_polygon(np.zeros(2), region, self.radius)
 
     def centroid(self, own: np.ndarray, nbr_pos: np.ndarray) -> np.ndarray:
         """``C_i`` of the robot at ``own`` given its neighbours' positions, metres, shape (2,).
 
         ``own`` itself when the cell has no area.
         """
-        area, centroid = local_cell_centroid(own, nbr_pos, self.region, self.radius)
-        return centroid if area > 0 else np.array(own, dtype=float)
+        own = np.asarray(own, dtype=np.float64)
+        start = self._start if self._start is not None else start_polygon(own, None, self.radius)
+        others = np.ascontiguousarray(nbr_pos, dtype=np.float64).reshape(-1, 2)
+        area, cx, cy = cell_moments(own[0], own[1], others, start, self.radius)
+        return np.array([cx, cy]) if area > 0 else own.copy()
 
     def control(
         self,

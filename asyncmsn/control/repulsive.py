@@ -21,8 +21,9 @@ approximate.
 Softening: closer than ``d_min`` a pair is pushed as if ``d_min`` apart (force capped at
 ``k_rep / d_min²``; the potential continues linearly, ``U(r) = k_rep (2 - r/d_min) / d_min``,
 so it stays the force's potential), and coincident robots are pushed apart along a direction
-fixed by their ids (:func:`asyncmsn.control.spring.tie_break_directions`). A robot standing
-exactly on an obstacle point gets no push from it (there is no direction).
+fixed by their ids (``kernels.tie_break``, as the spring law does). A robot within
+``kernels.COINCIDENT`` (1e-9 m) of an obstacle point gets no push from it (no direction). The
+sums run compiled (:func:`inverse_square`).
 
 Parameters: ``k_rep`` in m³/s² (``controller.repulsive.gain``, default 100), ``k_obs`` in
 m³/s² (``controller.repulsive.obstacle_gain``, default ``k_rep``), ``d_min`` in metres
@@ -33,10 +34,52 @@ the beacon period has to be short against.
 
 from __future__ import annotations
 
-import numpy as np
+import math
 
-from asyncmsn.control.spring import edge_lengths, tie_break_directions
-from asyncmsn.kernels import COINCIDENT
+import numpy as np
+from numba import njit
+
+from asyncmsn.control.spring import edge_lengths
+from asyncmsn.kernels import COINCIDENT, tie_break
+
+_NO_IDS = np.zeros(0, dtype=np.int64)
+
+
+@njit(cache=True)
+def inverse_square(own_id, ox, oy, ids, pos, gain, d_min, tie):  # pragma: no cover - compiled
+    """``gain Σ_r ê_r / max(d_r, d_min)²``, ``ê_r`` the unit vector from ``pos[r]`` to the robot.
+
+    Args:
+        own_id: The robot's id (for the coincident-pair direction).
+        ox: The robot's x, metres.
+        oy: The robot's y, metres.
+        ids: Ids of the sources, shape (m,) (read only when ``tie``).
+        pos: Source positions, shape (m, 2), metres.
+        gain: m³/s².
+        d_min: Softening distance, metres.
+        tie: Push coincident sources apart along ``kernels.tie_break`` (robots); else a source
+            within ``COINCIDENT`` of the robot pushes not at all (obstacle points).
+
+    Returns:
+        ``(ax, ay)`` in m/s².
+    """
+    fx = 0.0
+    fy = 0.0
+    for r in range(pos.shape[0]):
+        dx = ox - pos[r, 0]
+        dy = oy - pos[r, 1]
+        d = math.sqrt(dx * dx + dy * dy)
+        if d < COINCIDENT:
+            if not tie:
+                continue
+            ex, ey = tie_break(own_id, ids[r])
+        else:
+            ex = dx / d
+            ey = dy / d
+        w = gain / max(d, d_min) ** 2
+        fx += w * ex
+        fy += w * ey
+    return fx, fy
 
 
 class RepulsiveLaw:
@@ -65,25 +108,16 @@ class RepulsiveLaw:
         if not self.min_distance > 0:
             raise ValueError(f"min_distance must be > 0, got {min_distance}")
 
-    def _push(self, gain: float, away: np.ndarray, dist: np.ndarray) -> np.ndarray:
-        """``gain Σ unit / max(d, d_min)²`` for unit vectors ``away`` (rows), shape (2,)."""
-        scale = gain / np.maximum(dist, self.min_distance) ** 2
-        return scale @ away
-
     def repulsion(
         self, own_id: int, own: np.ndarray, nbr_ids: np.ndarray, nbr_pos: np.ndarray
     ) -> np.ndarray:
         """``-k_rep Σ_j (p_j - p_i)/‖p_i - p_j‖³`` (softened) in m/s², shape (2,)."""
-        if len(nbr_pos) == 0:
-            return np.zeros(2)
-        offsets = own - np.asarray(nbr_pos, dtype=float)
-        dist = np.hypot(offsets[:, 0], offsets[:, 1])
-        away = np.empty_like(offsets)
-        far = dist >= COINCIDENT
-        away[far] = offsets[far] / dist[far, None]
-        if not far.all():
-            away[~far] = tie_break_directions(own_id, np.asarray(nbr_ids)[~far])
-        return self._push(self.gain, away, dist)
+        ids = np.asarray(nbr_ids, dtype=np.int64)
+        pos = np.ascontiguousarray(nbr_pos, dtype=np.float64).reshape(-1, 2)
+        fx, fy = inverse_square(
+            own_id, own[0], own[1], ids, pos, self.gain, self.min_distance, True
+        )
+        return np.array([fx, fy])
 
     def control(
         self,
@@ -103,13 +137,12 @@ class RepulsiveLaw:
             own: The robot's position, shape (2,), metres.
             points: Sensed obstacle points, shape (m, 2), metres (m may be 0).
         """
-        points = np.asarray(points, dtype=float).reshape(-1, 2)
-        offsets = np.asarray(own, dtype=float) - points
-        dist = np.hypot(offsets[:, 0], offsets[:, 1])
-        away = np.zeros_like(offsets)
-        far = dist > 0
-        away[far] = offsets[far] / dist[far, None]
-        return self._push(self.obstacle_gain, away, dist)
+        pos = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
+        ox, oy = float(own[0]), float(own[1])
+        fx, fy = inverse_square(
+            -1, ox, oy, _NO_IDS, pos, self.obstacle_gain, self.min_distance, False
+        )
+        return np.array([fx, fy])
 
     def pair_potential(self, dist: np.ndarray) -> np.ndarray:
         """``U(r)`` of one pair in m²/s² (softened below ``d_min``, see the module docstring)."""

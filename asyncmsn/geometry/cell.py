@@ -13,6 +13,12 @@ and first moment of a disc meeting a convex polygon
 (:func:`asyncmsn.geometry.coverage.disc_polygon_moments`), so the centroid carries rounding
 error only, no polygonal approximation of the circle.
 
+:func:`local_cell_centroid` runs compiled (numba, :func:`cell_moments`): the half-plane
+clipping of :func:`local_cell` and the disc moments of ``disc_polygon_moments`` in one loop,
+the robots taken nearest first and stopped at the first that cannot reach the polygon; it
+agrees with those numpy references to rounding (tested). A control update of the ``lloyd``
+law spends most of its time here.
+
 Robots coinciding with ``p`` have no bisector and are ignored. Only robots within ``2r`` can
 cut ``V``, so the cell ∩ disc of radius ``R_radio / 2`` is exact from the robots heard within
 the radio range ``R_radio``.
@@ -23,21 +29,37 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from asyncmsn.geometry.coverage import Region, as_region, disc_polygon_moments
+from asyncmsn.geometry.coverage import Region, as_region
 from asyncmsn.geometry.delaunay import GeometryError, as_points
 from asyncmsn.geometry.voronoi import _cell_by_halfplanes
 
-__all__ = ["local_cell", "local_cell_centroid"]
+__all__ = ["cell_moments", "local_cell", "local_cell_centroid", "start_polygon"]
 
 
-def _start_polygon(p: NDArray[np.float64], region: Region | None, radius: float):
+def start_polygon(
+    own: NDArray[np.float64], region: Region | None, radius: float
+) -> NDArray[np.float64]:
+    """The convex polygon a cell is cut from: the region, else the square around the disc.
+
+    Args:
+        own: The robot's position, shape ``(2,)``, metres.
+        region: The convex region, or ``None``.
+        radius: Radius of the visibility disc, metres.
+
+    Returns:
+        Counter-clockwise vertices, shape ``(k, 2)``, float64, C-contiguous.
+
+    Raises:
+        GeometryError: If there is no region and the radius is infinite.
+    """
     if region is not None:
-        return region.vertices
+        return np.ascontiguousarray(region.vertices, dtype=np.float64)
     if math.isinf(radius):
         raise GeometryError("a cell needs a region or a finite radius to be bounded")
-    x, y = p
+    x, y = own
     r = radius
     return np.array([[x - r, y - r], [x + r, y - r], [x + r, y + r], [x - r, y + r]])
 
@@ -70,7 +92,7 @@ def local_cell(
     if not r > 0:
         raise GeometryError(f"the visibility radius must be > 0, got {radius}")
     reg = None if region is None else as_region(region)
-    start = _start_polygon(p, reg, r)
+    start = start_polygon(p, reg, r)
     if len(q) == 0:
         return np.array(start, dtype=np.float64)
     # Robots farther than 2r have bisectors outside the disc: they cannot cut its cell.
@@ -78,6 +100,131 @@ def local_cell(
         gap = q - p
         q = q[np.einsum("ij,ij->i", gap, gap) < 4.0 * r * r]
     return _cell_by_halfplanes(0, np.vstack([p, q]), start)
+
+
+@njit(cache=True)
+def _clip(poly, count, nx, ny, offset, out):  # pragma: no cover - compiled
+    """Clip ``poly[:count]`` to ``nx x + ny y <= offset`` into ``out``; twin of ``voronoi._clip``.
+
+    Returns:
+        The number of vertices written to ``out``.
+    """
+    written = 0
+    for a in range(count):
+        b = a + 1 if a + 1 < count else 0
+        fa = poly[a, 0] * nx + poly[a, 1] * ny - offset
+        fb = poly[b, 0] * nx + poly[b, 1] * ny - offset
+        if fa <= 0:
+            out[written, 0] = poly[a, 0]
+            out[written, 1] = poly[a, 1]
+            written += 1
+        if (fa <= 0) != (fb <= 0):
+            s = fa / (fa - fb)
+            out[written, 0] = poly[a, 0] + s * (poly[b, 0] - poly[a, 0])
+            out[written, 1] = poly[a, 1] + s * (poly[b, 1] - poly[a, 1])
+            written += 1
+    return written
+
+
+@njit(cache=True)
+def _disc_moments(poly, count, radius):  # pragma: no cover - compiled
+    """Signed area and first moment of ``poly[:count] ∩ disc(0, radius)``.
+
+    Compiled twin of ``coverage.disc_polygon_moments`` (relative to the centre, unnormalised).
+    """
+    area = 0.0
+    mx = 0.0
+    my = 0.0
+    reach2 = 0.0
+    for a in range(count):
+        reach2 = max(reach2, poly[a, 0] ** 2 + poly[a, 1] ** 2)
+    inside = reach2 <= radius * radius
+    r3 = radius * radius * radius / 3.0
+    for a in range(count):
+        b = a + 1 if a + 1 < count else 0
+        ax, ay, bx, by = poly[a, 0], poly[a, 1], poly[b, 0], poly[b, 1]
+        if inside:
+            cross = ax * by - bx * ay
+            area += 0.5 * cross
+            mx += (ax + bx) * cross / 6.0
+            my += (ay + by) * cross / 6.0
+            continue
+        dx, dy = bx - ax, by - ay
+        qa = dx * dx + dy * dy
+        qb = ax * dx + ay * dy
+        qc = ax * ax + ay * ay - radius * radius
+        disc = qb * qb - qa * qc
+        t1, t2 = 0.0, 0.0
+        if disc > 0 and qa > 0:
+            root = math.sqrt(disc)
+            t1 = min(max((-qb - root) / qa, 0.0), 1.0)
+            t2 = min(max((-qb + root) / qa, 0.0), 1.0)
+        p1x, p1y = (ax + t1 * dx, ay + t1 * dy) if t1 > 0 else (ax, ay)
+        p2x, p2y = (ax + t2 * dx, ay + t2 * dy) if t2 < 1 else (bx, by)
+        triangle = 0.5 * (p1x * p2y - p1y * p2x)
+        area += triangle
+        mx += triangle * (p1x + p2x) / 3.0
+        my += triangle * (p1y + p2y) / 3.0
+        # The sectors a → p1 and p2 → b outside the circle (zero where the ends coincide).
+        for ux, uy, vx, vy in ((ax, ay, p1x, p1y), (p2x, p2y, bx, by)):
+            if ux == vx and uy == vy:
+                continue
+            angle = math.atan2(ux * vy - uy * vx, ux * vx + uy * vy)
+            area += 0.5 * radius * radius * angle
+            nu = math.sqrt(ux * ux + uy * uy)
+            nv = math.sqrt(vx * vx + vy * vy)
+            mx += r3 * (vy / nv - uy / nu)
+            my += r3 * (ux / nu - vx / nv)
+    return area, mx, my
+
+
+@njit(cache=True)
+def cell_moments(px, py, others, start, radius):  # pragma: no cover - compiled
+    """Area and centroid of the cell of ``(px, py)`` (see the module docstring), compiled.
+
+    Args:
+        px: The robot's x, metres.
+        py: The robot's y, metres.
+        others: Positions of the robots it knows, shape (m, 2), metres.
+        start: The convex polygon the cell is cut from (the region, or the square
+            circumscribing the disc), counter-clockwise, shape (k, 2), metres.
+        radius: Radius of the visibility disc, metres; ``inf`` for none.
+
+    Returns:
+        ``(area, cx, cy)``: m² and metres; the centroid is NaN when the area is 0.
+    """
+    m = others.shape[0]
+    size = start.shape[0] + m + 1
+    poly = np.empty((size, 2))
+    spare = np.empty((size, 2))
+    count = start.shape[0]
+    for a in range(count):
+        poly[a, 0] = start[a, 0] - px
+        poly[a, 1] = start[a, 1] - py
+    gap2 = np.empty(m)
+    for j in range(m):
+        gap2[j] = (others[j, 0] - px) ** 2 + (others[j, 1] - py) ** 2
+    for j in np.argsort(gap2):
+        if count == 0 or gap2[j] >= 4.0 * radius * radius:
+            break
+        reach2 = 0.0
+        for a in range(count):
+            reach2 = max(reach2, poly[a, 0] ** 2 + poly[a, 1] ** 2)
+        # This robot and every farther one bisect beyond the polygon's farthest vertex.
+        if 4.0 * reach2 <= gap2[j]:
+            break
+        if gap2[j] == 0.0:
+            continue
+        nx = others[j, 0] - px
+        ny = others[j, 1] - py
+        count = _clip(poly, count, nx, ny, 0.5 * gap2[j], spare)
+        poly, spare = spare, poly
+    if count < 3:
+        return 0.0, math.nan, math.nan
+    area, mx, my = _disc_moments(poly, count, radius)
+    if area == 0.0:
+        return 0.0, math.nan, math.nan
+    return abs(area), px + mx / area, py + my / area
 
 
 def local_cell_centroid(
@@ -101,5 +248,11 @@ def local_cell_centroid(
     Raises:
         GeometryError: As :func:`local_cell`.
     """
-    poly = local_cell(own, others, region, radius)
-    return disc_polygon_moments(poly, own, radius)
+    p = as_points(np.asarray(own, dtype=np.float64).reshape(1, 2))[0]
+    q = as_points(np.asarray(others, dtype=np.float64).reshape(-1, 2))
+    r = float(radius)
+    if not r > 0:
+        raise GeometryError(f"the visibility radius must be > 0, got {radius}")
+    start = start_polygon(p, None if region is None else as_region(region), r)
+    area, cx, cy = cell_moments(p[0], p[1], q, start, r)
+    return area, np.array([cx, cy])
