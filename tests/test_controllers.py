@@ -285,8 +285,9 @@ def test_repulsive_keeps_every_pair_beyond_the_energy_bound():
 
 def test_slow_beacons_break_the_energy_bound():
     # The same start at 2 Hz: a stiff close pair's push, held for half a second, overshoots.
-    _, energy = pair_energy(run(repulsive_spread(rate=2.0)).tables["states"])
+    dist, energy = pair_energy(run(repulsive_spread(rate=2.0)).tables["states"])
     assert energy.max() > 1.1 * energy[0]
+    assert dist.min() < GAIN / (1.01 * energy[0])
 
 
 # --- config and runs ---------------------------------------------------------------------------
