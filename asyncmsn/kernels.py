@@ -102,16 +102,25 @@ def gabriel_keep(cx, cy, pos):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def tie_break(own_id, other):  # pragma: no cover - compiled
-    """Unit vector from ``other`` towards ``own_id`` for a coincident pair.
+def pair_direction(own_id, ox, oy, other, qx, qy):  # pragma: no cover - compiled
+    """Distance from ``(qx, qy)`` to the robot at ``(ox, oy)`` and the unit vector towards it.
 
-    Compiled twin of ``control.spring.tie_break_directions`` (one pair).
+    A coincident pair (closer than ``COINCIDENT``) gets the id-derived direction of
+    ``control.spring.tie_break_directions`` instead, opposite for the two robots.
+
+    Returns:
+        ``(d, ex, ey)``: metres and the unit vector.
     """
+    dx = ox - qx
+    dy = oy - qy
+    d = math.sqrt(dx * dx + dy * dy)
+    if d >= COINCIDENT:
+        return d, dx / d, dy / d
     low = min(own_id, other)
     high = max(own_id, other)
     angle = _GOLDEN_ANGLE * (low * 7919 + high)
     sign = 1.0 if own_id < other else -1.0
-    return sign * math.cos(angle), sign * math.sin(angle)
+    return d, sign * math.cos(angle), sign * math.sin(angle)
 
 
 @njit(cache=True)
@@ -123,14 +132,7 @@ def spring_force(own_id, ox, oy, ids, pos, k, c):  # pragma: no cover - compiled
     fx = 0.0
     fy = 0.0
     for r in range(ids.shape[0]):
-        dx = ox - pos[r, 0]
-        dy = oy - pos[r, 1]
-        d = math.sqrt(dx * dx + dy * dy)
-        if d < COINCIDENT:
-            ex, ey = tie_break(own_id, ids[r])
-        else:
-            ex = dx / d
-            ey = dy / d
+        d, ex, ey = pair_direction(own_id, ox, oy, ids[r], pos[r, 0], pos[r, 1])
         w = k * (d - c)
         fx += w * ex
         fy += w * ey

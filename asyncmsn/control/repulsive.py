@@ -21,7 +21,7 @@ approximate.
 Softening: closer than ``d_min`` a pair is pushed as if ``d_min`` apart (force capped at
 ``k_rep / d_min²``; the potential continues linearly, ``U(r) = k_rep (2 - r/d_min) / d_min``,
 so it stays the force's potential), and coincident robots are pushed apart along a direction
-fixed by their ids (``kernels.tie_break``, as the spring law does). A robot within
+fixed by their ids (``kernels.pair_direction``, as the spring law does). A robot within
 ``kernels.COINCIDENT`` (1e-9 m) of an obstacle point gets no push from it (no direction). The
 sums run compiled (:func:`inverse_square`).
 
@@ -34,13 +34,11 @@ the beacon period has to be short against.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
 from asyncmsn.control.spring import edge_lengths
-from asyncmsn.kernels import COINCIDENT, tie_break
+from asyncmsn.kernels import COINCIDENT, pair_direction
 
 _NO_IDS = np.zeros(0, dtype=np.int64)
 
@@ -57,7 +55,7 @@ def inverse_square(own_id, ox, oy, ids, pos, gain, d_min, tie):  # pragma: no co
         pos: Source positions, shape (m, 2), metres.
         gain: m³/s².
         d_min: Softening distance, metres.
-        tie: Push coincident sources apart along ``kernels.tie_break`` (robots); else a source
+        tie: Push coincident sources apart along ``kernels.pair_direction`` (robots); else a source
             within ``COINCIDENT`` of the robot pushes not at all (obstacle points).
 
     Returns:
@@ -66,16 +64,10 @@ def inverse_square(own_id, ox, oy, ids, pos, gain, d_min, tie):  # pragma: no co
     fx = 0.0
     fy = 0.0
     for r in range(pos.shape[0]):
-        dx = ox - pos[r, 0]
-        dy = oy - pos[r, 1]
-        d = math.sqrt(dx * dx + dy * dy)
-        if d < COINCIDENT:
-            if not tie:
-                continue
-            ex, ey = tie_break(own_id, ids[r])
-        else:
-            ex = dx / d
-            ey = dy / d
+        other = ids[r] if tie else -1
+        d, ex, ey = pair_direction(own_id, ox, oy, other, pos[r, 0], pos[r, 1])
+        if d < COINCIDENT and not tie:
+            continue
         w = gain / max(d, d_min) ** 2
         fx += w * ex
         fy += w * ey
