@@ -22,8 +22,8 @@ from asyncmsn.config.models import (
     ScenarioConfig,
     UniformLatency,
 )
+from asyncmsn.control import make_law
 from asyncmsn.control.obstacles import ObstacleSprings, WithObstacles
-from asyncmsn.control.spring import SpringLaw
 from asyncmsn.faults import FaultInjector
 from asyncmsn.geometry import GeometryError, as_points
 from asyncmsn.geometry.coverage import Region, as_region
@@ -85,16 +85,12 @@ def initial_positions(
     )
 
 
-def coverage_region(cfg: ScenarioConfig, initial: np.ndarray) -> Region | None:
-    """The region coverage is evaluated in, ``None`` when coverage is off.
+def bounding_region(cfg: ScenarioConfig) -> Region | None:
+    """The region the scenario bounds the robots' cells by, ``None`` if it gives none.
 
-    Without an explicit ``coverage.region``: the world's arena (its bounding box if it is not
-    convex), else the bounding box of the initial positions padded by the natural length
-    ``c`` on every side (so one robot, or a line of robots, still gets an area). Obstacles
-    are not cut out of the region.
+    The explicit ``coverage.region``, else the world's arena (its bounding box if it is not
+    convex). Obstacles are not cut out of it.
     """
-    if not cfg.coverage.enabled:
-        return None
     if cfg.coverage.region is not None:
         return as_region(cfg.coverage.region)
     if cfg.world is not None and cfg.world.arena is not None:
@@ -104,6 +100,21 @@ def coverage_region(cfg: ScenarioConfig, initial: np.ndarray) -> Region | None:
         except GeometryError:  # not convex: its bounding box
             lo, hi = arena.min(axis=0), arena.max(axis=0)
             return as_region((lo[0], lo[1], hi[0], hi[1]))
+    return None
+
+
+def coverage_region(cfg: ScenarioConfig, initial: np.ndarray) -> Region | None:
+    """The region coverage is evaluated in, ``None`` when coverage is off.
+
+    The :func:`bounding_region`, else the bounding box of the initial positions padded by
+    the natural length ``c`` on every side (so one robot, or a line of robots, still gets an
+    area).
+    """
+    if not cfg.coverage.enabled:
+        return None
+    region = bounding_region(cfg)
+    if region is not None:
+        return region
     pad = cfg.controller.c
     lo, hi = initial.min(axis=0) - pad, initial.max(axis=0) + pad
     return as_region((lo[0], lo[1], hi[0], hi[1]))
@@ -210,14 +221,17 @@ class Simulation:
             mac=mac_model(radio.mac, loss, streams.generator(Component.CHANNEL_MAC)),
         )
         ctl = cfg.controller
-        self.law = SpringLaw(ctl.k, ctl.c, ctl.kv)
-        n = len(self.kin)
-        readings = [np.zeros((0, 2))] * n
+        self.law = make_law(ctl, bounding_region(cfg), radio.range)
+        readings = [np.zeros((0, 2))] * len(self.kin)
         self.walls = None
         if cfg.world is not None:
             wcfg = cfg.world
-            term = ObstacleSprings(wcfg.k_obstacle, wcfg.c_obstacle, wcfg.repulsive_only)
-            self.law = WithObstacles(self.law, term, readings)
+            # Eq. 9's links for the springs; a law with its own obstacle field uses that.
+            term = getattr(self.law, "obstacle_accel", None)
+            if ctl.kind == "spring":
+                term = ObstacleSprings(wcfg.k_obstacle, wcfg.c_obstacle, wcfg.repulsive_only)
+            if term is not None:
+                self.law = WithObstacles(self.law, term, readings)
             self.walls = WallContacts(self.env, self.kin, self.world)
         nbhd = cfg.neighbourhood
         self.neighbourhood = make_neighbourhood(nbhd.kind, nbhd.knn, self.kin, nbhd.consistency)
@@ -320,8 +334,9 @@ class Simulation:
         edges = self.edges_in_use()
         ctl = self.cfg.controller
         row = network_metrics(
-            t, positions, velocities, kin.alive, edges, degrees, self.table_ages(t), ctl.k, ctl.c
-        )
+            t, positions, velocities, kin.alive, edges, degrees, self.table_ages(t), ctl.k, ctl.c,
+            potential=self.law.potential_energy(positions, edges),
+        )  # fmt: skip
         if self.coverage_region is not None:
             radius = self.cfg.coverage.sensing_radius
             row.update(coverage_metrics(positions, kin.alive, self.coverage_region, radius))

@@ -76,10 +76,14 @@ class WithObstacles:
     def __init__(self, law, term: ObstacleTerm, readings: Sequence[np.ndarray]):
         self.law, self.term, self.readings = law, term, readings
 
-    # The fleet and the theory read the wrapped law's gains.
+    # What the fleet, the metrics and the theory read of the wrapped law.
     k = property(lambda self: self.law.k)
     c = property(lambda self: self.law.c)
     kv = property(lambda self: self.law.kv)
+
+    def potential_energy(self, positions: np.ndarray, edges: np.ndarray) -> float:
+        """The wrapped law's potential over the robots' edges (obstacle links not counted)."""
+        return self.law.potential_energy(positions, edges)
 
     def control(
         self,
