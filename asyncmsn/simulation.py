@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Generator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -23,8 +23,10 @@ from asyncmsn.config.models import (
     UniformLatency,
 )
 from asyncmsn.control.obstacles import ObstacleSprings, WithObstacles
+from asyncmsn.control.reference import PathReference, WithReference
 from asyncmsn.control.spring import SpringLaw
 from asyncmsn.faults import FaultInjector
+from asyncmsn.formation import SweepObserver
 from asyncmsn.geometry import GeometryError, as_points
 from asyncmsn.geometry.coverage import Region, as_region
 from asyncmsn.metrics import (
@@ -219,6 +221,21 @@ class Simulation:
             term = ObstacleSprings(wcfg.k_obstacle, wcfg.c_obstacle, wcfg.repulsive_only)
             self.law = WithObstacles(self.law, term, readings)
             self.walls = WallContacts(self.env, self.kin, self.world)
+        self.reference = self.sweep = None
+        if ctl.reference is not None:
+            ref = ctl.reference
+            self.reference = PathReference(ref.waypoints, ref.speed, ref.start)
+            # Outermost, so that every term inside sees the velocity in the moving frame.
+            self.law = WithReference(self.law, self.reference, self._clock_now, ref.gain)
+            self.sweep = SweepObserver(
+                len(self.kin), cfg.coverage.sensing_radius, cfg.coverage.swept_cell, ref.start
+            )
+            # A group cruising at the reference speed has kinetic energy ½ n s² however quietly
+            # it started: that is no divergence, a hundredfold of it is.
+            rule, cruise = self.verdict_rule, 0.5 * len(self.kin) * ref.speed**2
+            floor = max(rule.energy_floor, rule.divergence_factor * cruise)
+            self.verdict_rule = replace(rule, energy_floor=floor)
+
         nbhd = cfg.neighbourhood
         self.neighbourhood = make_neighbourhood(nbhd.kind, nbhd.knn, self.kin, nbhd.consistency)
         settings = RobotSettings(
@@ -321,6 +338,8 @@ class Simulation:
         if self.coverage_region is not None:
             radius = self.cfg.coverage.sensing_radius
             row.update(coverage_metrics(positions, kin.alive, self.coverage_region, radius))
+        if self.sweep is not None:
+            row.update(self.sweep.observe(t, positions, kin.alive))
         self.recorder.add_metrics(row)
         return row["total_energy"]
 
@@ -414,9 +433,24 @@ class Simulation:
             muted_beacons=int(self.fleet.muted_beacons),
             **self.world_summary(),
             **coverage_summary(last, self.coverage_region),
+            **self.sweep_summary(metrics),
             **recovery_summary(
                 metrics, self.recorder.faults_table(), self.recorder.packets_table, self.cfg.faults
             ),
+        )
+
+    def _clock_now(self, i: int) -> float:
+        """Robot ``i``'s clock reading now, seconds (what the reference is read on)."""
+        return self.fleet.local_time(i, self.env.now)
+
+    def sweep_summary(self, metrics: pd.DataFrame) -> dict:
+        """The path's length (m) and end (s), swept area and formation error; empty without."""
+        if self.sweep is None:
+            return {}
+        return dict(
+            reference_length=self.reference.length,
+            reference_end_time=self.reference.end,
+            **self.sweep.summary(metrics),
         )
 
     def world_summary(self) -> dict:

@@ -21,6 +21,7 @@ from pydantic import (
 from asyncmsn.config.base import FieldError, Strict, kind_or
 from asyncmsn.config.fault_models import ROBOT_FAULTS, Fault, PartitionFault, RobustConfig
 from asyncmsn.config.radio_models import LossSetting, MacSetting, NoMacConfig
+from asyncmsn.config.reference_models import ReferenceConfig
 from asyncmsn.config.world_models import WorldConfig
 
 # --- robots -----------------------------------------------------------------------------
@@ -155,6 +156,28 @@ class ControllerConfig(Strict):
     """Speed limit in m/s: when the held command would take the robot past it, the robot
     cruises at that speed from the instant it reaches it until its next command; a command
     given at the limit keeps only its part that does not raise the speed. Default none."""
+    reference: ReferenceConfig | None = None
+    """A group reference the whole network follows, a sweeping formation: waypoints, speed,
+    gain, start (``asyncmsn.config.reference_models``). Default none: the robots deploy in
+    place."""
+
+    @model_validator(mode="after")
+    def _reference_can_be_followed(self):
+        ref = self.reference
+        if ref is None:
+            return self
+        if not self.enabled:
+            raise FieldError(("reference",), "needs the controller (controller.enabled is false)")
+        if self.kv + ref.gain <= 0:
+            raise FieldError(
+                ("reference", "gain"), "must be > 0 when kv is 0: nothing would track the reference"
+            )
+        if self.max_speed is not None and ref.speed > self.max_speed:
+            raise FieldError(
+                ("reference", "speed"),
+                f"{ref.speed:g} m/s is faster than controller.max_speed ({self.max_speed:g} m/s)",
+            )
+        return self
 
 
 # --- neighbourhood ------------------------------------------------------------------------
@@ -340,6 +363,10 @@ class CoverageConfig(Strict):
     every side."""
     sensing_radius: float = Field(30.0, gt=0)
     """Radius of each robot's sensing disc in metres. Default 30."""
+    swept_cell: float = Field(0.5, gt=0)
+    """Cell size in metres of the raster that measures the area swept by a formation
+    following ``controller.reference`` (``asyncmsn.geometry.sweep``, which states its error
+    bound); unused without a reference. Default 0.5."""
 
     @field_validator("region")
     @classmethod
