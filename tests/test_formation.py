@@ -453,3 +453,30 @@ def test_runs_without_a_reference_are_unchanged():
     result = run(explicit([[0.0, 0.0], [30.0, 0.0]], duration=2.0))
     assert not set(SWEEP_COLUMNS) & set(result.tables["metrics"].columns)
     assert not {"final_swept_area", "reference_length"} & set(result.summary)
+
+
+def test_a_delayed_start_is_no_divergence_and_fixes_the_shape_then():
+    # At rest length and at rest through the warm-up the energy is 0; once the reference
+    # starts the group gains ½ n s² of kinetic energy, which must not read as divergence.
+    ref = dict(waypoints=[[0.0, 0.0], [10.0, 0.0]], speed=SPEED, start=3.0)
+    result = formation_run(
+        None,
+        duration=8.0,
+        controller=dict(hold="predict", control_rate=CONTROL_RATE, reference=ref),
+    )
+    summary, metrics = result.summary, result.tables["metrics"]
+    assert not summary["stopped_early"] and summary["verdict"] != "unstable"
+    # Below the default floor (1e-9) through the warm-up, ~½ n s² = 14 m²/s² later.
+    warmup = metrics["t"] <= 2.05
+    assert metrics.loc[warmup, "total_energy"].max() < 1e-9
+    assert metrics["kinetic_energy"].max() > 0.5 * 7 * SPEED**2 * 0.5
+    # No shape to keep before the start; from the first sample at it, a kept shape.
+    before = metrics["t"] < 3.0
+    assert metrics.loc[before, "formation_error"].isna().all()
+    assert metrics.loc[~before, "formation_error"].max() <= 2 * SPEED / CONTROL_RATE
+    assert summary["max_formation_error"] == metrics["formation_error"].max()
+
+
+def test_formation_runs_are_reproducible():
+    first, second = (formation_run([[0.0, 0.0], [5.0, 5.0]], duration=4.0) for _ in range(2))
+    assert first.tables["metrics"].equals(second.tables["metrics"])
