@@ -348,12 +348,14 @@ def _rate(period: float) -> str:
 def _summary_lines(summary: Mapping[str, Any]) -> list[str]:
     """Pick the headline entries of a run summary as ``key: value`` lines.
 
-    The whole summary is in the run folder; the terminal gets the verdict, the final energies
-    and the traffic counts, in that order, or every entry if none of those is present.
+    The whole summary is in the run folder; the terminal gets the verdict, the final energies,
+    a sweeping formation's swept area and largest shape error, and the traffic counts, in that
+    order, or every entry if none of those is present.
     """
     headline = [k for k in summary if k == "verdict"]
     headline += [k for k in summary if k in ("final_potential_energy", "final_kinetic_energy")]
     headline += [k for k in summary if k == "final_total_energy"]
+    headline += [k for k in summary if k in ("final_swept_area", "max_formation_error")]
     headline += [k for k in summary if k in ("broadcasts", "packets")]
     lines = []
     for key in headline or list(summary):

@@ -4,6 +4,7 @@ raster and the formation error, each against closed forms and hand computations.
 import itertools
 import math
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -480,3 +481,12 @@ def test_a_delayed_start_is_no_divergence_and_fixes_the_shape_then():
 def test_formation_runs_are_reproducible():
     first, second = (formation_run([[0.0, 0.0], [5.0, 5.0]], duration=4.0) for _ in range(2))
     assert first.tables["metrics"].equals(second.tables["metrics"])
+
+
+def test_the_example_sweep_runs_and_reports():
+    path = Path(__file__).resolve().parents[1] / "configs" / "formation_sweep.yaml"
+    result = run(load_config(path, overrides=["duration=8"]))
+    summary = result.summary
+    assert summary["reference_length"] == pytest.approx(400 + 120 + 400)
+    assert summary["final_swept_area"] > summary["final_coverage_area"]
+    assert summary["max_formation_error"] < 0.1

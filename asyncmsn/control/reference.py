@@ -16,16 +16,16 @@ plain ``v_i`` instead, with ``k_ref (ṙ - v_i)`` added, would leave the group c
 
 **Corners.** ``ṙ`` jumps at a corner; its derivative, an impulse, is not fed forward (it would
 be an unbounded input). The robots' velocities relax to the new leg's at the rate
-``k = k_v + k_ref`` instead, and the group rounds the corner.
+``k_t = k_v + k_ref`` instead, and the group rounds the corner.
 
 **What the centroid does.** The spring forces of a graph both ends use cancel in pairs, so
 with continuous communication the centroid ``c`` of n robots obeys
-``c̈ = -k (ċ - ṙ)``, i.e. ``ċ + k c - k r`` is constant: the centroid is the reference passed
-through a first-order lag of time constant ``1/k``. A formation at rest with its centroid on
-``w_0`` keeps ``ċ = k (r - c)``: on a straight leg at speed s it trails the reference by
-``s/k`` once the transient ``e^{-k t}`` has passed, it cuts corners the way that filter does,
-and it comes to rest on the last waypoint. Meanwhile the formation moves as a rigid body: a
-velocity common to all robots is a rigid mode the springs do not see.
+``c̈ = -k_t (ċ - ṙ)``, i.e. ``ċ + k_t (c - r)`` is constant: the centroid is the reference
+passed through a first-order lag of time constant ``1/k_t``. A formation at rest with its
+centroid on ``w_0`` keeps ``ċ = k_t (r - c)``: on a straight leg at speed s it trails the
+reference by ``s/k_t`` once the transient ``e^{-k_t t}`` has passed, it cuts corners the way
+that filter does, and it comes to rest on the last waypoint. Meanwhile the formation moves as
+a rigid body: a velocity common to all robots is a rigid mode the springs do not see.
 
 **Asynchrony.** The term is part of ``u`` and so is held like the rest of it: under the ``zoh``
 hold it is evaluated at the robot's updates and held until the next; under ``neighbours`` and

@@ -19,8 +19,12 @@ unit length), hence
 
 This is a worst case (every boundary cell wrong in the same direction); over random grid
 offsets the raster is unbiased (the expected number of lattice points in a translated set is
-its area over ``h²``) and errors are far smaller, e.g. about 0.01 m² for a 10 m disc at
-``h = 0.1`` m against a bound of 8.9 m².
+its area over ``h²``) and errors are far smaller: for a 10 m disc at ``h = 0.1`` m, RMS
+0.07 m² and at most 0.15 m² over 200 random centres, against a bound of 8.9 m².
+
+**Cost.** A sample of n capsules of radius r costs about ``n (2r/h)²`` distance tests in one
+compiled loop per touched tile: 0.2 ms at n = 7, 0.8 ms at 50 and 15 ms at 1000 robots
+(r = 30 m, h = 0.5 m, robots 1 m apart between samples).
 """
 
 from __future__ import annotations
