@@ -96,3 +96,18 @@ def test_after_crashes_nobody_keeps_a_crashed_neighbour_and_the_survivors_reconn
         assert not set(sim.fleet.tables.ids_of(i).tolist()) & crashed
     alive = np.flatnonzero(sim.kin.alive)
     assert _connected(alive.tolist(), used_edges(sim.fleet.neighbours, sim.kin.alive))
+
+
+def test_seven_robots_relax_their_springs_towards_c():
+    # Fig. 9: from a random start closer than c, every Delaunay edge relaxes towards c and
+    # the group comes to rest covering more than at the start.
+    from asyncmsn.plots import run_outcomes
+
+    cfg = _paper("fig09_seven_robots")
+    result = Simulation(cfg).run()
+    outcomes = run_outcomes(result.tables["states"], result.tables["metrics"])
+    c = cfg.controller.c
+    assert result.summary["verdict"] == "converged"
+    assert abs(outcomes["final_mean_edge"] - c) < 0.05 * c
+    assert abs(outcomes["initial_mean_edge"] - c) > 0.2 * c
+    assert outcomes["final_coverage"] > 1.5 * outcomes["initial_coverage"]
