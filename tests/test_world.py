@@ -61,12 +61,21 @@ def test_segment_impact_matches_dense_sampling(px, py, vx, vy, ux, uy, ax, ay, b
         return  # starting on the wall
     tau, which = impact.segment_impact(px, py, vx, vy, ux, uy, a[None], b[None], np.array([0.0]))
     expected, step = _brute_first_crossing(p, v, u, a, b, side=0)
+
+    def grazes(tau):
+        # Passing exactly through an end, or touching the line tangentially (a double root),
+        # is a graze: contact or not, samples may see it either way.
+        where = p + tau * v + 0.5 * tau**2 * u
+        speed = np.hypot(*v) + tau * np.hypot(*u)
+        reach = 4 * step * speed + 1e-6
+        at_end = min(np.hypot(*(where - a)), np.hypot(*(where - b))) < reach
+        normal_speed = abs((v + tau * u) @ normal) / np.hypot(*normal)
+        return at_end or normal_speed < 4 * step * np.hypot(*u) + 1e-6
+
     if math.isinf(expected):
-        assert math.isinf(tau) or tau > 20.0 - step
-    else:
-        assert which == 0
-        # Grazing the end of a segment can fall between samples: allow one step either way.
-        assert tau == pytest.approx(expected, abs=2 * step)
+        assert math.isinf(tau) or tau > 20.0 - step or grazes(tau)
+    elif which != 0 or abs(tau - expected) > 2 * step:
+        assert grazes(expected)
 
 
 @settings(max_examples=40, deadline=None)
@@ -256,8 +265,7 @@ def test_simple_polygon_check_agrees_with_brute_force(corners):
             e1 = ccw[i] + s * (ccw[(i + 1) % k] - ccw[i])
             e2 = ccw[j] + s * (ccw[(j + 1) % k] - ccw[j])
             gap = np.hypot(*(e1[:, None] - e2[None]).T).min()
-            scale = np.ptp(ccw, axis=0).max()
-            assert gap > 1e-9 * scale or gap > 0
+            assert gap > 1e-9 * np.ptp(ccw, axis=0).max()
     x, y = ccw[:, 0], ccw[:, 1]
     assert 0.5 * (x @ np.roll(y, -1) - y @ np.roll(x, -1)) > 0
 
@@ -305,3 +313,11 @@ def test_random_inputs_never_take_a_robot_through_a_wall(inputs, x0, y0):
         env.run(until=t)
         samples.append(kin.positions_at(t)[0])
     assert world.free(np.array(samples)).all()
+
+
+def test_falling_onto_the_very_end_of_a_segment_is_a_contact():
+    # Found by Hypothesis: straight down from rest onto the end (0, -3) of a wall.
+    a, b = np.array([[0.0, -3.0]]), np.array([[1.0, 0.0]])
+    tau, which = impact.segment_impact(0.0, 0.0, 0.0, 0.0, 0.0, -1.0, a, b, np.array([0.0]))
+    assert which == 0
+    assert tau == pytest.approx(math.sqrt(6.0))

@@ -108,7 +108,7 @@ class WallContacts:
     def _touch(self, i: int, t: float, kind: int, index: int) -> None:
         kin, world = self.kin, self.world
         kin.advance(i, t)
-        kin.p[i] = world.push_out(kin.p[i], kin.v[i], kind, index)
+        kin.p[i] = world.settle(world.push_out(kin.p[i], kin.v[i], kind, index))
         normals = world.contact_normals(kin.p[i])
         kin.v[i] = project_out(kin.v[i], normals)
         kin.u[i] = project_out(kin.u[i], normals)

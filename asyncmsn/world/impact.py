@@ -74,7 +74,9 @@ def segment_impact(px, py, vx, vy, ux, uy, seg_a, seg_b, seg_side):  # pragma: n
             x = px + tau * (vx + 0.5 * tau * ux)
             y = py + tau * (vy + 0.5 * tau * uy)
             along = ex * (x - ax) + ey * (y - ay)
-            if 0.0 <= along <= length:
+            # Reaching an end exactly counts (rounding must not let a robot slip past it).
+            slack = 1e-9 * (1.0 + length)
+            if -slack <= along <= length + slack:
                 best, which = tau, j
     return best, which
 
@@ -147,40 +149,49 @@ def first_impact(p, v, u, seg_a, seg_b, seg_side, centres, radii):  # pragma: no
 
 
 @njit(cache=True)
-def wall_normals(p, seg_a, seg_b, centres, radii, within):  # pragma: no cover - compiled
-    """Unit normals, pointing away from the wall, of the walls within ``within`` m of ``p``.
+def wall_normals(p, seg_a, seg_b, seg_side, centres, radii, within):  # pragma: no cover
+    """The walls within ``within`` m of ``p``: unit normals into free space and distances.
 
     Returns:
-        Shape (k, 2); a segment's normal points from its closest point to ``p``.
+        Shape (k, 3): ``(nx, ny, d)`` per wall, ``d`` the signed distance of ``p`` from the
+        wall along that normal (negative if rounding has put it a hair inside). A wall with
+        a free side has that side's normal wherever ``p`` is; a lone segment's normal points
+        to ``p``'s side, and near an end from the end to ``p``.
     """
-    out = np.empty((seg_a.shape[0] + centres.shape[0], 2))
+    out = np.empty((seg_a.shape[0] + centres.shape[0], 3))
     k = 0
     px, py = p[0], p[1]
     for j in range(seg_a.shape[0]):
         ax, ay = seg_a[j, 0], seg_a[j, 1]
         ex, ey = seg_b[j, 0] - ax, seg_b[j, 1] - ay
-        along = ((px - ax) * ex + (py - ay) * ey) / (ex * ex + ey * ey)
+        length = math.sqrt(ex * ex + ey * ey)
+        along = ((px - ax) * ex + (py - ay) * ey) / (length * length)
+        nx, ny = -ey / length, ex / length
+        signed = nx * (px - ax) + ny * (py - ay)
+        side = seg_side[j]
+        if side != 0.0 and -within <= along * length <= length + within:
+            # The line's own normal, exactly: the offset from a closest point would carry
+            # the rounding of a gap-sized difference, and could point the wrong way.
+            if abs(signed) <= within:
+                out[k, 0], out[k, 1], out[k, 2] = side * nx, side * ny, side * signed
+                k += 1
+            continue
         if 0.0 < along < 1.0:
-            # Off the segment's interior the normal is the line's own, exactly: the offset
-            # from the closest point would carry the rounding of a gap-sized difference.
-            length = math.sqrt(ex * ex + ey * ey)
-            nx, ny = -ey / length, ex / length
-            signed = nx * (px - ax) + ny * (py - ay)
             if 0.0 < abs(signed) <= within:
-                side = 1.0 if signed > 0.0 else -1.0
-                out[k, 0], out[k, 1] = side * nx, side * ny
+                sign = 1.0 if signed > 0.0 else -1.0
+                out[k, 0], out[k, 1], out[k, 2] = sign * nx, sign * ny, abs(signed)
                 k += 1
             continue
         along = min(max(along, 0.0), 1.0)
         dx, dy = px - (ax + along * ex), py - (ay + along * ey)
         dist = math.sqrt(dx * dx + dy * dy)
         if dist <= within and dist > 0.0:
-            out[k, 0], out[k, 1] = dx / dist, dy / dist
+            out[k, 0], out[k, 1], out[k, 2] = dx / dist, dy / dist, dist
             k += 1
     for j in range(centres.shape[0]):
         dx, dy = px - centres[j, 0], py - centres[j, 1]
         dist = math.sqrt(dx * dx + dy * dy)
         if dist - radii[j] <= within and dist > 0.0:
-            out[k, 0], out[k, 1] = dx / dist, dy / dist
+            out[k, 0], out[k, 1], out[k, 2] = dx / dist, dy / dist, dist - radii[j]
             k += 1
     return out[:k]

@@ -17,18 +17,22 @@ def _cross(a: NDArray, b: NDArray) -> NDArray:
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
-def _segments_cross(p: NDArray, p2: NDArray, q: NDArray, q2: NDArray) -> bool:
-    """Whether closed segments ``p-p2`` and ``q-q2`` share a point (collinear overlap too)."""
+def _point_segment_distance(c: NDArray, a: NDArray, b: NDArray) -> float:
+    edge = b - a
+    length2 = float(edge @ edge)
+    along = min(max(float((c - a) @ edge) / length2, 0.0), 1.0) if length2 > 0 else 0.0
+    return float(np.hypot(*(c - a - along * edge)))
+
+
+def _segments_meet(p: NDArray, p2: NDArray, q: NDArray, q2: NDArray, tol: float) -> bool:
+    """Whether closed segments ``p-p2`` and ``q-q2`` come within ``tol`` of each other."""
     r, s = p2 - p, q2 - q
     d1, d2 = _cross(r, q - p), _cross(r, q2 - p)
     d3, d4 = _cross(s, p - q), _cross(s, p2 - q)
     if d1 * d2 < 0 and d3 * d4 < 0:
         return True
-    for a, b, c, d in ((p, p2, q, d1), (p, p2, q2, d2), (q, q2, p, d3), (q, q2, p2, d4)):
-        if d == 0 and min(a[0], b[0]) <= c[0] <= max(a[0], b[0]):
-            if min(a[1], b[1]) <= c[1] <= max(a[1], b[1]):
-                return True
-    return False
+    ends = ((p, q, q2), (p2, q, q2), (q, p, p2), (q2, p, p2))
+    return min(_point_segment_distance(c, a, b) for c, a, b in ends) <= tol
 
 
 def check_simple_polygon(vertices: ArrayLike) -> NDArray[np.float64]:
@@ -44,13 +48,14 @@ def check_simple_polygon(vertices: ArrayLike) -> NDArray[np.float64]:
         raise GeometryError(f"a polygon needs at least 3 distinct corners, got {len(v)}")
     k = len(v)
     ends = np.roll(v, -1, axis=0)
+    extent = float(np.ptp(v, axis=0).max())
     for i in range(k):
-        # Neighbouring edges share a corner; every other pair must stay apart.
+        # Neighbouring edges share a corner; every other pair must stay apart (by more than
+        # rounding: a robot could never pass between them anyway).
         for j in range(i + 2, k - (i == 0)):
-            if _segments_cross(v[i], ends[i], v[j], ends[j]):
+            if _segments_meet(v[i], ends[i], v[j], ends[j], 1e-9 * extent):
                 raise GeometryError(f"the polygon's edges {i} and {j} cross (it is not simple)")
     area = _signed_area(v)
-    extent = float(np.ptp(v, axis=0).max())
     if abs(area) <= 1e-12 * extent * extent:
         raise GeometryError("the polygon has no area (its corners are collinear)")
     return np.ascontiguousarray(v if area > 0 else v[::-1])

@@ -221,9 +221,30 @@ class World:
         Returns:
             Shape (k, 2); empty when the robot touches nothing.
         """
+        return self._touching(p)[:, :2]
+
+    def _touching(self, p: NDArray) -> NDArray[np.float64]:
         return impact.wall_normals(
-            p, self.seg_a, self.seg_b, self.disc_centre, self.disc_radius, 2.0 * self.gap
+            p,
+            self.seg_a,
+            self.seg_b,
+            self.seg_side,
+            self.disc_centre,
+            self.disc_radius,
+            2.0 * self.gap,
         )
+
+    def settle(self, p: NDArray) -> NDArray[np.float64]:
+        """``p`` moved out to ``gap`` from every wall it touches (a corner has two)."""
+        p = np.array(p, float)
+        for _ in range(3):
+            touching = self._touching(p)
+            short = touching[:, 2] < self.gap * (1.0 - 1e-9)
+            if not short.any():
+                break
+            for nx, ny, d in touching[short]:
+                p += (self.gap - d) * np.array([nx, ny])
+        return p
 
     def obstacle_outline(self) -> list[tuple[str, NDArray[np.float64]]]:
         """Shapes for drawing, as ``(kind, array)`` pairs.
