@@ -422,10 +422,11 @@ class Simulation:
                 f"{self.stopped[1]}; run stopped at t = {self.stopped[0]:g} s",
             )
         last = metrics.iloc[-1]
+        end_time = float(last["t"])
         return dict(
             robots=len(self.kin),
             duration=self.cfg.duration,
-            end_time=float(last["t"]),
+            end_time=end_time,
             stopped_early=self.stopped is not None,
             seed=self.cfg.seed,
             broadcasts=int(self.channel.broadcasts),
@@ -441,6 +442,7 @@ class Simulation:
             final_mean_abs_distance_error=float(last["mean_abs_distance_error"]),
             final_n_components=int(last["n_components"]),
             max_speed=float(metrics["max_speed"].max()),
+            **distance_summary(self.kin.distances_at(end_time)),
             verdict=verdict,
             verdict_reason=reason,
             decay_rate=decay,
@@ -481,6 +483,15 @@ class Simulation:
             robots_that_touched_walls=int((self.walls.contacts > 0).sum()),
             obstacle_sensing_instants=int(self.sensing.instants),
         )
+
+
+def distance_summary(distances: np.ndarray) -> dict:
+    """Total, mean and largest distance travelled by the robots (m; crashed ones included)."""
+    return dict(
+        total_distance_travelled=float(distances.sum()),
+        mean_distance_travelled=float(distances.mean()),
+        max_distance_travelled=float(distances.max()),
+    )
 
 
 def _finite_or_none(value: float) -> float | None:

@@ -25,7 +25,7 @@ from asyncmsn.simulation import Simulation, run
 from tests.helpers import explicit, scenario
 
 TIGHT = dict(method="DOP853", rtol=1e-13, atol=1e-13)
-STATE_COLUMNS = ["t", "robot", "x", "y", "vx", "vy", "ux", "uy", "degree", "alive"]
+STATE_COLUMNS = ["t", "robot", "x", "y", "vx", "vy", "ux", "uy", "degree", "alive", "distance"]
 
 
 def wrapped(angle):

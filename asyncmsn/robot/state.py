@@ -8,11 +8,15 @@ constant input, the motion is exact:
 
 No fixed time step exists anywhere: a robot's arrays are rewritten only when its input
 changes, and anyone may evaluate any robot's position at any time without touching it.
+Each rewrite ends a segment of the path, whose exact length goes to the robot's odometer
+(``asyncmsn.robot.odometry``).
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from asyncmsn.robot import odometry
 
 
 class Kinematics:
@@ -28,12 +32,15 @@ class Kinematics:
         u: Held input (acceleration), (n, 2), m/s².
         t: Stamp of each row, (n,), seconds.
         alive: Whether the robot is running (crashed robots are frozen in place).
+        odometer: Path length of each robot up to its stamp, (n,), metres.
     """
 
     compiled_advance = True
     """Whether the fused compiled kernels may advance these rows inline (they rewrite ``p``,
     ``v`` and ``t`` only). A subclass with more state per row sets it False, and the fleet
-    then runs its generic path, which moves rows through ``advance`` alone."""
+    then runs its generic path, which moves rows through ``advance`` alone. Before a compiled
+    call the fleet moves the rows it touches with ``advance_rows``, so the odometer sees every
+    segment and the kernels' own advance finds nothing left to do."""
 
     def __init__(self, positions: np.ndarray, t0: float = 0.0):
         self.p = np.array(positions, dtype=float).reshape(-1, 2)
@@ -42,6 +49,7 @@ class Kinematics:
         self.u = np.zeros((n, 2))
         self.t = np.full(n, float(t0))
         self.alive = np.ones(n, dtype=bool)
+        self.odometer = np.zeros(n)
 
     def __len__(self) -> int:
         return len(self.p)
@@ -72,25 +80,41 @@ class Kinematics:
         ux, uy = self.u[i]
         return (px + tau * (vx + 0.5 * tau * ux), py + tau * (vy + 0.5 * tau * uy))
 
+    def distances_at(self, t: float) -> np.ndarray:
+        """Every robot's distance travelled from the start to ``t``, metres, shape (n,).
+
+        Exact: its odometer plus the length of its open segment (no state is changed).
+        """
+        return odometry.distances_at(t, self.v, self.u, self.t, self.odometer, np.empty(len(self)))
+
     def advance(self, i: int, t: float) -> None:
         """Move robot ``i``'s stamp to ``t``, integrating its held input exactly."""
         tau = t - self.t[i]
         if tau != 0.0:
+            odometry.add_segment(i, tau, self.v, self.u, self.odometer)
             u = self.u[i]
             self.p[i] += tau * (self.v[i] + 0.5 * tau * u)
             self.v[i] += tau * u
             self.t[i] = t
 
+    def advance_rows(self, robots: np.ndarray, t: float) -> None:
+        """Move the stamps of ``robots`` (int64 ids) to ``t``; the same numbers as ``advance``.
+
+        Compiled, for the fleet's fused kernels (see ``compiled_advance``).
+        """
+        odometry.advance_rows(robots, t, self.p, self.v, self.u, self.t, self.odometer)
+
     def advance_all(self, t: float) -> None:
         """Move every robot's stamp to ``t`` (used for sampling and at the end of a run)."""
+        self.odometer = self.distances_at(t)
         tau = (t - self.t)[:, None]
         self.p += tau * (self.v + 0.5 * tau * self.u)
         self.v += tau * self.u
         self.t[:] = t
 
     def state_columns(self, t: float) -> dict[str, np.ndarray]:
-        """Extra per-robot columns of the states table at ``t`` (none for the point mass)."""
-        return {}
+        """Extra per-robot columns of the states table at ``t``: ``distance`` travelled, m."""
+        return dict(distance=self.distances_at(t))
 
     def stop(self, i: int, t: float) -> None:
         """Freeze robot ``i`` where it is at ``t``: zero velocity and input from then on."""

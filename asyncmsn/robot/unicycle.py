@@ -188,10 +188,11 @@ class UnicycleKinematics(Kinematics):
         super().advance_all(t)
 
     def state_columns(self, t: float) -> dict[str, np.ndarray]:
-        """``heading`` (rad) and the axle midpoint ``axle_x, axle_y`` (m) of every robot."""
+        """``distance`` (m, of the point ahead), ``heading`` (rad), axle ``axle_x, axle_y`` (m)."""
         theta = self.headings_at(t)
         axle = self._axles(t, theta)
-        return dict(heading=theta, axle_x=axle[:, 0], axle_y=axle[:, 1])
+        columns = super().state_columns(t)
+        return dict(columns, heading=theta, axle_x=axle[:, 0], axle_y=axle[:, 1])
 
 
 def build_kinematics(robots: RobotsConfig, positions: np.ndarray, streams: Streams) -> Kinematics:

@@ -1,0 +1,96 @@
+"""Distance travelled: the exact arc length of each robot's piecewise-parabolic path.
+
+Between two changes of its input a robot moves on the parabola ``p(τ) = p + v τ + u τ²/2``,
+so the length of a segment of duration ``T`` is ``∫_0^T |v + u τ| dτ``. With ``û = u/|u|``,
+the velocity splits into a part along ``û`` that grows linearly, ``w(τ) = v·û + |u| τ``, and a
+constant part across it, ``n = v × û``; the speed is ``σ = √(w² + n²)`` and
+
+    L = ∫ σ dτ = [w σ + n² asinh(w / |n|)]_{w0}^{w1} / (2 |u|),   w1 = w0 + |u| T.
+
+Written so, the difference cancels catastrophically when ``|u| T ≪ |v|`` (the common case of
+a robot coasting under a small correction), so ``arc_length`` evaluates the algebraically
+equal form
+
+    w1 σ1 − w0 σ0 = |u| T ((σ0 + σ1) + (w0 + w1)² / (σ0 + σ1)) / 2
+    asinh(w1/|n|) − asinh(w0/|n|) = asinh(|u| T (w0 + w1) / (w1 σ0 + w0 σ1))   (w0 w1 > 0)
+
+in which every term has one sign; across a reversal of the along-track speed (``w0 < 0 < w1``)
+the two ``asinh`` terms add and are taken as they are. ``u = 0`` is a straight line at
+constant speed and ``n = 0`` a straight line with a turn-back (``(w0² + w1²) / (2 |u|)``).
+
+The odometer is kept by ``Kinematics``: every segment ends in ``Kinematics.advance``,
+``advance_all`` or ``advance_rows`` (the fleet calls the last before the fused compiled
+kernels, whose own inline advance then finds nothing left to move), and each adds its
+segment's length. The jumps of ``contact_gap`` (1 µm) that put a robot back on its side of a
+wall are placements, not motion, and are not counted.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+
+@njit(cache=True)
+def arc_length(vx, vy, ux, uy, tau):  # pragma: no cover - compiled
+    """Length in metres of ``p + v s + u s²/2`` for ``s`` in ``[0, tau]``.
+
+    Args:
+        vx: Velocity at the start of the segment, x component, m/s.
+        vy: Velocity at the start, y component, m/s.
+        ux: Held input (acceleration), x component, m/s².
+        uy: Held input, y component, m/s².
+        tau: Duration of the segment, seconds (non-negative).
+    """
+    a = math.hypot(ux, uy)
+    if a == 0.0:
+        return math.hypot(vx, vy) * tau
+    w0 = (vx * ux + vy * uy) / a
+    n = abs(vx * uy - vy * ux) / a
+    w1 = w0 + a * tau
+    s0 = math.hypot(w0, n)
+    s1 = math.hypot(w1, n)
+    total = s0 + s1
+    if total == 0.0:
+        return 0.0
+    length = 0.25 * tau * (total + (w0 + w1) ** 2 / total)
+    if n == 0.0:
+        return length
+    if w0 > 0.0 or w1 < 0.0:
+        spread = math.asinh(a * tau * (w0 + w1) / (w1 * s0 + w0 * s1))
+    else:
+        spread = math.asinh(w1 / n) - math.asinh(w0 / n)
+    return length + 0.5 * n * n * spread / a
+
+
+@njit(cache=True)
+def add_segment(i, tau, v, u, odometer):  # pragma: no cover - compiled
+    """Add the length of robot ``i``'s current segment up to ``tau`` s to ``odometer[i]``."""
+    odometer[i] += arc_length(v[i, 0], v[i, 1], u[i, 0], u[i, 1], tau)
+
+
+@njit(cache=True)
+def advance_rows(robots, t, p, v, u, stamp, odometer):  # pragma: no cover - compiled
+    """Advance ``robots`` to ``t`` as ``Kinematics.advance`` does, adding their segments.
+
+    The same floating-point operations as ``Kinematics.advance`` and ``kernels.advance``, so
+    a row advanced here is bit for bit the row either would give.
+    """
+    for q in range(robots.shape[0]):
+        i = robots[q]
+        tau = t - stamp[i]
+        if tau != 0.0:
+            odometer[i] += arc_length(v[i, 0], v[i, 1], u[i, 0], u[i, 1], tau)
+            for axis in range(2):
+                p[i, axis] += tau * (v[i, axis] + 0.5 * tau * u[i, axis])
+                v[i, axis] += tau * u[i, axis]
+            stamp[i] = t
+
+
+@njit(cache=True)
+def distances_at(t, v, u, stamp, odometer, out):  # pragma: no cover - compiled
+    """Every robot's distance travelled by ``t`` (its odometer and its open segment), in m."""
+    for i in range(stamp.shape[0]):
+        out[i] = odometer[i] + arc_length(v[i, 0], v[i, 1], u[i, 0], u[i, 1], t - stamp[i])
+    return out
