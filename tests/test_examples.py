@@ -144,3 +144,49 @@ def test_reproduce_paper_notebook_runs_every_paper_config(tmp_path):
     assert (dispersal["final_coverage"] > dispersal["initial_coverage"]).all()
     assert (congregation["final_coverage"] < congregation["initial_coverage"]).all()
     assert outcomes.loc["fig14_failures", "lost"] == 4
+
+
+def test_controller_comparison_notebook_runs_a_small_grid(tmp_path):
+    import itertools
+    import json
+
+    import pandas as pd
+
+    batch = tmp_path / "batch"
+    run_notebook(
+        "controller_comparison", ASYNCMSN_BATCH=str(batch), ASYNCMSN_NOTEBOOK_OUT=str(tmp_path)
+    )
+    figures = ("coverage_vs_rate", "distance_vs_rate", "distance_vs_coverage", "verdicts")
+    for name in (*figures, "final_deployments"):
+        assert (tmp_path / f"{name}.png").exists(), name
+    grid = json.loads((batch / "manifest.json").read_text())["sweep"]["file"]
+    table = pd.read_csv(tmp_path / "comparison.csv")
+    scenarios = ["dispersal", "corridor", "node_loss"]
+    laws = ["spring", "lloyd", "repulsive"]
+    points = set(itertools.product(scenarios, laws, grid["rates"], grid["losses"]))
+    keys = ["scenario", "controller", "rate", "loss"]
+    assert len(table) == len(points) * grid["replications"]
+    assert set(table[keys].itertuples(index=False, name=None)) == points
+    markdown = (tmp_path / "comparison.md").read_text().splitlines()
+    assert markdown[0].startswith("| scenario |") and len(markdown) == 2 + len(table)
+    assert table["coverage_percent"].between(0, 100, inclusive="right").all()
+    # A path is at least as long as the straight line from its start to its end.
+    assert (table["distance"] >= table["displacement"] * (1 - 1e-12)).all()
+    assert (table["displacement"] > 0).all()
+    # Beacons are time-triggered: the same seed sends the same messages whatever the law or
+    # the loss (a run that stopped early on divergence sends fewer).
+    full = table[table["end_time"] == table["duration"]]
+    per_rate = full.groupby(["scenario", "rate", "replication"])["messages"]
+    assert (per_rate.nunique() == 1).all()
+    # Without crashes, each robot beacons every period stretched by at most ±jitter/2, so the
+    # messages sent are robots × duration × rate within those bounds: lower rate, fewer.
+    cfg = json.loads(next((batch / "runs").glob("*/manifest.json")).read_text())["config"]
+    half = cfg["radio"]["jitter"] / 2
+    intact = full[full["scenario"] != "node_loss"]
+    robots, periods = intact["robots"], intact["duration"] * intact["rate"]
+    assert (intact["messages"] >= robots * (periods / (1 + half) - 1)).all()
+    assert (intact["messages"] <= robots * (periods / (1 - half) + 1)).all()
+    by_point = ["scenario", "controller", "loss", "replication"]
+    lowest = intact[intact["rate"] == min(grid["rates"])].set_index(by_point)["messages"]
+    highest = intact[intact["rate"] == max(grid["rates"])].set_index(by_point)["messages"]
+    assert len(lowest) and (lowest < highest).all()
