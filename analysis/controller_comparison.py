@@ -226,6 +226,7 @@ for entry in done.to_dict("records"):  # in grid order
             cvt_energy=entry["final_cvt_energy"],
             distance=entry["mean_distance_travelled"],
             messages=entry["broadcasts"],
+            topology_events=entry["topology_events"],
             robots=cfg.robots.count,
             duration=cfg.duration,
             wall_contacts=entry.get("wall_contacts"),
@@ -257,6 +258,29 @@ if REPLICATIONS > 1:
 shown = table[list(HEADINGS)]
 (out / "comparison.md").write_text(markdown(shown.rename(columns=HEADINGS)) + "\n")
 print(shown.round(3).to_string(index=False))
+
+# %% [markdown]
+# Two condensed views (the README shows them): every measure at the highest rate without
+# loss, and the covered area and the distance per robot at every rate and loss (the first
+# replication).
+
+# %%
+first = table[table["replication"] == 0]
+reference = first[(first["rate"] == max(RATES)) & (first["loss"] == 0)]
+columns = {key: HEADINGS[key] for key in HEADINGS if key not in ("rate", "loss")}
+columns = {**columns, "displacement": "displacement (m)"}
+(out / "comparison_reference.md").write_text(
+    markdown(reference[list(columns)].rename(columns=columns)) + "\n"
+)
+pairs = zip(first["coverage_percent"], first["distance"], strict=True)
+cells = first.assign(cell=[f"{c:.0f} % / {d:.0f} m" for c, d in pairs])
+by_rate = cells.pivot_table(
+    index=["scenario", "controller"], columns=["rate", "loss"], values="cell", aggfunc="first"
+)
+by_rate = by_rate.reindex(index=[(s, c) for s in SCENARIOS for c in CONTROLLERS])
+by_rate.columns = [f"{r:g} Hz, loss {p:g}" for r, p in by_rate.columns]
+(out / "comparison_by_rate.md").write_text(markdown(by_rate.reset_index()) + "\n")
+print(markdown(by_rate.reset_index()))
 
 # %% [markdown]
 # ## Covered area against beacon rate
@@ -301,31 +325,31 @@ def legend(ax):
     ax.legend(handles=handles, fontsize=8)
 
 
-fig, axes = plt.subplots(1, len(SCENARIOS), figsize=(4.2 * len(SCENARIOS), 3.8), sharey=True)
-for ax, (scenario, frame) in zip(axes, table.groupby("scenario", sort=False), strict=True):
-    draw_by_rate(ax, frame, "coverage_percent")
-    ax.set_title(scenario)
-axes[0].set_ylabel("covered area (% of the common region)")
-legend(axes[0])
-fig.tight_layout()
-fig.savefig(out / "coverage_vs_rate.png", dpi=90)
+def save_by_rate(column, label, name):
+    """One panel per scenario of ``column`` against rate, saved as ``OUT/<name>.png``."""
+    fig, axes = plt.subplots(1, len(SCENARIOS), figsize=(4.2 * len(SCENARIOS), 3.8), sharey=True)
+    for ax, (scenario, frame) in zip(axes, table.groupby("scenario", sort=False), strict=True):
+        draw_by_rate(ax, frame, column)
+        ax.set_title(scenario)
+    axes[0].set_ylabel(label)
+    legend(axes[0])
+    fig.tight_layout()
+    fig.savefig(out / f"{name}.png", dpi=90)
+
+
+save_by_rate("coverage_percent", "covered area (% of the common region)", "coverage_vs_rate")
 
 # %% [markdown]
 # ## Distance travelled against beacon rate, and against the area covered
 #
-# Mean distance per robot (m). A held input acts longer at low rates: where the law is
-# stiff (the springs when packets are lost, the repulsion at the dense start) the robots
-# overshoot and swing, and the distance grows while the covered area does not.
+# Mean distance per robot (m). Where a law swings instead of settling, the distance grows
+# while the covered area does not. At low rates with loss the 1.5 s neighbour timeout is
+# only about one beacon period, so a single lost beacon makes a robot forget a neighbour
+# (the `topology_events` column of the CSV): the springs then get long Gabriel edges and
+# Lloyd cells jump, while a far neighbour's 1/r² push hardly matters to the repulsion.
 
 # %%
-fig, axes = plt.subplots(1, len(SCENARIOS), figsize=(4.2 * len(SCENARIOS), 3.8), sharey=True)
-for ax, (scenario, frame) in zip(axes, table.groupby("scenario", sort=False), strict=True):
-    draw_by_rate(ax, frame, "distance")
-    ax.set_title(scenario)
-axes[0].set_ylabel("distance travelled per robot (m)")
-legend(axes[0])
-fig.tight_layout()
-fig.savefig(out / "distance_vs_rate.png", dpi=90)
+save_by_rate("distance", "distance travelled per robot (m)", "distance_vs_rate")
 
 SHAPES = {"dispersal": "o", "corridor": "s", "node_loss": "^"}
 fig, ax = plt.subplots(figsize=(6, 4.5))
@@ -355,7 +379,6 @@ fig.savefig(out / "distance_vs_coverage.png", dpi=90)
 
 # %%
 VERDICT_COLOURS = {"converged": "#7fc97f", "undecided": "#d9d9d9", "unstable": "#f0027f"}
-first = table[table["replication"] == 0]
 grid = first.pivot_table(
     index=["scenario", "controller"], columns=["rate", "loss"], values="verdict", aggfunc="first"
 )
@@ -384,6 +407,10 @@ ax.set_ylim(grid.shape[0], 0)
 ax.set_xticks(np.arange(grid.shape[1]) + 0.5, [f"{r:g} Hz\nloss {p:g}" for r, p in grid.columns])
 ax.set_yticks(np.arange(grid.shape[0]) + 0.5, [f"{s}: {c}" for s, c in grid.index])
 ax.tick_params(labelsize=8)
+ax.set_title(
+    "green: converged (time to converge); grey: undecided (final max speed, m/s); red: unstable",
+    fontsize=8,
+)
 fig.tight_layout()
 fig.savefig(out / "verdicts.png", dpi=90)
 

@@ -31,6 +31,8 @@ import math
 
 from numba import njit
 
+from asyncmsn.kernels import advance
+
 
 @njit(cache=True)
 def arc_length(vx, vy, ux, uy, tau):  # pragma: no cover - compiled
@@ -72,20 +74,17 @@ def add_segment(i, tau, v, u, odometer):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def advance_rows(robots, t, p, v, u, stamp, odometer):  # pragma: no cover - compiled
-    """Advance ``robots`` to ``t`` as ``Kinematics.advance`` does, adding their segments.
+    """Advance ``robots`` to ``t`` by ``kernels.advance``, adding their segments first.
 
-    The same floating-point operations as ``Kinematics.advance`` and ``kernels.advance``, so
-    a row advanced here is bit for bit the row either would give.
+    ``kernels.advance`` is the twin of ``Kinematics.advance`` (the same floating-point
+    operations), so a row advanced here is bit for bit the row either would give.
     """
     for q in range(robots.shape[0]):
         i = robots[q]
         tau = t - stamp[i]
         if tau != 0.0:
             odometer[i] += arc_length(v[i, 0], v[i, 1], u[i, 0], u[i, 1], tau)
-            for axis in range(2):
-                p[i, axis] += tau * (v[i, axis] + 0.5 * tau * u[i, axis])
-                v[i, axis] += tau * u[i, axis]
-            stamp[i] = t
+            advance(i, t, p, v, u, stamp)
 
 
 @njit(cache=True)
