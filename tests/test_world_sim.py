@@ -158,3 +158,30 @@ def test_misspelt_world_key_gets_a_suggestion(tmp_path, capsys):
     status, err = _validate(tmp_path, "world:\n  sensing_rnage: 30\n", capsys)
     assert status == 2
     assert err.endswith("did you mean 'sensing_range'?")
+
+
+def test_animation_and_figures_draw_the_world():
+    import matplotlib.pyplot as plt
+
+    from asyncmsn.animate import draw_world
+
+    cfg = scenario(
+        world={
+            "arena": [0, 0, 300, 200],
+            "obstacles": [
+                {"kind": "disc", "centre": [120, 70], "radius": 15},
+                {"kind": "polygon", "vertices": [[200, 120], [250, 120], [250, 160]]},
+                {"kind": "segment", "a": [150, 200], "b": [150, 130]},
+            ],
+        }
+    )
+    fig, ax = plt.subplots()
+    ax.set_xlim(50, 100)
+    ax.set_ylim(50, 100)
+    draw_world(ax, cfg)
+    kinds = sorted(type(patch).__name__ for patch in ax.patches)
+    assert kinds == ["Circle", "Polygon", "Polygon"]  # the disc, the crate, the arena
+    assert len(ax.lines) == 1  # the thin wall
+    # Widened to show the whole arena.
+    assert ax.get_xlim() == (0.0, 300.0) and ax.get_ylim() == (0.0, 200.0)
+    plt.close(fig)
