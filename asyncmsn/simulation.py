@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Generator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -22,9 +22,11 @@ from asyncmsn.config.models import (
     ScenarioConfig,
     UniformLatency,
 )
+from asyncmsn.control import make_law
 from asyncmsn.control.obstacles import ObstacleSprings, WithObstacles
-from asyncmsn.control.spring import SpringLaw
+from asyncmsn.control.reference import PathReference, WithReference
 from asyncmsn.faults import FaultInjector
+from asyncmsn.formation import SweepObserver
 from asyncmsn.geometry import GeometryError, as_points
 from asyncmsn.geometry.coverage import Region, as_region
 from asyncmsn.metrics import (
@@ -86,16 +88,12 @@ def initial_positions(
     )
 
 
-def coverage_region(cfg: ScenarioConfig, initial: np.ndarray) -> Region | None:
-    """The region coverage is evaluated in, ``None`` when coverage is off.
+def bounding_region(cfg: ScenarioConfig) -> Region | None:
+    """The region the scenario bounds the robots' cells by, ``None`` if it gives none.
 
-    Without an explicit ``coverage.region``: the world's arena (its bounding box if it is not
-    convex), else the bounding box of the initial positions padded by the natural length
-    ``c`` on every side (so one robot, or a line of robots, still gets an area). Obstacles
-    are not cut out of the region.
+    The explicit ``coverage.region``, else the world's arena (its bounding box if it is not
+    convex). Obstacles are not cut out of it.
     """
-    if not cfg.coverage.enabled:
-        return None
     if cfg.coverage.region is not None:
         return as_region(cfg.coverage.region)
     if cfg.world is not None and cfg.world.arena is not None:
@@ -105,6 +103,21 @@ def coverage_region(cfg: ScenarioConfig, initial: np.ndarray) -> Region | None:
         except GeometryError:  # not convex: its bounding box
             lo, hi = arena.min(axis=0), arena.max(axis=0)
             return as_region((lo[0], lo[1], hi[0], hi[1]))
+    return None
+
+
+def coverage_region(cfg: ScenarioConfig, initial: np.ndarray) -> Region | None:
+    """The region coverage is evaluated in, ``None`` when coverage is off.
+
+    The :func:`bounding_region`, else the bounding box of the initial positions padded by
+    the natural length ``c`` on every side (so one robot, or a line of robots, still gets an
+    area).
+    """
+    if not cfg.coverage.enabled:
+        return None
+    region = bounding_region(cfg)
+    if region is not None:
+        return region
     pad = cfg.controller.c
     lo, hi = initial.min(axis=0) - pad, initial.max(axis=0) + pad
     return as_region((lo[0], lo[1], hi[0], hi[1]))
@@ -211,15 +224,33 @@ class Simulation:
             mac=mac_model(radio.mac, loss, streams.generator(Component.CHANNEL_MAC)),
         )
         ctl = cfg.controller
-        self.law = SpringLaw(ctl.k, ctl.c, ctl.kv)
-        n = len(self.kin)
-        readings = [np.zeros((0, 2))] * n
+        self.law = make_law(ctl, bounding_region(cfg), radio.range)
+        readings = [np.zeros((0, 2))] * len(self.kin)
         self.walls = None
         if cfg.world is not None:
             wcfg = cfg.world
-            term = ObstacleSprings(wcfg.k_obstacle, wcfg.c_obstacle, wcfg.repulsive_only)
-            self.law = WithObstacles(self.law, term, readings)
+            # Eq. 9's links for the springs; a law with its own obstacle field uses that.
+            term = getattr(self.law, "obstacle_accel", None)
+            if ctl.kind == "spring":
+                term = ObstacleSprings(wcfg.k_obstacle, wcfg.c_obstacle, wcfg.repulsive_only)
+            if term is not None:
+                self.law = WithObstacles(self.law, term, readings)
             self.walls = WallContacts(self.env, self.kin, self.world)
+        self.reference = self.sweep = None
+        if ctl.reference is not None:
+            ref = ctl.reference
+            self.reference = PathReference(ref.waypoints, ref.speed, ref.start)
+            # Outermost, so that every term inside sees the velocity in the moving frame.
+            self.law = WithReference(self.law, self.reference, self._clock_now, ref.gain)
+            self.sweep = SweepObserver(
+                len(self.kin), cfg.coverage.sensing_radius, cfg.coverage.swept_cell, ref.start
+            )
+            # A group cruising at the reference speed has kinetic energy ½ n s² however quietly
+            # it started: that is no divergence, a hundredfold of it is.
+            rule, cruise = self.verdict_rule, 0.5 * len(self.kin) * ref.speed**2
+            floor = max(rule.energy_floor, rule.divergence_factor * cruise)
+            self.verdict_rule = replace(rule, energy_floor=floor)
+
         nbhd = cfg.neighbourhood
         self.neighbourhood = make_neighbourhood(nbhd.kind, nbhd.knn, self.kin, nbhd.consistency)
         settings = RobotSettings(
@@ -326,11 +357,14 @@ class Simulation:
         edges = self.edges_in_use()
         ctl = self.cfg.controller
         row = network_metrics(
-            t, positions, velocities, kin.alive, edges, degrees, self.table_ages(t), ctl.k, ctl.c
-        )
+            t, positions, velocities, kin.alive, edges, degrees, self.table_ages(t), ctl.k, ctl.c,
+            potential=self.law.potential_energy(positions, edges),
+        )  # fmt: skip
         if self.coverage_region is not None:
             radius = self.cfg.coverage.sensing_radius
             row.update(coverage_metrics(positions, kin.alive, self.coverage_region, radius))
+        if self.sweep is not None:
+            row.update(self.sweep.observe(t, positions, kin.alive))
         self.recorder.add_metrics(row)
         return row["total_energy"]
 
@@ -394,10 +428,11 @@ class Simulation:
                 f"{self.stopped[1]}; run stopped at t = {self.stopped[0]:g} s",
             )
         last = metrics.iloc[-1]
+        end_time = float(last["t"])
         return dict(
             robots=len(self.kin),
             duration=self.cfg.duration,
-            end_time=float(last["t"]),
+            end_time=end_time,
             stopped_early=self.stopped is not None,
             seed=self.cfg.seed,
             broadcasts=int(self.channel.broadcasts),
@@ -413,6 +448,7 @@ class Simulation:
             final_mean_abs_distance_error=float(last["mean_abs_distance_error"]),
             final_n_components=int(last["n_components"]),
             max_speed=float(metrics["max_speed"].max()),
+            **distance_summary(self.kin.distances_at(end_time)),
             verdict=verdict,
             verdict_reason=reason,
             decay_rate=decay,
@@ -424,9 +460,24 @@ class Simulation:
             muted_beacons=int(self.fleet.muted_beacons),
             **self.world_summary(),
             **coverage_summary(last, self.coverage_region),
+            **self.sweep_summary(metrics),
             **recovery_summary(
                 metrics, self.recorder.faults_table(), self.recorder.packets_table, self.cfg.faults
             ),
+        )
+
+    def _clock_now(self, i: int) -> float:
+        """Robot ``i``'s clock reading now, seconds (what the reference is read on)."""
+        return self.fleet.local_time(i, self.env.now)
+
+    def sweep_summary(self, metrics: pd.DataFrame) -> dict:
+        """The path's length (m) and end (s), swept area and formation error; empty without."""
+        if self.sweep is None:
+            return {}
+        return dict(
+            reference_length=self.reference.length,
+            reference_end_time=self.reference.end,
+            **self.sweep.summary(metrics),
         )
 
     def world_summary(self) -> dict:
@@ -438,6 +489,15 @@ class Simulation:
             robots_that_touched_walls=int((self.walls.contacts > 0).sum()),
             obstacle_sensing_instants=int(self.sensing.instants),
         )
+
+
+def distance_summary(distances: np.ndarray) -> dict:
+    """Total, mean and largest distance travelled by the robots (m; crashed ones included)."""
+    return dict(
+        total_distance_travelled=float(distances.sum()),
+        mean_distance_travelled=float(distances.mean()),
+        max_distance_travelled=float(distances.max()),
+    )
 
 
 def _finite_or_none(value: float) -> float | None:

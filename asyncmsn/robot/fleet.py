@@ -21,7 +21,9 @@ For the built-in spring law over ``pdt``/``pdt_knn`` the whole update of every r
 arrival runs in one compiled call (``kernels.receive_and_update``, ``kernels.update_robots``);
 any other strategy or law, and any kinematics with more state than ``p, v`` (unicycles, see
 ``Kinematics.compiled_advance``), runs the generic path below, which computes the same numbers
-(tested bit for bit).
+(tested bit for bit). Before a compiled call the rows it touches are advanced by
+``Kinematics.advance_rows``, which keeps their odometers, so the kernels' inline advance is
+then a no-op.
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ from asyncmsn.robot.table import TableStore
 if TYPE_CHECKING:
     import simpy
 
-    from asyncmsn.control.spring import SpringLaw
+    from asyncmsn.control import ControlLaw
     from asyncmsn.radio.index import RangeIndex
     from asyncmsn.recording.recorder import Recorder
     from asyncmsn.robot.neighbourhood import Neighbourhood
@@ -84,7 +86,7 @@ class Fleet:
         kinematics: Shared state arrays.
         index: The radio's range index (its motion bounds are raised on every update).
         neighbourhood: Neighbour-selection strategy.
-        law: The control law.
+        law: The control law (see ``asyncmsn.control.ControlLaw``).
         settings: Shared scenario settings.
         recorder: Where topological events go.
         clock: Every robot's clock ``(offset s, rate)``, shape (n, 2). Default ideal clocks.
@@ -97,7 +99,7 @@ class Fleet:
         kinematics: Kinematics,
         index: RangeIndex,
         neighbourhood: Neighbourhood,
-        law: SpringLaw,
+        law: ControlLaw,
         settings: RobotSettings,
         recorder: Recorder,
         clock: np.ndarray | None = None,
@@ -160,7 +162,9 @@ class Fleet:
         """Whether updates run the fused compiled kernel (tests switch it off). Never with
         kinematics whose rows hold more than the kernels advance (unicycle headings)."""
         knn, gabriel = selection if selection is not None else (0, False)
-        params = [settings.timeout, settings.radio_range**2, law.k, law.c, law.kv, knn, gabriel]
+        # Only the compiled kernels read the spring gains; other laws need not have them.
+        gains = (law.k, law.c, law.kv) if self.compiled else (math.nan,) * 3
+        params = [settings.timeout, settings.radio_range**2, *gains, knn, gabriel]
         params += [self.predict, settings.max_accel, settings.max_speed]
         self._params = np.array(params, dtype=float)
         self._heard = getattr(neighbourhood, "heard", None)
@@ -216,6 +220,7 @@ class Fleet:
             return
         t = self.env.now
         kin, index, tables = self.kin, self.index, self.tables
+        kin.advance_rows(receivers, t)
         while True:
             changed = kernels.receive_and_update(
                 receivers, *packet[:STORED], t, kin.p, kin.v, kin.u, kin.t, index.snapshot,
@@ -297,6 +302,7 @@ class Fleet:
         kin, index, tables = self.kin, self.index, self.tables
         # Deliveries may have grown the tables; a neighbour set can be as large as a table.
         self._fit_neighbour_store(tables.capacity)
+        kin.advance_rows(robots, t)
         changed = kernels.update_robots(
             robots, t, kin.p, kin.v, kin.u, kin.t, index.snapshot, index.bounds,
             tables.ids, tables.seq, tables.data, tables.size, self.clock, self._drops,
@@ -397,6 +403,7 @@ class Fleet:
         t = self.env.now
         kin, index, tables = self.kin, self.index, self.tables
         if self.compiled:
+            kin.advance_rows(robots, t)
             kernels.hold_robots(
                 robots, t, kin.p, kin.v, kin.u, kin.t, index.snapshot, index.bounds,
                 tables.ids, tables.data, tables.size, self.clock, self._nbr, self._nbr_count,
