@@ -556,50 +556,6 @@ def receive_and_update(
 
 
 @njit(cache=True)
-def receive_copies(
-    times, fields, receivers, start, p, v, u, stamp, snapshot, bounds, ids, seq, data, size,
-    clock, drops, nbr, nbr_count, tms, params, out_int, out_sets, out_time,
-):  # pragma: no cover - compiled  # fmt: skip
-    """``receive_and_update`` for copies taken one at a time, each at its own arrival time.
-
-    Copy ``q`` (from ``start``) brings the packet ``fields[q]`` (``Packet[:STORED]``) to
-    ``receivers[q]`` at ``times[q]``: it is stored, then that robot is updated. One engine
-    event delivering a packet to several robots stores it in all their tables before
-    updating any, but a robot's update reads and writes only its own table and state, so
-    taking the copies one by one, in the same order, gives the same numbers. The q-th change
-    of neighbour set is noted as in ``update_robots``, at time ``out_time[q]``.
-
-    Returns:
-        ``(stop, changes, full)``: copies ``start:stop`` are done. The call stops early after
-        a copy whose update dropped stale rows (``drops`` must be reported at its time), when
-        the change buffers are full, or before a copy whose table is full (``full``: grow the
-        store and call again from ``stop``).
-    """
-    timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax = update_params(params)
-    count = 0
-    for q in range(start, receivers.shape[0]):
-        if count == out_int.shape[1]:
-            return q, count, False
-        i = receivers[q]
-        f = fields[q]
-        if not store_one(
-            ids, seq, data, size, i, np.int64(f[0]), np.int64(f[1]), f[3], f[4], f[5], f[6], f[7]
-        ):
-            return q, count, True
-        t = times[q]
-        chosen = spring_update(
-            i, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, drops, tms,
-            timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax,
-        )  # fmt: skip
-        if note_set(i, chosen, nbr, nbr_count, out_int, out_sets, count):
-            out_time[count] = t
-            count += 1
-        if drops[0, 0] > 0:
-            return q + 1, count, False
-    return receivers.shape[0], count, False
-
-
-@njit(cache=True)
 def hold_robots(
     robots, t, p, v, u, stamp, snapshot, bounds, ids, data, size, clock, nbr, nbr_count, times,
     params,

@@ -34,9 +34,12 @@ the beacon period has to be short against.
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 from numba import njit
 
+from asyncmsn import kernel_cache, kernels
 from asyncmsn.control.spring import edge_lengths
 from asyncmsn.kernels import COINCIDENT, pair_direction
 
@@ -148,3 +151,7 @@ class RepulsiveLaw:
         if len(edges) == 0:
             return 0.0
         return float(self.pair_potential(edge_lengths(positions, edges)).sum())
+
+
+# Its kernels call those of asyncmsn.kernels: numba's cache must follow that file too.
+kernel_cache.follow(sys.modules[__name__], kernels)

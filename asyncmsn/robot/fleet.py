@@ -38,6 +38,7 @@ import numpy as np
 
 from asyncmsn import kernels
 from asyncmsn.radio.packet import STORED, Packet
+from asyncmsn.robot import arrivals
 from asyncmsn.robot.table import TableStore
 
 if TYPE_CHECKING:
@@ -251,18 +252,18 @@ class Fleet:
         """Copy k brings packet ``fields[k]`` to ``receivers[k]`` at ``times[k]``, seconds.
 
         ``fields[k]`` is ``Packet[:STORED]``. The copies are taken in order, each as
-        ``receive`` takes it at its own time (``kernels.receive_copies``); only for the
+        ``receive`` takes it at its own time (``robot.arrivals``); only for the
         fleets ``batch_receiver`` says may.
         """
         kin, index, tables = self.kin, self.index, self.tables
         start, total = 0, len(receivers)
         while start < total:
             self._fit_neighbour_store(tables.capacity)
-            stop, changed, full = kernels.receive_copies(
+            stop, changed, full = arrivals.receive_copies(
                 times, fields, receivers, start, kin.p, kin.v, kin.u, kin.t, index.snapshot,
                 index.bounds, tables.ids, tables.seq, tables.data, tables.size, self.clock,
                 self._drops, self._nbr, self._nbr_count, self._times, self._params,
-                self._out_int, self._out_sets, self._out_time,
+                self._out_int, self._out_sets, self._out_time, kin.odometer,
             )  # fmt: skip
             if changed:
                 self._record_changes(self._out_time, changed)

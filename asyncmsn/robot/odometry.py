@@ -28,9 +28,11 @@ wall are placements, not motion, and are not counted.
 from __future__ import annotations
 
 import math
+import sys
 
 from numba import njit
 
+from asyncmsn import kernel_cache, kernels
 from asyncmsn.kernels import advance
 
 
@@ -93,3 +95,7 @@ def distances_at(t, v, u, stamp, odometer, out):  # pragma: no cover - compiled
     for i in range(stamp.shape[0]):
         out[i] = odometer[i] + arc_length(v[i, 0], v[i, 1], u[i, 0], u[i, 1], t - stamp[i])
     return out
+
+
+# Its kernels call those of asyncmsn.kernels: numba's cache must follow that file too.
+kernel_cache.follow(sys.modules[__name__], kernels)
