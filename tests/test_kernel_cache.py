@@ -1,5 +1,6 @@
 """numba's cache follows kernels of other files (asyncmsn.kernel_cache)."""
 
+import os
 import subprocess
 import sys
 import textwrap
@@ -40,6 +41,12 @@ def test_a_caller_is_compiled_afresh_when_the_file_it_calls_changes(tmp_path):
     (package / "dep.py").write_text(dep_source(3))
     assert call(tmp_path) == 6
     assert any(package.joinpath("__pycache__").glob("user.twice-*.nbi"))  # it was cached
-    (package / "dep.py").write_text(dep_source(5))
+    edited = package / "dep.py"
+    edited.write_text(dep_source(5))
+    # Python checks a .pyc against its source's mtime in whole seconds (and size, the same
+    # here): an edit within the second of the first write would run the stale bytecode, which
+    # no cache of ours can see. A real edit comes later; say so.
+    later = edited.stat().st_mtime + 10
+    os.utime(edited, (later, later))
     assert call(tmp_path) == 10  # not the cached 6
     assert call(tmp_path) == 10
