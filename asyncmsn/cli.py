@@ -312,7 +312,7 @@ def _stability(args: argparse.Namespace) -> int:
         )
 
     # Imported here so that 'validate' works without scipy.linalg and the simulation stack.
-    from asyncmsn.theory import scenario_prediction
+    from asyncmsn.theory import damping, scenario_prediction
 
     pred = scenario_prediction(cfg)
     rate = cfg.radio.rate
@@ -322,6 +322,8 @@ def _stability(args: argparse.Namespace) -> int:
     }[pred.about]
     hold = cfg.controller.hold
     print(f"{args.config}: linearised about {where}, synchronous beacons, {hold} hold")
+    if cfg.controller.reference is not None:
+        print(f"  damping: {damping(cfg):.6g} 1/s (kv + reference gain, in the reference's frame)")
     print(f"  lambda_max: {pred.lambda_max:.6g} 1/s^2")
     print(f"  critical_period: {pred.critical_period:.6g} s (ZOH, no latency)")
     print(f"  critical_rate: {pred.critical_rate:.6g} Hz (ZOH, no latency)")
@@ -364,7 +366,7 @@ def _other_holds(cfg, pred) -> list[tuple[str, float]]:
     from asyncmsn import theory
     from asyncmsn.config.models import ConstantLatency
 
-    kv, stiffness, rows = cfg.controller.kv, pred.stiffness, []
+    kv, stiffness, rows = theory.damping(cfg), pred.stiffness, []
     if stiffness is None or pred.n_negative or kv <= 0:
         return rows
     latency = cfg.radio.latency

@@ -49,6 +49,7 @@ __all__ = [
     "ZERO_RTOL",
     "Prediction",
     "critical_period",
+    "damping",
     "equilibrium_stiffness",
     "hex_patch",
     "latency_critical_period",
@@ -806,6 +807,26 @@ def scenario_prediction(cfg: ScenarioConfig) -> Prediction:
     ctl = cfg.controller
     edges = scenario_edges(cfg, positions)
     return predict(
-        positions, edges, ctl.k, ctl.c, ctl.kv, h=1.0 / cfg.radio.rate,
+        positions, edges, ctl.k, ctl.c, damping(cfg), h=1.0 / cfg.radio.rate,
         near_equilibrium=NEAR_EQUILIBRIUM,
     )  # fmt: skip
+
+
+def damping(cfg: ScenarioConfig) -> float:
+    """The velocity damping the linearisation of a scenario sees, 1/s.
+
+    ``controller.kv``, plus the reference gain ``k_ref`` of a sweeping formation: its law is
+    ``u = -F - (k_v + k_ref)(v - ṙ)`` (``asyncmsn.control.reference``), and on a straight leg,
+    where ``ṙ`` is constant, it is the plain law with damping ``k_v + k_ref`` in the frame
+    moving with the reference. The held ``ṙ`` term is then the same for every robot, a rigid
+    motion, so the ZOH theory holds there unchanged (a corner is a transient it does not
+    cover).
+
+    Args:
+        cfg: The validated scenario.
+
+    Returns:
+        ``k_v`` or ``k_v + k_ref``, 1/s.
+    """
+    ctl = cfg.controller
+    return ctl.kv + (ctl.reference.gain if ctl.reference is not None else 0.0)

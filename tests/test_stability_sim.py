@@ -17,6 +17,7 @@ receiver combines its *own* state at kh + τ with its neighbours' positions at k
 """
 
 import io
+import json
 import math
 import re
 from contextlib import redirect_stdout
@@ -67,8 +68,12 @@ def patch_run(
     seed: int = 0,
     latency: float = 0.0,
     stop_on_divergence: bool = True,
+    reference: dict | None = None,
 ) -> Trajectory:
-    """Run the patch displaced by N(0, amplitude²) per coordinate at period fraction · h*."""
+    """Run the patch displaced by N(0, amplitude²) per coordinate at period fraction · h*.
+
+    ``reference``, a ``controller.reference`` mapping, makes the patch a sweeping formation.
+    """
     h = fraction * H_STAR
     rng = np.random.default_rng(seed)
     start = LATTICE + rng.normal(scale=amplitude, size=LATTICE.shape)
@@ -78,6 +83,7 @@ def patch_run(
     data["logging"]["interval"] = h
     data["duration"] = periods * h
     data["verdict"] = {**data.get("verdict", {}), "stop_on_divergence": stop_on_divergence}
+    data["controller"]["reference"] = reference
     result = run(ScenarioConfig.model_validate(data))
     states = result.tables["states"]
     times = np.unique(states["t"].to_numpy())
@@ -298,3 +304,50 @@ if __name__ == "__main__":
         print(
             f"0.70, latency {tau_over_h:g} h: measured {measured:.5f}, latency map {predicted:.5f}"
         )
+
+
+# --- a sweeping formation: the reference gain adds to the damping ---------------------------
+
+SWEEP_GAIN = 1.0  # 1/s, as much again as k_v
+SWEEP = {"waypoints": [[0.0, 0.0], [10_000.0, 0.0]], "speed": 2.0, "gain": SWEEP_GAIN}
+SWEEP_DAMPING = CTL.kv + SWEEP_GAIN
+SWEEP_H_STAR = theory.predict(LATTICE, EDGES, CTL.k, CTL.c, SWEEP_DAMPING).critical_period
+
+
+@pytest.mark.parametrize("fraction", [0.8, 1.1])
+def test_a_sweeping_patch_is_stable_below_the_critical_period_of_its_whole_damping(fraction):
+    # With k_v + k_ref = 2/s every mode has λ < (k_v + k_ref)², so the flip bound 2/(k_v + k_ref)
+    # binds, well below the h* of k_v alone: a theory that ignored k_ref would call both stable.
+    assert SWEEP_H_STAR == pytest.approx(2.0 / SWEEP_DAMPING, rel=1e-12)
+    assert 1.1 * SWEEP_H_STAR < 0.75 * H_STAR
+    h = fraction * SWEEP_H_STAR
+    periods = 40
+    traj = patch_run(h / H_STAR, periods, 0.01, stop_on_divergence=False, reference=SWEEP)
+    # In the frame moving with ṙ the rigid velocity obeys w' = (1 - k_t h) w with w_0 = -ṙ,
+    # since the spring forces cancel in pairs: the group's mean velocity in closed form.
+    n = len(LATTICE)
+    mean_vx = traj.v[:, 0::2].sum(axis=1) / n
+    factor = 1.0 - SWEEP_DAMPING * h
+    expected = SWEEP["speed"] * (1.0 - factor ** np.arange(len(mean_vx)))
+    np.testing.assert_allclose(mean_vx, expected, rtol=1e-9, atol=1e-9 * SWEEP["speed"])
+    # The shape (the nonzero modes) contracts or grows at the rate of its slowest mode.
+    eigenvalues = PRED.eigenvalues[PRED.eigenvalues > PRED.zero_tol]
+    predicted = max(theory.zoh_spectral_radius(lam, SWEEP_DAMPING, h) for lam in eigenvalues)
+    measured = per_period_factor(traj.amplitude, start=periods // 3)
+    assert measured == pytest.approx(predicted, rel=0.02)
+    assert (measured < 1.0) == (fraction < 1.0)
+
+
+def test_stability_command_adds_the_reference_gain_to_the_damping(tmp_path):
+    cfg = tmp_path / "sweep.yaml"
+    data = HEX.model_dump(mode="json")
+    data["controller"]["reference"] = SWEEP
+    cfg.write_text(json.dumps(data))  # JSON is YAML
+    out = io.StringIO()
+    with redirect_stdout(out):
+        assert main(["stability", str(cfg)]) == 0
+    text = out.getvalue()
+    assert re.search(r"damping: 2 1/s", text)
+    period = float(re.search(r"critical_period: (\S+) s", text).group(1))
+    assert period == pytest.approx(SWEEP_H_STAR, rel=1e-5)
+    assert period < 0.75 * H_STAR
