@@ -197,7 +197,7 @@ class Simulation:
             log_topology=cfg.logging.topology, log_packets=cfg.logging.packets
         )
         self.verdict_rule = verdict_rule or VerdictRule.from_config(cfg.verdict)
-        self.warmup = cfg.radio.neighbour_timeout + 1.0 / cfg.radio.rate
+        self.warmup = cfg.radio.neighbour_timeout_seconds + 1.0 / cfg.radio.rate
         """Seconds from the start over which the divergence reference energy is taken."""
         self._reference_energy = -math.inf
         self.stopped: tuple[float, str] | None = None
@@ -257,7 +257,7 @@ class Simulation:
             period=1.0 / radio.rate,
             jitter=radio.jitter,
             radio_range=radio.range,
-            timeout=radio.neighbour_timeout,
+            timeout=radio.neighbour_timeout_seconds,
             controller_on=ctl.enabled,
             update_on_receive=ctl.update == "on_receive",
             hold=ctl.hold,
@@ -340,7 +340,7 @@ class Simulation:
         As the robots compute them, on their own clocks from the senders' stamps: with
         offsets or drift these differ from the true ages (that is what clocks do to them).
         """
-        timeout = self.cfg.radio.neighbour_timeout
+        timeout = self.cfg.radio.neighbour_timeout_seconds
         ages = self.fleet.tables.ages(self.fleet.local_times(t), np.flatnonzero(self.kin.alive))
         return ages[ages <= timeout]
 

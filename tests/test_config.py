@@ -422,3 +422,37 @@ def test_radio_loss_number_stays_a_number_and_mac_defaults_to_none(tmp_path):
     dumped = dump_config(load_config(path, overrides=["radio.mac=csma"]))
     assert dumped["radio"]["loss"] == 0.25
     assert dumped["radio"]["mac"]["kind"] == "csma"
+
+
+# --- the neighbour timeout in beacon periods ----------------------------------------------
+
+
+@pytest.mark.parametrize("rate", [0.75, 4.0, 10.0])
+def test_a_timeout_in_periods_scales_with_the_rate(rate):
+    cfg = ScenarioConfig.model_validate(
+        {"radio": {"rate": rate, "neighbour_timeout": {"periods": 3}}}
+    )
+    assert cfg.radio.neighbour_timeout_seconds == 3 / rate
+    assert ScenarioConfig.model_validate(dump_config(cfg)) == cfg
+    seconds = ScenarioConfig.model_validate({"radio": {"rate": rate, "neighbour_timeout": 1.5}})
+    assert seconds.radio.neighbour_timeout_seconds == 1.5
+
+
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [
+        ("{periods: 0}", "radio.neighbour_timeout.periods: Input should be greater than 0"),
+        (
+            "{period: 3}",
+            "radio.neighbour_timeout.period: unknown key 'period'; did you mean 'periods'?",
+        ),
+        ("-1", "radio.neighbour_timeout: Input should be greater than 0 (got -1)"),
+        ("soon", "radio.neighbour_timeout: Input should be a valid number"),
+    ],
+)
+def test_a_bad_timeout_is_one_line_per_mistake_at_its_line(tmp_path, value, message):
+    path = write(tmp_path, f"radio:\n  rate: 4\n  neighbour_timeout: {value}\n")
+    lines = errors_of(path)
+    assert any(line.startswith(f"{path}:3: {message}") for line in lines), lines
+    # Only the form that was given is judged: no error about the other one.
+    assert len(lines) == (2 if value == "{period: 3}" else 1)

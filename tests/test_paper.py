@@ -74,7 +74,7 @@ def test_after_crashes_nobody_keeps_a_crashed_neighbour_and_the_survivors_reconn
     cfg = _paper("fig14_failures")
     sim = Simulation(cfg)
     result = sim.run()
-    timeout = cfg.radio.neighbour_timeout
+    timeout = cfg.radio.neighbour_timeout_seconds
     period = 1.0 / cfg.radio.rate
     topology = result.tables["topology"]
     crashed = {r for f in cfg.faults for r in f.robots}

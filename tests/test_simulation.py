@@ -214,3 +214,20 @@ def test_coincident_start_separates_without_nan(kind):
     gaps = np.linalg.norm(final[:, None] - final[None, :], axis=2)[np.triu_indices(6, 1)]
     assert gaps.min() > 5.0
     assert np.isfinite(result.tables["metrics"]["total_energy"]).all()
+
+
+def test_a_timeout_in_periods_runs_as_the_same_timeout_in_seconds():
+    def lossy(timeout):
+        return scenario(
+            robots={"count": 20, "placement": {"kind": "uniform", "box": [0, 0, 80, 80]}},
+            radio={"rate": 4.0, "loss": 0.3, "jitter": 0.2, "neighbour_timeout": timeout},
+            duration=8.0,
+        )
+
+    in_periods, in_seconds = run(lossy({"periods": 3})), run(lossy(0.75))
+    for name, table in in_seconds.tables.items():
+        assert in_periods.tables[name].equals(table), name
+    assert in_periods.summary == in_seconds.summary
+    # The timeout matters here: a longer one forgets neighbours later.
+    longer = run(lossy({"periods": 6})).tables["topology"]
+    assert not longer.equals(in_seconds.tables["topology"])

@@ -18,7 +18,7 @@ from os import PathLike
 from typing import Any, Literal, Union
 
 import yaml
-from pydantic import BaseModel, Discriminator, ValidationError
+from pydantic import BaseModel, Discriminator, Tag, ValidationError
 
 from asyncmsn.config.models import ScenarioConfig
 
@@ -467,14 +467,31 @@ def _models(annotation: Any) -> list[type[BaseModel]]:
     return [m for m in _members(annotation) if isinstance(m, type) and issubclass(m, BaseModel)]
 
 
-def _tags(annotation: Any) -> dict[str, type[BaseModel]]:
-    """Map each ``kind`` value of a union's model members to the member."""
+def _tags(annotation: Any) -> dict[str, Any]:
+    """Map each tag of a union to its member: the member's ``Tag``, else its model's ``kind``."""
+    annotation = _unwrap(annotation)
+    members = typing.get_args(annotation)
+    if typing.get_origin(annotation) not in (Union, types.UnionType):
+        members = (annotation,)
     tags = {}
-    for model in _models(annotation):
-        field = model.model_fields.get("kind")
-        if field is not None and isinstance(field.default, str):
-            tags[field.default] = model
+    for member in members:
+        tag, member = _tag_of(member), _unwrap(member)
+        if tag is None and isinstance(member, type) and issubclass(member, BaseModel):
+            field = member.model_fields.get("kind")
+            if field is not None and isinstance(field.default, str):
+                tag = field.default
+        if tag is not None:
+            tags[tag] = member
     return tags
+
+
+def _tag_of(annotation: Any) -> str | None:
+    while typing.get_origin(annotation) is typing.Annotated:
+        for meta in annotation.__metadata__:
+            if isinstance(meta, Tag):
+                return meta.tag
+        annotation = typing.get_args(annotation)[0]
+    return None
 
 
 def _fields(annotation: Any) -> list[str]:

@@ -8,10 +8,11 @@ and the JSON schema show them too. Unknown keys are errors (``extra="forbid"``).
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import (
+    Discriminator,
     Field,
     Tag,
     field_validator,
@@ -319,6 +320,25 @@ class BeaconTriggerConfig(Strict):
     seconds. Default 1."""
 
 
+class TimeoutInPeriods(Strict):
+    """A neighbour timeout counted in beacon periods, so that it scales with ``radio.rate``."""
+
+    periods: float = Field(gt=0)
+    """The timeout in beacon periods (dimensionless): ``periods / rate`` seconds. Above 1, a
+    neighbour outlives ``ceil(periods) - 1`` lost beacons in a row. No default."""
+
+
+def _timeout_form(value: Any) -> str:
+    return "periods" if isinstance(value, dict | TimeoutInPeriods) else "seconds"
+
+
+NeighbourTimeout = Annotated[
+    Annotated[float, Field(gt=0), Tag("seconds")] | Annotated[TimeoutInPeriods, Tag("periods")],
+    Discriminator(_timeout_form),
+]
+"""Type of ``radio.neighbour_timeout``: seconds, or a mapping ``{periods: N}``."""
+
+
 class RadioConfig(Strict):
     """The broadcast channel: a disc of radius ``range``, loss models, a MAC, random latency."""
 
@@ -341,12 +361,23 @@ class RadioConfig(Strict):
     latency: Latency = Field(default_factory=ConstantLatency)
     """Delay per copy: a number (constant seconds) or ``{kind: uniform, low, high}`` or
     ``{kind: exponential, mean}``. Default 0 s."""
-    neighbour_timeout: float = Field(2.0, gt=0)
-    """A table entry whose packet is older than this many seconds is dropped. Default 2."""
+    neighbour_timeout: NeighbourTimeout = 2.0
+    """A table entry whose packet is older than this is dropped: seconds, or ``{periods: N}``
+    beacon periods (``N / rate`` seconds, which keeps the tolerance to lost beacons fixed
+    while a sweep varies the rate). Read it in seconds as ``neighbour_timeout_seconds``.
+    Default 2 s."""
     trigger: BeaconTriggerConfig | None = None
     """Event-triggered beaconing: at each beacon instant (``rate``) transmit only if moved more
     than ``trigger.distance`` or silent for ``trigger.max_interval``. Default none (always
     transmit)."""
+
+    @property
+    def neighbour_timeout_seconds(self) -> float:
+        """The neighbour timeout in seconds, whichever way it was given."""
+        timeout = self.neighbour_timeout
+        if isinstance(timeout, TimeoutInPeriods):
+            return timeout.periods / self.rate
+        return timeout
 
     @field_validator("latency", mode="before")
     @classmethod

@@ -22,7 +22,7 @@ from asyncmsn.testing import (
 def beacon_bounds(cfg):
     """``(timeout, longest beacon period, largest latency)`` of a scenario, s."""
     radio = cfg.radio
-    return radio.neighbour_timeout, (1 + radio.jitter / 2) / radio.rate, radio.latency.high
+    return radio.neighbour_timeout_seconds, (1 + radio.jitter / 2) / radio.rate, radio.latency.high
 
 
 def test_if_ten_percent_of_the_robots_crash_the_network_reconnects_within_30_s(msn_run):

@@ -46,7 +46,7 @@ def test_a_muted_robot_is_noticed_and_heard_again_once_its_radio_is_back(msn_sce
     )
     result = msn_run(cfg)
     period = (1 + cfg.radio.jitter / 2) / cfg.radio.rate
-    timeout = cfg.radio.neighbour_timeout
+    timeout = cfg.radio.neighbour_timeout_seconds
     assert_detected(result, 3, within=timeout + period, by="all")
     copies = result.tables["packets"]
     sent = copies.loc[copies["src"] == 3, "t_send"]
@@ -65,7 +65,7 @@ def test_a_deaf_robot_loses_every_copy_and_its_table_empties(msn_scenario, msn_r
     down = copies[(copies["dst"] == 3) & (copies["status"] == "receiver_down")]
     assert down["t_recv"].between(AT, AT + 5).all()
     assert result.summary["recovery"]["packets_lost"] == len(down) > 0
-    degree = track(result, 3, AT + cfg.radio.neighbour_timeout + 0.5, AT + 4.5)["degree"]
+    degree = track(result, 3, AT + cfg.radio.neighbour_timeout_seconds + 0.5, AT + 4.5)["degree"]
     assert (degree == 0).all()
     assert track(result, 3, AT + 6, AT + 6)["degree"].iloc[0] > 0
     assert_reconnects(result, within=1)
