@@ -72,6 +72,7 @@ from asyncmsn.experiments.reproduce import markdown
 from asyncmsn.experiments.sweep import replication_seed
 from asyncmsn.experiments.sweepfile import Point, Sweep, run_id
 from asyncmsn.geometry.coverage import mean_centroid_distance, network_region
+from asyncmsn.simulation import run as simulate
 
 out = Path(OUT)
 out.mkdir(parents=True, exist_ok=True)
@@ -445,3 +446,34 @@ for j, controller in enumerate(CONTROLLERS):
 fig.tight_layout()
 fig.savefig(out / "final_deployments.png", dpi=80)
 print("figures in", out, sorted(path.name for path in out.glob("*.png")))
+
+# %% [markdown]
+# ## The timeout, not the hold: springs with a timeout in beacon periods
+#
+# At the lowest rate the fixed 1.5 s timeout is close to one period, so with loss every
+# lost beacon makes a robot forget a neighbour. The springs' dispersal with loss, rerun
+# with `neighbour_timeout: {periods: 7.5}` (1.5 s at 5 Hz, as before), every other setting
+# of the grid point kept: what is left of the extra travel is the hold's.
+
+# %%
+timeout_rows = []
+for rate in RATES:
+    data = scenario_config("dispersal", "spring", rate, max(LOSSES), 0).model_dump()
+    data["radio"]["neighbour_timeout"] = {"periods": 7.5}
+    fixed = done[(done["scenario"] == "dispersal") & (done["controller"] == "spring")]
+    fixed = fixed[(fixed["rate"] == rate) & (fixed["loss"] == max(LOSSES))].iloc[0]
+    summary = simulate(ScenarioConfig.model_validate(data)).summary
+    for label, entry in (("1.5 s", fixed), ("7.5 periods", summary)):
+        timeout_rows.append(
+            dict(
+                rate=rate,
+                timeout=label,
+                verdict=entry["verdict"],
+                distance=entry["mean_distance_travelled"],
+                topology_events=entry["topology_events"],
+                coverage_percent=100 * entry["final_coverage_area"] / entry["coverage_region_area"],
+            )
+        )
+timeout_table = pd.DataFrame(timeout_rows)
+timeout_table.to_csv(out / "timeout.csv", index=False)
+print(timeout_table.to_string(index=False))

@@ -299,6 +299,49 @@ fig.tight_layout()
 fig.savefig(out / "dispersal.png", dpi=120)
 
 # %% [markdown]
+# ## The neighbour timeout: seconds or beacon periods
+#
+# A table entry older than `radio.neighbour_timeout` is dropped. Fixed in seconds, the
+# timeout is fewer periods the lower the rate: `dispersal.yaml`'s 1.5 s is 1.5 periods at
+# 1 Hz, so one lost beacon makes a robot forget a neighbour until its next packet, and the
+# Gabriel test hands the springs a long edge pulling at k (d - c) meanwhile. Given as
+# `{periods: N}` the timeout scales with the rate and a neighbour survives the same number
+# of lost beacons at every rate, which leaves the hold as the only effect of the rate. The
+# dispersal with loss, both ways:
+
+# %%
+TIMEOUT_LOSS = 0.3
+TIMEOUTS = {"1.5 s": 1.5, "7.5 periods": {"periods": 7.5}}  # equal at 5 Hz
+timeout_sweep = run_sweep(
+    expand(
+        dispersal,
+        {
+            "radio.neighbour_timeout": list(TIMEOUTS.values()),
+            "radio.rate": DISPERSAL_RATES,
+            "radio.loss": [TIMEOUT_LOSS],
+        },
+    ),
+    executor,
+)
+timeout_sweep.insert(1, "timeout", [label for label in TIMEOUTS for _ in DISPERSAL_RATES])
+columns = ["timeout", "radio.rate", "verdict", "mean_distance_travelled", "topology_events"]
+timeout_sweep[columns].to_csv(out / "timeout_sweep.csv", index=False)
+print(timeout_sweep[columns].to_string(index=False))
+
+fig, axes = plt.subplots(1, 2, figsize=(9, 3.8))
+for label, rows in timeout_sweep.groupby("timeout", sort=False):
+    axes[0].plot(rows["radio.rate"], rows["mean_distance_travelled"], "o-", label=label)
+    axes[1].plot(rows["radio.rate"], rows["topology_events"], "o-", label=label)
+axes[0].set(ylabel="distance travelled per robot (m)")
+axes[1].set(ylabel="topological events", yscale="log")
+for ax in axes:
+    rate_axis(ax)
+    ax.legend(fontsize=7, title="neighbour timeout", title_fontsize=7)
+fig.suptitle(f"dispersal, {DISPERSAL_ROBOTS} robots, loss {TIMEOUT_LOSS:g}")
+fig.tight_layout()
+fig.savefig(out / "timeout.png", dpi=120)
+
+# %% [markdown]
 # ## Hold policy (if the models offer it)
 #
 # `neighbours` holds only the neighbours' positions (own state continuous), `predict`

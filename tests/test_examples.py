@@ -102,8 +102,13 @@ def test_stability_notebook_runs_a_small_sweep(tmp_path):
         ASYNCMSN_BATCH=str(tmp_path / "batch"),
     )
     figures = ("hex_verdicts", "hex_contraction", "critical_rate_vs_latency", "dispersal")
-    for name in (*figures, "batch_vs_rate"):
+    for name in (*figures, "timeout", "batch_vs_rate"):
         assert (tmp_path / f"{name}.png").exists(), name
+    timeouts = pd.read_csv(tmp_path / "timeout_sweep.csv")
+    assert timeouts.groupby("timeout")["radio.rate"].apply(list).to_dict() == {
+        "1.5 s": [1.0, 4.0],
+        "7.5 periods": [1.0, 4.0],
+    }
     sweep = pd.read_csv(tmp_path / "hex_sweep.csv")
     exact = sweep[sweep["theory_exact"]]
     assert len(exact) >= 2
@@ -190,3 +195,12 @@ def test_controller_comparison_notebook_runs_a_small_grid(tmp_path):
     lowest = intact[intact["rate"] == min(grid["rates"])].set_index(by_point)["messages"]
     highest = intact[intact["rate"] == max(grid["rates"])].set_index(by_point)["messages"]
     assert len(lowest) and (lowest < highest).all()
+    # The springs' dispersal at the grid's loss, with the timeout in seconds and in periods.
+    timeouts = pd.read_csv(tmp_path / "timeout.csv")
+    assert sorted(timeouts[["rate", "timeout"]].itertuples(index=False, name=None)) == sorted(
+        itertools.product(grid["rates"], ["1.5 s", "7.5 periods"])
+    )
+    springs = table[(table["scenario"] == "dispersal") & (table["controller"] == "spring")]
+    fixed = timeouts[timeouts["timeout"] == "1.5 s"].set_index("rate")["distance"]
+    grid_rows = springs[springs["loss"] == max(grid["losses"])].set_index("rate")["distance"]
+    pd.testing.assert_series_equal(fixed.sort_index(), grid_rows.sort_index(), check_names=False)
