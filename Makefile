@@ -23,6 +23,7 @@ gif: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check asyncmsn tests benchmarks analysis
+	$(BIN)/ruff format --check asyncmsn tests benchmarks analysis
 
 test: lint
 	$(BIN)/python -m pytest -q -n 2 -m "not slow"

@@ -29,8 +29,12 @@ cfg = ScenarioConfig.model_validate(
     {
         "duration": DURATION,
         "robots": {"count": ROBOTS, "placement": {"kind": "uniform", "box": [0, 0, 50, 50]}},
-        "radio": {"rate": RATE, "loss": LOSS, "jitter": 0.2,
-                  "latency": {"kind": "uniform", "low": 0.001, "high": 0.02}},
+        "radio": {
+            "rate": RATE,
+            "loss": LOSS,
+            "jitter": 0.2,
+            "latency": {"kind": "uniform", "low": 0.001, "high": 0.02},
+        },
     }
 )
 result = run(cfg)
