@@ -63,6 +63,20 @@ def test_arc_length_of_a_parabola_against_its_closed_form():
         assert arc_length(1.0, 0.0, 0.0, 1.0, tau) == pytest.approx(closed, rel=1e-14)
 
 
+@pytest.mark.parametrize("scale", [1e-170, 1e-100, 1e100])
+def test_arc_length_scales_with_the_motion_without_underflow(scale):
+    # L(c v, c u, τ) = c L(v, u, τ): at tiny scales the products of the closed form underflow
+    # (Hypothesis once found a 0/0 there), at huge ones they must not overflow.
+    rng = np.random.default_rng(7)
+    for vx, vy, ux, uy in rng.normal(size=(50, 4)):
+        tau = 2.0
+        unit = arc_length(vx, vy, ux, uy, tau)
+        assert arc_length(scale * vx, scale * vy, scale * ux, scale * uy, tau) == pytest.approx(
+            scale * unit, rel=1e-12
+        )
+    assert arc_length(2.3e-195, -4.1e-278, 0.0, -1.0, 1.17e-185) >= 0.0  # the case it found
+
+
 def test_odometer_adds_segments_whatever_the_split():
     kin = Kinematics(np.zeros((2, 2)))
     kin.v[:] = [[1.0, -2.0], [0.5, 0.0]]

@@ -62,7 +62,8 @@ def arc_length(vx, vy, ux, uy, tau):  # pragma: no cover - compiled
     if n == 0.0:
         return length
     if w0 > 0.0 or w1 < 0.0:
-        spread = math.asinh(a * tau * (w0 + w1) / (w1 * s0 + w0 * s1))
+        # Divided through by s1 (>= |w1|, > 0), so that the products cannot underflow to 0/0.
+        spread = math.asinh(a * tau * ((w0 + w1) / s1) / ((w1 / s1) * s0 + w0))
     else:
         spread = math.asinh(w1 / n) - math.asinh(w0 / n)
     return length + 0.5 * n * n * spread / a
