@@ -212,7 +212,7 @@ class Simulation:
         self.kin = build_kinematics(cfg.robots, self.initial_positions, streams)
         radio = cfg.radio
         self.index = RangeIndex(self.kin, radio.range)
-        loss = loss_model(radio.loss)
+        loss = loss_model(radio.loss, self.world)
         self.channel = Channel(
             self.env,
             self.index,

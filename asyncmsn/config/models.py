@@ -21,7 +21,7 @@ from pydantic import (
 
 from asyncmsn.config.base import FieldError, Strict, kind_or
 from asyncmsn.config.fault_models import ROBOT_FAULTS, Fault, PartitionFault, RobustConfig
-from asyncmsn.config.radio_models import LossSetting, MacSetting, NoMacConfig
+from asyncmsn.config.radio_models import LossSetting, MacSetting, NoMacConfig, WallLossConfig
 from asyncmsn.config.reference_models import ReferenceConfig
 from asyncmsn.config.unicycle_models import UnicycleConfig
 from asyncmsn.config.world_models import WorldConfig
@@ -588,6 +588,18 @@ class ScenarioConfig(Strict):
                     f"{at:g} s is not before the end of the run (duration {self.duration:g} s)",
                 )
         self._faults_do_not_contradict()
+        return self
+
+    @model_validator(mode="after")
+    def _walls_stop_radio_only_in_a_world(self):
+        loss = self.radio.loss
+        items = loss if isinstance(loss, list) else [loss]
+        for number, item in enumerate(items):
+            if isinstance(item, WallLossConfig) and self.world is None:
+                where = ("radio", "loss", number) if isinstance(loss, list) else ("radio", "loss")
+                raise FieldError(
+                    (*where, "kind"), "'walls' needs a world with walls (world.arena, obstacles)"
+                )
         return self
 
     @model_validator(mode="after")

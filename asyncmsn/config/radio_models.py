@@ -1,7 +1,7 @@
 """Pydantic models of the radio's loss and MAC settings (``radio.loss``, ``radio.mac``).
 
 ``radio.loss`` is a number (independent drop probability, as before), one mapping
-``{kind: independent | shadowing | gilbert_elliott, ...}``, or a list of such mappings,
+``{kind: independent | shadowing | gilbert_elliott | walls, ...}``, or a list of such mappings,
 composed (a copy survives only if every component keeps it). ``radio.mac`` is
 ``{kind: none | aloha | csma, ...}`` or just the kind's name. Units and defaults of every field
 are in its docstring; ``asyncmsn.radio.build`` turns these settings into models.
@@ -82,18 +82,37 @@ class GilbertElliottLossConfig(Strict):
     """Loss probability e_b in the bad state (dimensionless). Default 1."""
 
 
-LossModelConfig = IndependentLossConfig | ShadowingLossConfig | GilbertElliottLossConfig
+class WallLossConfig(Strict):
+    """Obstacles stop radio: each wall crossed on the straight path passes a copy or not.
+
+    A copy survives with probability ``penetration ** walls``, ``walls`` the number of walls
+    of ``world`` crossed between sender and receiver (a polygon or a disc in the way counts
+    two). Needs a ``world``.
+    """
+
+    kind: Literal["walls"] = "walls"
+    """Selects this variant (``walls``); required to choose it. Default ``walls``."""
+    penetration: float = Field(0.0, ge=0, le=1)
+    """Probability that a copy passes one wall (dimensionless). Default 0 (walls stop
+    radio)."""
+
+
+LossModelConfig = (
+    IndependentLossConfig | ShadowingLossConfig | GilbertElliottLossConfig | WallLossConfig
+)
 _MODELS = {
     "independent": IndependentLossConfig,
     "shadowing": ShadowingLossConfig,
     "gilbert_elliott": GilbertElliottLossConfig,
+    "walls": WallLossConfig,
 }
 _LOSS_KINDS = tuple(_MODELS)
 _one_loss = TypeAdapter(
     Annotated[
         Annotated[IndependentLossConfig, Tag("independent")]
         | Annotated[ShadowingLossConfig, Tag("shadowing")]
-        | Annotated[GilbertElliottLossConfig, Tag("gilbert_elliott")],
+        | Annotated[GilbertElliottLossConfig, Tag("gilbert_elliott")]
+        | Annotated[WallLossConfig, Tag("walls")],
         kind_or("independent"),
     ]
 )
@@ -181,8 +200,9 @@ LossSetting = Annotated[
     | IndependentLossConfig
     | ShadowingLossConfig
     | GilbertElliottLossConfig
+    | WallLossConfig
     # The list's members are listed above too, so the loader finds their fields and kinds.
-    | list[IndependentLossConfig | ShadowingLossConfig | GilbertElliottLossConfig],
+    | list[IndependentLossConfig | ShadowingLossConfig | GilbertElliottLossConfig | WallLossConfig],
     WrapValidator(_validate_loss),
 ]
 """Type of ``radio.loss``: a probability, one loss model, or a list of them."""

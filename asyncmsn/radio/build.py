@@ -12,6 +12,7 @@ from asyncmsn.config.radio_models import (
     LossModelConfig,
     MacSetting,
     ShadowingLossConfig,
+    WallLossConfig,
 )
 from asyncmsn.radio.loss import (
     CompositeLoss,
@@ -19,14 +20,30 @@ from asyncmsn.radio.loss import (
     IndependentLoss,
     LogDistanceShadowing,
     LossModel,
+    Walls,
+    WallShadowing,
 )
 from asyncmsn.radio.mac import Aloha, Csma, path_loss_power
 
 
-def loss_model(setting: float | LossModelConfig | list[LossModelConfig]) -> LossModel:
-    """The loss model ``radio.loss`` describes; a list composes its members in order."""
+def loss_model(
+    setting: float | LossModelConfig | list[LossModelConfig], world: Walls | None = None
+) -> LossModel:
+    """The loss model ``radio.loss`` describes; a list composes its members in order.
+
+    Args:
+        setting: The ``radio.loss`` setting.
+        world: The walls ``walls`` loss models look through (``asyncmsn.world.World``).
+
+    Raises:
+        ValueError: A ``walls`` model without a world.
+    """
     if isinstance(setting, list):
-        return CompositeLoss(*(loss_model(item) for item in setting))
+        return CompositeLoss(*(loss_model(item, world) for item in setting))
+    if isinstance(setting, WallLossConfig):
+        if world is None:
+            raise ValueError("a 'walls' loss model needs a world")
+        return WallShadowing(world, setting.penetration)
     if isinstance(setting, ShadowingLossConfig):
         return LogDistanceShadowing(**setting.model_dump(exclude={"kind"}))
     if isinstance(setting, GilbertElliottLossConfig):

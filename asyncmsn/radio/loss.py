@@ -189,6 +189,41 @@ class LogDistanceShadowing(StatelessLoss):
         return self.prr(np.hypot(b[:, 0] - a[0], b[:, 1] - a[1]))
 
 
+class Walls(Protocol):
+    """What ``WallShadowing`` needs of the world (``asyncmsn.world.World`` has it)."""
+
+    def walls_crossed(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Walls the straight path from ``a`` (2,) to each row of ``b`` (m, 2) crosses."""
+        ...
+
+
+class WallShadowing(StatelessLoss):
+    """Obstacles in the way: each wall a copy's straight path crosses passes it or stops it.
+
+    ``delivery_probability = penetration ** walls``, where ``walls`` counts every wall of the
+    world the straight line from sender to receiver crosses (``World.walls_crossed``: a
+    polygon or a disc in the way is two, one for each side). A copy nothing stands in the way
+    of is always received, as far as this model goes; compose it with the others
+    (``radio.loss: [{kind: walls}, {kind: shadowing}]``) for the rest of the channel.
+
+    Args:
+        walls: The world the robots move in.
+        penetration: Probability that a copy passes one wall, dimensionless in [0, 1].
+            Default 0 (walls stop radio).
+    """
+
+    def __init__(self, walls: Walls, penetration: float = 0.0):
+        if not 0.0 <= penetration <= 1.0:
+            raise ValueError(f"penetration must be in [0, 1], got {penetration}")
+        self.walls = walls
+        self.penetration = float(penetration)
+        self.lossless = self.penetration == 1.0
+
+    def delivery_probability(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """``penetration`` to the power of the walls crossed, shape (m,)."""
+        return self.penetration ** self.walls.walls_crossed(a, b).astype(float)
+
+
 class GilbertElliott:
     """Burst loss: a two-state (good/bad) Markov chain per directed link ``src → dst``.
 

@@ -13,7 +13,8 @@ def _signed_area(vertices: NDArray[np.float64]) -> float:
     return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
 
 
-def _cross(a: NDArray, b: NDArray) -> NDArray:
+def cross(a: NDArray, b: NDArray) -> NDArray:
+    """The z component of ``a × b`` over the last axis (broadcast): > 0 when b is left of a."""
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
@@ -27,8 +28,8 @@ def _point_segment_distance(c: NDArray, a: NDArray, b: NDArray) -> float:
 def _segments_meet(p: NDArray, p2: NDArray, q: NDArray, q2: NDArray, tol: float) -> bool:
     """Whether closed segments ``p-p2`` and ``q-q2`` come within ``tol`` of each other."""
     r, s = p2 - p, q2 - q
-    d1, d2 = _cross(r, q - p), _cross(r, q2 - p)
-    d3, d4 = _cross(s, p - q), _cross(s, p2 - q)
+    d1, d2 = cross(r, q - p), cross(r, q2 - p)
+    d3, d4 = cross(s, p - q), cross(s, p2 - q)
     if d1 * d2 < 0 and d3 * d4 < 0:
         return True
     ends = ((p, q, q2), (p2, q, q2), (q, p, p2), (q2, p, p2))

@@ -26,6 +26,7 @@ from asyncmsn.world.shapes import (
     arena_polygon,
     check_simple_polygon,
     closest_on_segments,
+    cross,
     inside_polygon,
 )
 
@@ -185,6 +186,52 @@ class World:
             return f"is inside disc obstacle {int(self.disc_owner[inside[0]])}"
         owner = int(np.argmin(self.closest_points(pts)[1][0]))
         return f"touches obstacle {owner} (obstacles are numbered arena edges first)"
+
+    # --- line of sight ----------------------------------------------------------------------
+
+    def walls_crossed(self, a: ArrayLike, b: ArrayLike) -> NDArray[np.int64]:
+        """How many walls the straight path from ``a`` to each point of ``b`` crosses.
+
+        Every crossing of a wall counts once: a path through a polygon crosses two of its
+        edges, one through a disc crosses its circle twice, and one that leaves a non-convex
+        arena and comes back crosses two arena edges. A path crosses a wall when its ends lie
+        strictly on opposite sides of the wall's line and the wall's ends on opposite sides
+        of the path's line, the latter half-open (an end exactly on the path's line counts as
+        being on its right), so a path through a corner of a polygon crosses the two edges
+        that meet there once each or not at all, as the polygon's boundary does. Touching a
+        disc is not crossing it.
+
+        Args:
+            a: Start of the paths in metres, shape (2,).
+            b: Their ends in metres, shape (m, 2).
+
+        Returns:
+            Crossings per path, shape (m,).
+        """
+        a = np.asarray(a, dtype=float)
+        b = as_points(b)
+        path = b - a
+        crossings = np.zeros(len(b), dtype=np.int64)
+        if len(self.seg_a):
+            wall = self.seg_b - self.seg_a
+            start_side = cross(path[:, None, :], (self.seg_a - a)[None]) > 0.0
+            end_side = cross(path[:, None, :], (self.seg_b - a)[None]) > 0.0
+            side_a = cross(wall, a - self.seg_a)
+            side_b = cross(wall[None], b[:, None, :] - self.seg_a[None])
+            crossed = (start_side != end_side) & (side_a[None] * side_b < 0.0)
+            crossings += crossed.sum(axis=1)
+        if len(self.disc_radius):
+            # |a - c + t path|² = r² for t in (0, 1): two roots when the path cuts the disc.
+            offset = a - self.disc_centre
+            quad = np.einsum("mk,mk->m", path, path)[:, None]
+            half = path @ offset.T
+            const = (np.einsum("dk,dk->d", offset, offset) - self.disc_radius**2)[None]
+            disc = half**2 - quad * const
+            with np.errstate(invalid="ignore", divide="ignore"):
+                root = np.sqrt(np.where(disc > 0.0, disc, np.nan))
+                for t in ((-half - root) / quad, (-half + root) / quad):
+                    crossings += ((t > 0.0) & (t < 1.0)).sum(axis=1)
+        return crossings
 
     # --- contact ----------------------------------------------------------------------------
 
