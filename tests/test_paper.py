@@ -111,3 +111,35 @@ def test_seven_robots_relax_their_springs_towards_c():
     assert abs(outcomes["final_mean_edge"] - c) < 0.05 * c
     assert abs(outcomes["initial_mean_edge"] - c) > 0.2 * c
     assert outcomes["final_coverage"] > 1.5 * outcomes["initial_coverage"]
+
+
+@pytest.mark.slow
+def test_gabriel_edges_free_random_starts_from_the_frustrated_minima_of_dt():
+    # The reference implementation's figures (k = 0.25, c = 40, seven robots): with dt the
+    # long convex-hull edges often leave the group in a frustrated local minimum at rest
+    # (energy 12.9 or 86.6); with pdt 17 of 20 random starts reach energy 0, every edge at c.
+    from asyncmsn.experiments import expand
+
+    base = _paper("fig09_seven_robots")
+    c = base.controller.c
+    zero, frustrated = {}, {}
+    for kind in ("dt", "pdt"):
+        energies = []
+        for seed in range(20):
+            cfg = expand(base, {"seed": [seed], "neighbourhood.kind": [kind], "duration": [150.0]})
+            result = Simulation(cfg[0]).run()
+            assert result.summary["verdict"] == "converged"  # at rest, minimum or not
+            energy = result.summary["final_potential_energy"]
+            if energy < 1e-3:
+                p, edges = result.final_positions, result.final_edges
+                lengths = np.linalg.norm(p[edges[:, 0]] - p[edges[:, 1]], axis=1)
+                assert np.abs(lengths - c).max() < 1e-2
+            energies.append(energy)
+        energies = np.array(energies)
+        zero[kind] = int((energies < 1e-3).sum())
+        frustrated[kind] = energies[energies >= 1e-3]
+    assert zero["pdt"] >= 15  # the reference: 17 of 20
+    assert zero["dt"] <= 10 and len(frustrated["dt"]) >= 10  # "often"
+    # The frustrated minima are the reference's two.
+    for energy in (*frustrated["dt"], *frustrated["pdt"]):
+        assert min(abs(energy - 12.9), abs(energy - 86.6)) < 0.05, energy
