@@ -324,8 +324,9 @@ class TimeoutInPeriods(Strict):
     """A neighbour timeout counted in beacon periods, so that it scales with ``radio.rate``."""
 
     periods: float = Field(gt=0)
-    """The timeout in beacon periods (dimensionless): ``periods / rate`` seconds. Above 1, a
-    neighbour outlives ``ceil(periods) - 1`` lost beacons in a row. No default."""
+    """The timeout in beacon periods (dimensionless): ``periods / rate`` seconds. A neighbour
+    then survives about ``periods - 1`` lost beacons in a row, whatever the rate (exactly how
+    many depends on the jitter and the latency). No default."""
 
 
 def _timeout_form(value: Any) -> str:
