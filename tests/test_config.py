@@ -456,3 +456,13 @@ def test_a_bad_timeout_is_one_line_per_mistake_at_its_line(tmp_path, value, mess
     assert any(line.startswith(f"{path}:3: {message}") for line in lines), lines
     # Only the form that was given is judged: no error about the other one.
     assert len(lines) == (2 if value == "{period: 3}" else 1)
+
+
+@pytest.mark.parametrize(
+    "key",
+    ["duration", "radio.rate", "logging.interval", "controller.control_rate", "radio.mac.bitrate"],
+)
+def test_an_infinite_rate_or_duration_is_an_error_not_a_run_that_never_ends(tmp_path, key):
+    path = write(tmp_path, "radio:\n  mac: {kind: aloha}\n")
+    [line] = errors_of(path, [f"{key}=.inf"])
+    assert line == f"--set:1: {key}: Input should be a finite number (got Infinity)"

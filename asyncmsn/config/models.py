@@ -203,7 +203,7 @@ class ControllerConfig(Strict):
     through an inner loop at ``control_rate``. ``predict``: as ``neighbours``, with each
     neighbour's position dead-reckoned from its packet's position, velocity and age.
     Default ``zoh``."""
-    control_rate: float = Field(50.0, gt=0)
+    control_rate: float = Field(50.0, gt=0, allow_inf_nan=False)
     """Rate of the own-state inner loop of the ``neighbours`` and ``predict`` holds, in Hz;
     unused by ``zoh``. Default 50."""
     max_accel: float | None = Field(None, gt=0)
@@ -346,7 +346,7 @@ class RadioConfig(Strict):
     range: float = Field(150.0, gt=0)
     """Communication range in metres (a copy reaches robots within it at send time).
     Default 150."""
-    rate: float = Field(5.0, gt=0)
+    rate: float = Field(5.0, gt=0, allow_inf_nan=False)
     """Beacons per second per robot (Hz). Default 5."""
     jitter: float = Field(0.0, ge=0, lt=1)
     """0: every robot beacons at exactly t = 0, 1/rate, 2/rate, ...; > 0: a random phase in
@@ -394,7 +394,7 @@ class RadioConfig(Strict):
 class LoggingConfig(Strict):
     """What is recorded, and how often."""
 
-    interval: float = Field(0.5, gt=0)
+    interval: float = Field(0.5, gt=0, allow_inf_nan=False)
     """Sampling period of the state and metrics tables in simulated seconds. Default 0.5."""
     packets: bool = False
     """Record one row per copy in ``packets.parquet`` (costly for big runs). Default false."""
@@ -477,7 +477,7 @@ class ScenarioConfig(Strict):
 
     seed: int = Field(0, ge=0)
     """Root seed of the ``numpy.random.SeedSequence`` (dimensionless). Default 0."""
-    duration: float = Field(60.0, gt=0)
+    duration: float = Field(60.0, gt=0, allow_inf_nan=False)
     """Simulated time in seconds. Default 60."""
     robots: RobotsConfig = Field(default_factory=RobotsConfig)
     """The robot population. Default: ``RobotsConfig()`` (50 uniform robots)."""

@@ -223,7 +223,7 @@ class SharedMediumConfig(Strict):
 
     packet_bytes: int = Field(32, ge=1)
     """Bytes on the air per beacon, headers included. Default 32 (1.024 ms at 250 kbit/s)."""
-    bitrate: float = Field(250_000.0, gt=0)
+    bitrate: float = Field(250_000.0, gt=0, allow_inf_nan=False)
     """Radio bit rate in bit/s. Default 250000 (IEEE 802.15.4 at 2.4 GHz)."""
     capture_threshold_db: float | None = None
     """Signal-to-interference ratio in dB at which a copy survives an overlap; null for no

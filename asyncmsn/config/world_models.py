@@ -99,7 +99,7 @@ class WorldConfig(Strict):
     sensing_range: float = Field(30.0, gt=0)
     """Distance in metres within which a robot senses an obstacle's closest point.
     Default 30."""
-    sensing_rate: float = Field(10.0, gt=0)
+    sensing_rate: float = Field(10.0, gt=0, allow_inf_nan=False)
     """Obstacle readings per second per robot (Hz); the readings are held between samples,
     like packets. Default 10."""
     k_obstacle: float = Field(0.25, ge=0)
