@@ -206,6 +206,18 @@ def test_a_small_batch_gives_one_row_per_point_and_lazy_tables(tmp_path):
     assert manifest["sessions"][0]["done"] == 8 and "pandas" in manifest["versions"]
 
 
+def test_a_key_swept_over_numbers_and_sections_is_one_text_column(tmp_path):
+    # A number and a mapping in one column once made summary.parquet unwritable.
+    timeouts = [1.5, {"periods": 3}]
+    sweep = load_sweep(write_sweep(tmp_path, {"grid": {"radio.neighbour_timeout": timeouts}}))
+    assert run_batch(sweep, tmp_path / "out", progress=False).ok
+    summary = asyncmsn.load_batch(tmp_path / "out").summary
+    assert summary["radio.neighbour_timeout"].tolist() == ["1.5", '{"periods": 3}']
+    assert [json.loads(text) for text in summary["radio.neighbour_timeout"]] == timeouts
+    # Numbers alone stay numbers.
+    assert summary["seed"].dtype.kind == "i"
+
+
 def test_process_pool_and_serial_give_identical_summaries(tmp_path):
     sweep = load_sweep(write_sweep(tmp_path, SMALL))
     run_batch(sweep, tmp_path / "serial", progress=False)

@@ -354,11 +354,24 @@ def run_batch(
 # --- the batch's tables -------------------------------------------------------------------
 
 
-def _column(value: Any) -> Any:
-    """A swept value as a table cell: scalars as they are, sections as JSON text."""
-    if value is None or isinstance(value, bool | int | float | str):
-        return value
-    return json.dumps(value, sort_keys=True)
+def _scalar(value: Any) -> bool:
+    return value is None or isinstance(value, bool | int | float | str)
+
+
+def _swept_columns(sweep: Sweep) -> dict[str, list[Any]]:
+    """Each swept key's values, one per point, as table cells.
+
+    A key whose values are all scalars keeps them; one that takes a section for any point
+    (``radio.neighbour_timeout: [1.5, {periods: 3}]``) is JSON text throughout, so that its
+    column has one type.
+    """
+    columns = {}
+    for key in sweep.keys:
+        values = [point.params.get(key) for point in sweep.points]
+        if not all(_scalar(value) for value in values):
+            values = [json.dumps(value, sort_keys=True) for value in values]
+        columns[key] = values
+    return columns
 
 
 def write_tables(sweep: Sweep, root: Path) -> int:
@@ -371,9 +384,10 @@ def write_tables(sweep: Sweep, root: Path) -> int:
         How many points have failed.
     """
     rows, errors = [], []
-    for point in sweep.points:
+    swept = _swept_columns(sweep)
+    for number, point in enumerate(sweep.points):
         row: dict[str, Any] = {"id": point.id}
-        row.update({key: _column(point.params.get(key)) for key in sweep.keys})
+        row.update({key: values[number] for key, values in swept.items()})
         row.update(replication=point.replication, seed=point.config.seed)
         summary = root / RUNS / point.id / "summary.json"
         failure = root / FAILED / f"{point.id}.json"
