@@ -177,10 +177,22 @@ def _validate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _output_folder(path: Path) -> Path:
+    """``path`` as a folder that exists, created if need be, before any work is done."""
+    if path.exists() and not path.is_dir():
+        raise UserError(f"--out {path}: exists and is not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserError(f"--out {path}: cannot create the folder ({exc.strerror})") from None
+    return path
+
+
 def _run(args: argparse.Namespace) -> int:
     # Load first: a bad scenario must fail before anything is written.
     cfg = load_config(args.config, args.overrides, args.seed)
     out_dir = args.out or Path("results") / (Path(args.config).stem if args.config else "default")
+    _output_folder(Path(out_dir))
 
     # Imported here so that 'validate' works without the simulation stack.
     from asyncmsn.simulation import run_to_folder
@@ -200,6 +212,7 @@ def _reproduce(args: argparse.Namespace) -> int:
         raise UserError(f"{args.configs}: no such folder of scenario files")
     if args.scale <= 0 or args.workers < 0:
         raise UserError("--scale must be > 0 and --workers >= 0")
+    _output_folder(Path(args.out))
     try:
         outcomes = reproduce(args.configs, args.out, scale=args.scale, workers=args.workers)
     except FileNotFoundError as exc:
@@ -217,6 +230,7 @@ def _batch(args: argparse.Namespace) -> int:
     out = args.out or Path("results") / Path(args.sweep).stem
     if args.workers is not None and args.workers < 0:
         raise UserError("--workers must be >= 0")
+    _output_folder(Path(out))
     try:
         with _executor(args) as executor:
             report = run_batch(sweep, out, executor, retry_failed=args.retry_failed)
@@ -279,6 +293,11 @@ def _animate(args: argparse.Namespace) -> int:
     for name, value in (("--fps", args.fps), ("--every", args.every), ("--dpi", args.dpi)):
         if not (value > 0 and math.isfinite(value)):
             raise UserError(f"{name} must be a positive number, got {value:g}")
+
+    if args.out is not None:
+        if args.out.is_dir():
+            raise UserError(f"--out {args.out}: is a folder; name a .gif or .mp4 file")
+        _output_folder(args.out.parent)
 
     # Imported here so that the other commands work without matplotlib.
     from asyncmsn.animate import AnimateError, animate_run

@@ -118,6 +118,40 @@ def test_run_on_bad_config_creates_no_default_folder(workdir):
     assert not (workdir / "results").exists()
 
 
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["run", "good.yaml"],
+        ["batch", "sweep.yaml"],
+        ["reproduce", "--configs", "."],
+    ],
+)
+def test_an_out_that_is_a_file_fails_before_any_work_and_keeps_the_file(workdir, command):
+    (workdir / "sweep.yaml").write_text("base: good.yaml\nsweep:\n  grid:\n    seed: [1, 2]\n")
+    taken = workdir / "taken"
+    taken.write_text("somebody's notes\n")
+    proc = asyncmsn(*command, "--out", "taken", cwd=workdir)
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr.splitlines() == [
+        f"asyncmsn {command[0]}: --out taken: exists and is not a folder"
+    ]
+    assert taken.read_text() == "somebody's notes\n"
+    assert sorted(p.name for p in workdir.iterdir() if p.is_dir()) == []
+
+
+def test_animate_to_a_folder_or_under_a_file_fails_in_one_line(workdir):
+    (workdir / "taken").write_text("notes\n")
+    (workdir / "folder").mkdir()
+    for out, message in [
+        ("taken/run.gif", "--out taken: exists and is not a folder"),
+        ("folder", "--out folder: is a folder; name a .gif or .mp4 file"),
+    ]:
+        proc = asyncmsn("animate", "some_run", "--out", out, cwd=workdir)
+        assert proc.returncode == 2 and "Traceback" not in proc.stderr
+        assert proc.stderr.splitlines() == [f"asyncmsn animate: {message}"]
+    assert (workdir / "taken").read_text() == "notes\n"
+
+
 def test_plot_missing_folder(workdir):
     proc = asyncmsn("plot", "no_such_run", cwd=workdir)
     assert proc.returncode == 2
