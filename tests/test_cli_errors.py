@@ -157,6 +157,11 @@ def test_plot_missing_folder(workdir):
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert proc.stderr.splitlines() == ["asyncmsn plot: no_such_run: no such run folder"]
+    (workdir / "empty").mkdir()
+    proc = asyncmsn("plot", "empty", cwd=workdir)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    expected = "asyncmsn plot: empty: not a run folder (no states.parquet)"
+    assert proc.stderr.splitlines() == [expected]
 
 
 # The simulation and plotting modules are someone else's; fakes pin down how the CLI uses them.
@@ -210,6 +215,8 @@ def test_run_prints_every_entry_of_an_unfamiliar_summary(monkeypatch, capsys):
 
 def test_plot_prints_written_paths(workdir, monkeypatch, capsys):
     (workdir / "run1").mkdir()
+    for name in ("states.parquet", "metrics.parquet", "summary.json"):
+        (workdir / "run1" / name).write_text("")  # only their presence is checked here
     fake = types.ModuleType("asyncmsn.plots")
     fake.plot_run = lambda run_dir: [Path(run_dir) / "a.png", Path(run_dir) / "b.png"]
     monkeypatch.setitem(sys.modules, "asyncmsn.plots", fake)
