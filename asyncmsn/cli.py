@@ -177,10 +177,12 @@ def _validate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _output_folder(path: Path) -> Path:
-    """``path`` as a folder that exists, created if need be, before any work is done."""
+def _output_folder(path: Path, create: bool = True) -> Path:
+    """Check, before any work, that ``path`` can be the output folder; create it if asked."""
     if path.exists() and not path.is_dir():
         raise UserError(f"--out {path}: exists and is not a folder")
+    if not create:
+        return path
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -212,7 +214,7 @@ def _reproduce(args: argparse.Namespace) -> int:
         raise UserError(f"{args.configs}: no such folder of scenario files")
     if args.scale <= 0 or args.workers < 0:
         raise UserError("--scale must be > 0 and --workers >= 0")
-    _output_folder(Path(args.out))
+    _output_folder(Path(args.out), create=False)  # reproduce checks its scenarios first
     try:
         outcomes = reproduce(args.configs, args.out, scale=args.scale, workers=args.workers)
     except FileNotFoundError as exc:
