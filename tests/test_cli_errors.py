@@ -139,6 +139,16 @@ def test_an_out_that_is_a_file_fails_before_any_work_and_keeps_the_file(workdir,
     assert sorted(p.name for p in workdir.iterdir() if p.is_dir()) == []
 
 
+def test_reproduce_without_scenarios_writes_nothing(workdir):
+    (workdir / "no_scenarios").mkdir()
+    proc = asyncmsn("reproduce", "--configs", "no_scenarios", "--out", "figures", cwd=workdir)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert proc.stderr.splitlines() == [
+        "asyncmsn reproduce: no_scenarios: no *.yaml scenario files"
+    ]
+    assert not (workdir / "figures").exists()
+
+
 def test_animate_to_a_folder_or_under_a_file_fails_in_one_line(workdir):
     (workdir / "taken").write_text("notes\n")
     (workdir / "folder").mkdir()

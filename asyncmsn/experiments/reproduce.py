@@ -163,10 +163,10 @@ def reproduce(
     """
     import matplotlib.pyplot as plt
 
+    sweep = paper_sweep(Path(configs), scale)  # every scenario checked before anything is written
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     batch_dir = Path(batch_dir) if batch_dir is not None else out / "batch"
-    sweep = paper_sweep(Path(configs), scale)
     executor = ProcessPoolExecutor(workers) if workers else None
     try:
         run_batch(sweep, batch_dir, executor, progress=progress)
