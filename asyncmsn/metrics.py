@@ -16,9 +16,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import networkx as nx
 import numpy as np
 import pandas as pd
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from asyncmsn.control.spring import edge_lengths
 from asyncmsn.geometry.coverage import Region, coverage
@@ -42,6 +43,27 @@ def used_edges(neighbour_sets: list[np.ndarray], alive: np.ndarray) -> np.ndarra
     keep = alive[src] & alive[dst] & (src != dst)
     pairs = np.column_stack([np.minimum(src, dst), np.maximum(src, dst)])[keep]
     return np.unique(pairs, axis=0).astype(np.int64)
+
+
+def components(alive: np.ndarray, edges: np.ndarray) -> int:
+    """Connected components of the running robots joined by ``edges`` (0 if none runs).
+
+    Args:
+        alive: Running robots, (n,).
+        edges: Undirected edges between running robots, (m, 2).
+    """
+    running = np.flatnonzero(alive)
+    if not len(running):
+        return 0
+    rank = np.full(len(alive), -1, dtype=np.int64)
+    rank[running] = np.arange(len(running))
+    ends = rank[np.asarray(edges, dtype=np.int64).reshape(-1, 2)]
+    if (ends < 0).any():
+        raise ValueError("an edge has a robot that is not running")
+    graph = coo_matrix(
+        (np.ones(len(ends), dtype=bool), (ends[:, 0], ends[:, 1])), shape=(len(running),) * 2
+    )
+    return int(connected_components(graph, directed=False, return_labels=False))
 
 
 def network_metrics(
@@ -80,9 +102,6 @@ def network_metrics(
         potential = float(0.5 * k * np.sum((lengths - c) ** 2))
     speeds2 = np.einsum("ij,ij->i", velocities[alive], velocities[alive])
     kinetic = float(0.5 * np.sum(speeds2))
-    graph = nx.Graph()
-    graph.add_nodes_from(np.flatnonzero(alive).tolist())
-    graph.add_edges_from(edges.tolist())
     n_alive = int(alive.sum())
     return dict(
         t=float(t),
@@ -90,7 +109,7 @@ def network_metrics(
         kinetic_energy=kinetic,
         total_energy=potential + kinetic,
         mean_abs_distance_error=float(np.mean(np.abs(lengths - c))) if len(lengths) else math.nan,
-        n_components=nx.number_connected_components(graph) if n_alive else 0,
+        n_components=components(alive, edges),
         mean_degree=float(np.mean(degrees[alive])) if n_alive else math.nan,
         mean_age_of_information=float(np.mean(ages)) if len(ages) else math.nan,
         n_edges=len(edges),

@@ -1,5 +1,7 @@
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from asyncmsn.recording.writer import write_run
 from asyncmsn.simulation import Simulation, run
@@ -231,3 +233,28 @@ def test_a_timeout_in_periods_runs_as_the_same_timeout_in_seconds():
     # The timeout matters here: a longer one forgets neighbours later.
     longer = run(lossy({"periods": 6})).tables["topology"]
     assert not longer.equals(in_seconds.tables["topology"])
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.integers(0, 30).flatmap(
+        lambda n: st.tuples(
+            st.lists(st.booleans(), min_size=n, max_size=n),
+            st.lists(st.tuples(st.integers(0, max(n - 1, 0)), st.integers(0, max(n - 1, 0)))),
+        )
+    )
+)
+def test_components_count_as_networkx_does(graph):
+    import networkx as nx
+
+    from asyncmsn.metrics import components
+
+    flags, pairs = graph
+    alive = np.array(flags, dtype=bool)
+    edges = np.array(
+        [(a, b) for a, b in pairs if len(alive) and alive[a] and alive[b]], dtype=np.int64
+    ).reshape(-1, 2)  # duplicates and self-loops included: they change nothing
+    reference = nx.Graph()
+    reference.add_nodes_from(np.flatnonzero(alive).tolist())
+    reference.add_edges_from(edges.tolist())
+    assert components(alive, edges) == nx.number_connected_components(reference)
