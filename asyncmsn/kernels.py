@@ -140,10 +140,50 @@ def spring_force(own_id, ox, oy, ids, pos, k, c):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def advance(i, t, p, v, u, stamp):  # pragma: no cover - compiled
-    """Move robot ``i`` to time ``t`` under its held input; twin of ``Kinematics.advance``."""
+def arc_length(vx, vy, ux, uy, tau):  # pragma: no cover - compiled
+    """Length in metres of ``p + v s + u s²/2`` for ``s`` in ``[0, tau]``.
+
+    The closed form and why it is written so are in ``asyncmsn.robot.odometry``; it lives
+    here so that ``advance``, inlined in the fused kernels, can keep the odometer.
+
+    Args:
+        vx: Velocity at the start of the segment, x component, m/s.
+        vy: Velocity at the start, y component, m/s.
+        ux: Held input (acceleration), x component, m/s².
+        uy: Held input, y component, m/s².
+        tau: Duration of the segment, seconds (non-negative).
+    """
+    a = math.hypot(ux, uy)
+    if a == 0.0:
+        return math.hypot(vx, vy) * tau
+    w0 = (vx * ux + vy * uy) / a
+    n = abs(vx * uy - vy * ux) / a
+    w1 = w0 + a * tau
+    s0 = math.hypot(w0, n)
+    s1 = math.hypot(w1, n)
+    total = s0 + s1
+    if total == 0.0:
+        return 0.0
+    length = 0.25 * tau * (total + (w0 + w1) ** 2 / total)
+    if n == 0.0:
+        return length
+    if w0 > 0.0 or w1 < 0.0:
+        # Divided through by s1 (>= |w1|, > 0), so that the products cannot underflow to 0/0.
+        spread = math.asinh(a * tau * ((w0 + w1) / s1) / ((w1 / s1) * s0 + w0))
+    else:
+        spread = math.asinh(w1 / n) - math.asinh(w0 / n)
+    return length + 0.5 * n * n * spread / a
+
+
+@njit(cache=True)
+def advance(i, t, p, v, u, stamp, odometer):  # pragma: no cover - compiled
+    """Move robot ``i`` to time ``t`` under its held input; twin of ``Kinematics.advance``.
+
+    The segment's exact length (``arc_length``) goes to ``odometer[i]``, metres, first.
+    """
     tau = t - stamp[i]
     if tau != 0.0:
+        odometer[i] += arc_length(v[i, 0], v[i, 1], u[i, 0], u[i, 1], tau)
         for axis in range(2):
             p[i, axis] += tau * (v[i, axis] + 0.5 * tau * u[i, axis])
             v[i, axis] += tau * u[i, axis]
@@ -377,22 +417,23 @@ def remove_rows(i, rows, ids, seq, data, size):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def spring_update(
-    i, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, drops, times,
-    timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax,
+    i, t, p, v, u, stamp, odometer, snapshot, bounds, ids, seq, data, size, clock, drops,
+    times, timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax,
 ):  # pragma: no cover - compiled  # fmt: skip
     """One whole robot update of the spring law over a (partial) Delaunay neighbourhood.
 
-    Advances robot ``i`` to ``t``, keeps its fresh table rows within range (ages by its own
-    ``clock``; positions dead-reckoned with ``predict``), optionally the ``knn`` nearest of
-    them (``knn <= 0``: all), optionally Gabriel-tests them (``gabriel``), sets the held input
-    ``u_i`` of eq. 4, raises the range index's motion bounds and drops the stale rows, noting
-    each dropped sender in ``drops`` (see ``note_drops``). It composes the kernels above in the
-    order of the generic path of ``Fleet.update``, so both give the same numbers.
+    Advances robot ``i`` to ``t`` (its segment's length onto ``odometer[i]``), keeps its fresh
+    table rows within range (ages by its own ``clock``; positions dead-reckoned with
+    ``predict``), optionally the ``knn`` nearest of them (``knn <= 0``: all), optionally
+    Gabriel-tests them (``gabriel``), sets the held input ``u_i`` of eq. 4, raises the range
+    index's motion bounds and drops the stale rows, noting each dropped sender in ``drops``
+    (see ``note_drops``). It composes the kernels above in the order of the generic path of
+    ``Fleet.update``, so both give the same numbers.
 
     Returns:
         The chosen neighbour ids, sorted.
     """
-    advance(i, t, p, v, u, stamp)
+    advance(i, t, p, v, u, stamp, odometer)
     ox = p[i, 0]
     oy = p[i, 1]
     m = size[i]
@@ -484,8 +525,8 @@ def update_params(params):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def update_robots(
-    robots, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, drops, nbr,
-    nbr_count, times, params, out_int, out_sets,
+    robots, t, p, v, u, stamp, odometer, snapshot, bounds, ids, seq, data, size, clock, drops,
+    nbr, nbr_count, times, params, out_int, out_sets,
 ):  # pragma: no cover - compiled  # fmt: skip
     """``spring_update`` for each of ``robots`` in order, noting whose neighbours changed.
 
@@ -504,8 +545,8 @@ def update_robots(
     for q in range(robots.shape[0]):
         i = robots[q]
         chosen = spring_update(
-            i, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, drops, times,
-            timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax,
+            i, t, p, v, u, stamp, odometer, snapshot, bounds, ids, seq, data, size, clock,
+            drops, times, timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax,
         )  # fmt: skip
         count += note_set(i, chosen, nbr, nbr_count, out_int, out_sets, count)
     return count
@@ -535,8 +576,9 @@ def note_set(i, chosen, nbr, nbr_count, out_int, out_sets, count):  # pragma: no
 
 @njit(cache=True)
 def receive_and_update(
-    receivers, src, pseq, t_send, x, y, vx, vy, pstamp, t, p, v, u, stamp, snapshot, bounds,
-    ids, seq, data, size, clock, drops, nbr, nbr_count, times, params, out_int, out_sets,
+    receivers, src, pseq, t_send, x, y, vx, vy, pstamp, t, p, v, u, stamp, odometer, snapshot,
+    bounds, ids, seq, data, size, clock, drops, nbr, nbr_count, times, params, out_int,
+    out_sets,
 ):  # pragma: no cover - compiled  # fmt: skip
     """Store the packet ``(src, pseq, t_send, x, y, vx, vy, pstamp)``, update every receiver.
 
@@ -550,15 +592,15 @@ def receive_and_update(
     if full_at >= 0:
         return -1 - full_at
     return update_robots(
-        receivers, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, drops, nbr,
-        nbr_count, times, params, out_int, out_sets,
+        receivers, t, p, v, u, stamp, odometer, snapshot, bounds, ids, seq, data, size, clock,
+        drops, nbr, nbr_count, times, params, out_int, out_sets,
     )  # fmt: skip
 
 
 @njit(cache=True)
 def hold_robots(
-    robots, t, p, v, u, stamp, snapshot, bounds, ids, data, size, clock, nbr, nbr_count, times,
-    params,
+    robots, t, p, v, u, stamp, odometer, snapshot, bounds, ids, data, size, clock, nbr,
+    nbr_count, times, params,
 ):  # pragma: no cover - compiled  # fmt: skip
     """Re-evaluate eq. 4 from each robot's own current state and its held neighbour set.
 
@@ -577,7 +619,7 @@ def hold_robots(
     vmax = params[P_VMAX]
     for q in range(robots.shape[0]):
         i = robots[q]
-        advance(i, t, p, v, u, stamp)
+        advance(i, t, p, v, u, stamp, odometer)
         now = local_time(i, t, clock)
         count = nbr_count[i]
         chosen = np.empty(count, dtype=np.int64)

@@ -3,7 +3,7 @@
 The channel's calendar (``asyncmsn.radio.calendar``) may hand the fleet every copy due before
 the engine's next event at once (``Fleet.receive_batch``); ``receive_copies`` takes them in
 order, each as ``kernels.receive_and_update`` takes a copy at its instant. It calls kernels of
-two files, so its cache follows both (``asyncmsn.kernel_cache``).
+another file, so its cache follows that file (``asyncmsn.kernel_cache``).
 """
 
 from __future__ import annotations
@@ -14,7 +14,6 @@ import numpy as np
 from numba import njit
 
 from asyncmsn import kernel_cache, kernels
-from asyncmsn.robot import odometry
 
 
 @njit(cache=True)
@@ -25,13 +24,12 @@ def receive_copies(
     """``receive_and_update`` for copies taken one at a time, each at its own arrival time.
 
     Copy ``q`` (from ``start``) brings the packet ``fields[q]`` (``Packet[:STORED]``) to
-    ``receivers[q]`` at ``times[q]``: it is stored, then that robot is advanced to
-    ``times[q]`` with its segment on its ``odometer`` (as ``Kinematics.advance_rows`` does
-    before the other fused kernels) and updated. One engine
-    event delivering a packet to several robots stores it in all their tables before
-    updating any, but a robot's update reads and writes only its own table and state, so
-    taking the copies one by one, in the same order, gives the same numbers. The q-th change
-    of neighbour set is noted as in ``update_robots``, at time ``out_time[q]``.
+    ``receivers[q]`` at ``times[q]``: it is stored, then that robot is updated at ``times[q]``
+    (``spring_update`` advances it there, its segment onto its ``odometer``). One engine event
+    delivering a packet to several robots stores it in all their tables before updating any,
+    but a robot's update reads and writes only its own table and state, so taking the copies
+    one by one, in the same order, gives the same numbers. The q-th change of neighbour set is
+    noted as in ``update_robots``, at time ``out_time[q]``.
 
     Returns:
         ``(stop, changes, full)``: copies ``start:stop`` are done. The call stops early after
@@ -51,13 +49,9 @@ def receive_copies(
         ):
             return q, count, True
         t = times[q]
-        tau = t - stamp[i]
-        if tau != 0.0:
-            odometer[i] += odometry.arc_length(v[i, 0], v[i, 1], u[i, 0], u[i, 1], tau)
-            kernels.advance(i, t, p, v, u, stamp)
         chosen = kernels.spring_update(
-            i, t, p, v, u, stamp, snapshot, bounds, ids, seq, data, size, clock, drops, tms,
-            timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax,
+            i, t, p, v, u, stamp, odometer, snapshot, bounds, ids, seq, data, size, clock,
+            drops, tms, timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax,
         )  # fmt: skip
         if kernels.note_set(i, chosen, nbr, nbr_count, out_int, out_sets, count):
             out_time[count] = t
@@ -67,4 +61,4 @@ def receive_copies(
     return receivers.shape[0], count, False
 
 
-kernel_cache.follow(sys.modules[__name__], kernels, odometry)
+kernel_cache.follow(sys.modules[__name__], kernels)

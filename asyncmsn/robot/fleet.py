@@ -21,9 +21,8 @@ For the built-in spring law over ``pdt``/``pdt_knn`` the whole update of every r
 arrival runs in one compiled call (``kernels.receive_and_update``, ``kernels.update_robots``);
 any other strategy or law, and any kinematics with more state than ``p, v`` (unicycles, see
 ``Kinematics.compiled_advance``), runs the generic path below, which computes the same numbers
-(tested bit for bit). Before a compiled call the rows it touches are advanced by
-``Kinematics.advance_rows``, which keeps their odometers, so the kernels' inline advance is
-then a no-op.
+(tested bit for bit). The compiled calls advance each robot they update themselves, adding
+its segment to its odometer as ``Kinematics.advance`` does (``kernels.advance``).
 """
 
 from __future__ import annotations
@@ -221,14 +220,12 @@ class Fleet:
             return
         t = self.env.now
         kin, index, tables = self.kin, self.index, self.tables
-        kin.advance_rows(receivers, t)
         while True:
             changed = kernels.receive_and_update(
-                receivers, *packet[:STORED], t, kin.p, kin.v, kin.u, kin.t, index.snapshot,
-                index.bounds, tables.ids, tables.seq, tables.data, tables.size, self.clock,
-                self._drops, self._nbr, self._nbr_count, self._times, self._params,
-                self._out_int,
-                self._out_sets,
+                receivers, *packet[:STORED], t, kin.p, kin.v, kin.u, kin.t, kin.odometer,
+                index.snapshot, index.bounds, tables.ids, tables.seq, tables.data, tables.size,
+                self.clock, self._drops, self._nbr, self._nbr_count, self._times, self._params,
+                self._out_int, self._out_sets,
             )  # fmt: skip
             if changed >= 0:
                 break
@@ -303,9 +300,8 @@ class Fleet:
         kin, index, tables = self.kin, self.index, self.tables
         # Deliveries may have grown the tables; a neighbour set can be as large as a table.
         self._fit_neighbour_store(tables.capacity)
-        kin.advance_rows(robots, t)
         changed = kernels.update_robots(
-            robots, t, kin.p, kin.v, kin.u, kin.t, index.snapshot, index.bounds,
+            robots, t, kin.p, kin.v, kin.u, kin.t, kin.odometer, index.snapshot, index.bounds,
             tables.ids, tables.seq, tables.data, tables.size, self.clock, self._drops,
             self._nbr, self._nbr_count, self._times, self._params, self._out_int,
             self._out_sets,
@@ -404,11 +400,10 @@ class Fleet:
         t = self.env.now
         kin, index, tables = self.kin, self.index, self.tables
         if self.compiled:
-            kin.advance_rows(robots, t)
             kernels.hold_robots(
-                robots, t, kin.p, kin.v, kin.u, kin.t, index.snapshot, index.bounds,
-                tables.ids, tables.data, tables.size, self.clock, self._nbr, self._nbr_count,
-                self._times, self._params,
+                robots, t, kin.p, kin.v, kin.u, kin.t, kin.odometer, index.snapshot,
+                index.bounds, tables.ids, tables.data, tables.size, self.clock, self._nbr,
+                self._nbr_count, self._times, self._params,
             )  # fmt: skip
             self._inputs_set(robots)
             return

@@ -18,55 +18,22 @@ in which every term has one sign; across a reversal of the along-track speed (``
 the two ``asinh`` terms add and are taken as they are. ``u = 0`` is a straight line at
 constant speed and ``n = 0`` a straight line with a turn-back (``(w0² + w1²) / (2 |u|)``).
 
-The odometer is kept by ``Kinematics``: every segment ends in ``Kinematics.advance``,
-``advance_all`` or ``advance_rows`` (the fleet calls the last before the fused compiled
-kernels, whose own inline advance then finds nothing left to move), and each adds its
-segment's length. The jumps of ``contact_gap`` (1 µm) that put a robot back on its side of a
+The odometer is kept wherever a segment ends: in ``Kinematics.advance`` and ``advance_all``,
+and in ``kernels.advance``, the advance inlined in the fleet's fused compiled kernels (and
+behind ``Kinematics.advance_rows``); each adds its segment's length, so the fleet need not
+move a row before a compiled call. ``arc_length`` is therefore defined in ``asyncmsn.kernels``
+and imported here. The jumps of ``contact_gap`` (1 µm) that put a robot back on its side of a
 wall are placements, not motion, and are not counted.
 """
 
 from __future__ import annotations
 
-import math
 import sys
 
 from numba import njit
 
 from asyncmsn import kernel_cache, kernels
-from asyncmsn.kernels import advance
-
-
-@njit(cache=True)
-def arc_length(vx, vy, ux, uy, tau):  # pragma: no cover - compiled
-    """Length in metres of ``p + v s + u s²/2`` for ``s`` in ``[0, tau]``.
-
-    Args:
-        vx: Velocity at the start of the segment, x component, m/s.
-        vy: Velocity at the start, y component, m/s.
-        ux: Held input (acceleration), x component, m/s².
-        uy: Held input, y component, m/s².
-        tau: Duration of the segment, seconds (non-negative).
-    """
-    a = math.hypot(ux, uy)
-    if a == 0.0:
-        return math.hypot(vx, vy) * tau
-    w0 = (vx * ux + vy * uy) / a
-    n = abs(vx * uy - vy * ux) / a
-    w1 = w0 + a * tau
-    s0 = math.hypot(w0, n)
-    s1 = math.hypot(w1, n)
-    total = s0 + s1
-    if total == 0.0:
-        return 0.0
-    length = 0.25 * tau * (total + (w0 + w1) ** 2 / total)
-    if n == 0.0:
-        return length
-    if w0 > 0.0 or w1 < 0.0:
-        # Divided through by s1 (>= |w1|, > 0), so that the products cannot underflow to 0/0.
-        spread = math.asinh(a * tau * ((w0 + w1) / s1) / ((w1 / s1) * s0 + w0))
-    else:
-        spread = math.asinh(w1 / n) - math.asinh(w0 / n)
-    return length + 0.5 * n * n * spread / a
+from asyncmsn.kernels import advance, arc_length
 
 
 @njit(cache=True)
@@ -77,17 +44,13 @@ def add_segment(i, tau, v, u, odometer):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def advance_rows(robots, t, p, v, u, stamp, odometer):  # pragma: no cover - compiled
-    """Advance ``robots`` to ``t`` by ``kernels.advance``, adding their segments first.
+    """Advance ``robots`` to ``t`` by ``kernels.advance``, which adds their segments.
 
     ``kernels.advance`` is the twin of ``Kinematics.advance`` (the same floating-point
     operations), so a row advanced here is bit for bit the row either would give.
     """
     for q in range(robots.shape[0]):
-        i = robots[q]
-        tau = t - stamp[i]
-        if tau != 0.0:
-            odometer[i] += arc_length(v[i, 0], v[i, 1], u[i, 0], u[i, 1], tau)
-            advance(i, t, p, v, u, stamp)
+        advance(robots[q], t, p, v, u, stamp, odometer)
 
 
 @njit(cache=True)

@@ -38,9 +38,9 @@ class Kinematics:
     compiled_advance = True
     """Whether the fused compiled kernels may advance these rows inline (they rewrite ``p``,
     ``v`` and ``t`` only). A subclass with more state per row sets it False, and the fleet
-    then runs its generic path, which moves rows through ``advance`` alone. Before a compiled
-    call the fleet moves the rows it touches with ``advance_rows``, so the odometer sees every
-    segment and the kernels' own advance finds nothing left to do."""
+    then runs its generic path, which moves rows through ``advance`` alone. The kernels'
+    inline advance (``kernels.advance``) adds each segment to the odometer as ``advance``
+    does."""
 
     def __init__(self, positions: np.ndarray, t0: float = 0.0):
         self.p = np.array(positions, dtype=float).reshape(-1, 2)
@@ -100,7 +100,7 @@ class Kinematics:
     def advance_rows(self, robots: np.ndarray, t: float) -> None:
         """Move the stamps of ``robots`` (int64 ids) to ``t``; the same numbers as ``advance``.
 
-        Compiled, for the fleet's fused kernels (see ``compiled_advance``).
+        Compiled: the advance of the fleet's fused kernels (see ``compiled_advance``).
         """
         odometry.advance_rows(robots, t, self.p, self.v, self.u, self.t, self.odometer)
 
