@@ -371,7 +371,11 @@ def store_packets_by_receiver(
 
     A robot's table depends only on the copies it gets, in their order; copies to different
     robots commute. So the copies are sorted by receiver (a stable counting sort, each
-    robot's copies keeping their order) and applied in that order.
+    robot's copies keeping their order) and applied in that order, each as ``store_one``
+    applies it. The rows of the robot at hand are found through a direct map from sender to
+    row (``where``, which every robot's copies leave as they found it: all ``-1``) rather than
+    by scanning its table, and its size is kept in a register; so each copy costs a lookup
+    and, when it is newer, one row's writes. Senders are robot ids, below ``size.shape[0]``.
 
     Returns:
         -1 when done, else the position in the sorted order whose table is full (grow and
@@ -390,14 +394,42 @@ def store_packets_by_receiver(
             r = receivers[q]
             packet[fill[r]] = k
             fill[r] += 1
+    capacity = ids.shape[1]
+    where = np.full(n, -1, dtype=np.int64)
+    full = -1
     for r in range(n):
-        for s in range(max(first[r], start), first[r + 1]):
+        lo = max(first[r], start)
+        if lo >= first[r + 1]:
+            continue
+        m = size[r]
+        for row in range(m):
+            where[ids[r, row]] = row
+        for s in range(lo, first[r + 1]):
             k = packet[s]
-            if not store_one(
-                ids, seq, data, size, r, np.int64(fields[k, 0]), np.int64(fields[k, 1]),
-                fields[k, 3], fields[k, 4], fields[k, 5], fields[k, 6], fields[k, 7],
-            ):  # fmt: skip
-                return s
+            src = np.int64(fields[k, 0])
+            pseq = np.int64(fields[k, 1])
+            row = where[src]
+            if row < 0:
+                if m == capacity:
+                    full = s
+                    break
+                row = m
+                m += 1
+                ids[r, row] = src
+                where[src] = row
+            elif pseq <= seq[r, row]:
+                continue
+            seq[r, row] = pseq
+            data[r, row, 0] = fields[k, 7]
+            data[r, row, 1] = fields[k, 3]
+            data[r, row, 2] = fields[k, 4]
+            data[r, row, 3] = fields[k, 5]
+            data[r, row, 4] = fields[k, 6]
+        size[r] = m
+        for row in range(m):
+            where[ids[r, row]] = -1
+        if full >= 0:
+            return full
     return -1
 
 

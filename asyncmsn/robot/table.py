@@ -4,8 +4,10 @@ Row ``r`` of robot ``i`` is the newest packet heard from sender ``ids[i, r]``: i
 number ``seq[i, r]`` and ``data[i, r] = (stamp, x, y, vx, vy)``, ``stamp`` being the send
 time on the sender's clock; robot ``i`` has ``size[i]``
 rows. A broadcast writes its copies into all receivers' rows in one compiled call, with no
-per-copy object; a robot finds a sender's row by scanning its own (short) table. Stale rows are
-removed by moving the last row into the hole. Capacity doubles when a table fills.
+per-copy object; a robot finds a sender's row by scanning its own (short) table, except in a
+large batch, applied robot by robot through a map from sender to row
+(``kernels.store_packets_by_receiver``). Stale rows are removed by moving the last row into the
+hole. Capacity doubles when a table fills.
 """
 
 from __future__ import annotations
