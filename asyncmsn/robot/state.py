@@ -100,7 +100,8 @@ class Kinematics:
     def advance_rows(self, robots: np.ndarray, t: float) -> None:
         """Move the stamps of ``robots`` (int64 ids) to ``t``; the same numbers as ``advance``.
 
-        Compiled: the advance of the fleet's fused kernels (see ``compiled_advance``).
+        Compiled: the fused kernels' own inline advance (``kernels.advance``), for moving
+        many rows at once from Python.
         """
         odometry.advance_rows(robots, t, self.p, self.v, self.u, self.t, self.odometer)
 
