@@ -39,7 +39,7 @@ from asyncmsn.plots import (
     world_box,
 )
 from asyncmsn.plots import draw_world as draw_walls
-from asyncmsn.recording.writer import atomic_write
+from asyncmsn.recording.writer import atomic_write, unfinished
 
 __all__ = [
     "AnimateError",
@@ -111,14 +111,9 @@ def load_run(run_dir: str | Path) -> RecordedRun:
             not read.
     """
     run_dir = Path(run_dir)
-    if not run_dir.is_dir():
-        raise AnimateError(f"{run_dir}: no such run folder")
-    for name in ("states.parquet", "manifest.json"):
-        if not (run_dir / name).is_file():
-            raise AnimateError(f"{run_dir}: not a run folder (no {name})")
-    # summary.json is written last (recording.writer): without it the tables may be partial.
-    if not (run_dir / "summary.json").is_file():
-        raise AnimateError(f"{run_dir}: an unfinished run (no summary.json)")
+    problem = unfinished(run_dir, ("states.parquet", "manifest.json"))
+    if problem:
+        raise AnimateError(problem)
     path = run_dir / "manifest.json"
     try:
         config = ScenarioConfig.model_validate(json.loads(path.read_text())["config"])

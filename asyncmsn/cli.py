@@ -279,14 +279,11 @@ def _executor(args: argparse.Namespace) -> Iterator[Executor | None]:
 
 
 def _plot(args: argparse.Namespace) -> int:
-    if not args.run_dir.is_dir():
-        raise UserError(f"{args.run_dir}: no such run folder")
-    for name in ("states.parquet", "metrics.parquet"):
-        if not (args.run_dir / name).is_file():
-            raise UserError(f"{args.run_dir}: not a run folder (no {name})")
-    # summary.json is written last (recording.writer): without it the tables may be partial.
-    if not (args.run_dir / "summary.json").is_file():
-        raise UserError(f"{args.run_dir}: an unfinished run (no summary.json)")
+    from asyncmsn.recording.writer import unfinished
+
+    problem = unfinished(args.run_dir, ("states.parquet", "metrics.parquet"))
+    if problem:
+        raise UserError(problem)
 
     # Imported here so that the other commands work without matplotlib.
     from asyncmsn.plots import plot_run

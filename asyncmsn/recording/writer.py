@@ -12,7 +12,7 @@ import math
 import os
 import platform
 import subprocess
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from importlib import metadata
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -25,6 +25,27 @@ if TYPE_CHECKING:
     from asyncmsn.simulation import Result
 
 TEMP_PREFIX = ".tmp-"
+
+
+def unfinished(run_dir: Path, files: Iterable[str]) -> str | None:
+    """Why ``run_dir`` is not a finished run folder with ``files`` in it, or ``None`` if it is.
+
+    Args:
+        run_dir: The folder to read.
+        files: The files the reader needs besides ``summary.json``, e.g. ``states.parquet``.
+
+    Returns:
+        A one-line reason naming the folder, or ``None``.
+    """
+    if not run_dir.is_dir():
+        return f"{run_dir}: no such run folder"
+    for name in files:
+        if not (run_dir / name).is_file():
+            return f"{run_dir}: not a run folder (no {name})"
+    # summary.json is written last (write_run): without it the tables may be partial.
+    if not (run_dir / "summary.json").is_file():
+        return f"{run_dir}: an unfinished run (no summary.json)"
+    return None
 
 
 def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
