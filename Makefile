@@ -1,27 +1,38 @@
 # Two entry points: `make demo` runs the embedded default scenario, `make test` runs lint and tests.
-# Each creates the virtualenv (.venv) on first use.
+# Each creates the virtualenv (.venv) on first use and installs only what it needs: `demo` the
+# package alone, `test` the dev, notebooks, dask and video extras, `docs` the docs extra.
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
-STAMP := $(VENV)/.installed
+PIP := $(BIN)/python -m pip install -q --disable-pip-version-check
 
-.PHONY: demo gif test test-all lint bench clean
+.PHONY: demo gif test test-all lint bench docs clean
 
-$(STAMP): pyproject.toml
-	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[dev,notebooks,dask,video]'
-	touch $(STAMP)
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
 
-demo: $(STAMP)
+# One stamp per set of extras, each remade when pyproject.toml changes.
+$(VENV)/.installed-run: pyproject.toml | $(BIN)/python
+	$(PIP) -e .
+	touch $@
+
+$(VENV)/.installed-dev: pyproject.toml | $(BIN)/python
+	$(PIP) -e '.[dev,notebooks,dask,video]'
+	touch $@
+
+$(VENV)/.installed-docs: pyproject.toml | $(BIN)/python
+	$(PIP) -e '.[docs]'
+	touch $@
+
+demo: $(VENV)/.installed-run
 	$(BIN)/asyncmsn run --out results/demo
 
 # The README's animation of the default scenario (runs it first if results/demo is unfinished).
-gif: $(STAMP)
+gif: $(VENV)/.installed-run
 	test -f results/demo/summary.json || $(BIN)/asyncmsn run --out results/demo
 	$(BIN)/asyncmsn animate results/demo --out docs/default_scenario.gif --every 4 --dpi 60
 
-lint: $(STAMP)
+lint: $(VENV)/.installed-dev
 	$(BIN)/ruff check asyncmsn tests benchmarks analysis
 	$(BIN)/ruff format --check asyncmsn tests benchmarks analysis
 
@@ -31,8 +42,12 @@ test: lint
 test-all: lint
 	$(BIN)/python -m pytest -q -n 2
 
-bench: $(STAMP)
+bench: $(VENV)/.installed-run
 	$(BIN)/python benchmarks/throughput.py
 
+# The site in site/ (broken links and anchors fail the build); `$(BIN)/mkdocs serve` previews it.
+docs: $(VENV)/.installed-docs
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+
 clean:
-	rm -rf $(VENV) results .pytest_cache .hypothesis
+	rm -rf $(VENV) results site .pytest_cache .hypothesis
