@@ -18,11 +18,16 @@ from typing import Any
 
 from asyncmsn import __version__
 from asyncmsn.config import ConfigError, load_config
+from asyncmsn.config.loader import top_level_keys
 
 __all__ = ["main"]
 
 EXIT_USER_ERROR = 2
 """Exit status for a mistake in the user's input (as argparse uses for bad arguments)."""
+
+
+DASK_TIMEOUT = 5.0
+"""Seconds to wait for a Dask scheduler to answer before giving up."""
 
 
 class UserError(Exception):
@@ -57,9 +62,12 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    validate = commands.add_parser("validate", help="check a scenario file and report problems")
-    validate.add_argument("config", metavar="FILE", help="scenario YAML file")
+    validate = commands.add_parser(
+        "validate", help="check a scenario file, or every point of a sweep file"
+    )
+    validate.add_argument("config", metavar="FILE", help="scenario or sweep YAML file")
     _add_config_options(validate)
+    _add_allow_long(validate)
     validate.set_defaults(handler=_validate)
 
     run = commands.add_parser("run", help="simulate a scenario and record it to a folder")
@@ -70,6 +78,7 @@ def _parser() -> argparse.ArgumentParser:
         "--out", metavar="DIR", type=Path, help="output folder (default: results/<config stem>)"
     )
     _add_config_options(run)
+    _add_allow_long(run)
     run.set_defaults(handler=_run)
 
     batch = commands.add_parser(
@@ -94,6 +103,7 @@ def _parser() -> argparse.ArgumentParser:
     batch.add_argument(
         "--retry-failed", action="store_true", help="rerun only the runs that failed before"
     )
+    _add_allow_long(batch)
     batch.set_defaults(handler=_batch)
 
     plot = commands.add_parser("plot", help="draw the figures of a recorded run")
@@ -171,10 +181,46 @@ def _add_config_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, help="root random seed, replacing the file's")
 
 
+def _add_allow_long(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--allow-long",
+        action="store_true",
+        help="run a scenario even if its estimated work is above the bound "
+        "(asyncmsn.config.work: robots x rate x duration, ...)",
+    )
+
+
+def _check_work(cfg, label: str, allow_long: bool) -> None:
+    """Refuse, before anything is written, a scenario whose estimated work is out of bounds."""
+    if allow_long:
+        return
+    from asyncmsn.config.work import refusal
+
+    problem = refusal(cfg)
+    if problem:
+        raise UserError(f"{label}: {problem}")
+
+
 def _validate(args: argparse.Namespace) -> int:
-    load_config(args.config, args.overrides, args.seed)
+    if {"sweep", "base"} & top_level_keys(args.config):
+        if args.overrides or args.seed is not None:
+            raise UserError("--set and --seed apply to scenario files, not to sweep files")
+        from asyncmsn.experiments.sweepfile import load_sweep
+
+        sweep = load_sweep(args.config)
+        for number, point in enumerate(sweep.points):
+            _check_work(point.config, _point_label(args.config, number, point), args.allow_long)
+        print(f"{args.config}: ok ({len(sweep.points)} runs)")
+        return 0
+    cfg = load_config(args.config, args.overrides, args.seed)
+    _check_work(cfg, args.config, args.allow_long)
     print(f"{args.config}: ok")
     return 0
+
+
+def _point_label(sweep: str, number: int, point) -> str:
+    params = ", ".join(f"{key}={value}" for key, value in point.params.items())
+    return f"{sweep}: point {number}" + (f" ({params})" if params else "")
 
 
 def _output_folder(path: Path, create: bool = True) -> Path:
@@ -193,14 +239,21 @@ def _output_folder(path: Path, create: bool = True) -> Path:
 def _run(args: argparse.Namespace) -> int:
     # Load first: a bad scenario must fail before anything is written.
     cfg = load_config(args.config, args.overrides, args.seed)
+    label = args.config or "default scenario"
+    _check_work(cfg, label, args.allow_long)
     out_dir = args.out or Path("results") / (Path(args.config).stem if args.config else "default")
     _output_folder(Path(out_dir))
 
     # Imported here so that 'validate' works without the simulation stack.
+    from asyncmsn.progress import RunProgress
     from asyncmsn.simulation import run_to_folder
 
-    result = run_to_folder(cfg, out_dir)
-    print(f"{args.config or 'default scenario'}: done")
+    progress = RunProgress(cfg.duration, label)
+    try:
+        result = run_to_folder(cfg, out_dir, progress=progress)
+    finally:
+        progress.close()
+    print(f"{label}: done")
     for line in _summary_lines(getattr(result, "summary", None) or {}):
         print(f"  {line}")
     print(f"results in {out_dir}")
@@ -229,12 +282,16 @@ def _batch(args: argparse.Namespace) -> int:
 
     # Every point is validated before anything runs or is written.
     sweep = load_sweep(args.sweep)
+    for number, point in enumerate(sweep.points):
+        _check_work(point.config, _point_label(args.sweep, number, point), args.allow_long)
     out = args.out or Path("results") / Path(args.sweep).stem
     if args.workers is not None and args.workers < 0:
         raise UserError("--workers must be >= 0")
-    _output_folder(Path(out))
+    _output_folder(Path(out), create=False)
     try:
         with _executor(args) as executor:
+            # Created only once the executor is up: an unreachable scheduler leaves nothing.
+            _output_folder(Path(out))
             report = run_batch(sweep, out, executor, retry_failed=args.retry_failed)
     except KeyboardInterrupt:
         # The finished runs are on disk and the tables written: say how to go on.
@@ -256,6 +313,8 @@ def _batch(args: argparse.Namespace) -> int:
 def _executor(args: argparse.Namespace) -> Iterator[Executor | None]:
     """The executor ``batch`` runs on: Dask, a process pool, or none (this process)."""
     if args.dask:
+        if args.dask != "local":
+            _reachable(args.dask)
         try:
             from dask.distributed import Client, LocalCluster
         except ImportError as exc:
@@ -269,13 +328,49 @@ def _executor(args: argparse.Namespace) -> Iterator[Executor | None]:
             with cluster, Client(cluster) as client:
                 yield client.get_executor()
         else:
-            with Client(args.dask) as client:
+            try:
+                client = Client(args.dask, timeout=DASK_TIMEOUT)
+            except (OSError, TimeoutError) as exc:
+                message = f"--dask {args.dask}: cannot connect to the scheduler ({exc})"
+                raise UserError(message) from None
+            with client:
                 yield client.get_executor()
     elif args.workers == 0:
         yield None
     else:
         with ProcessPoolExecutor(args.workers or os.cpu_count()) as pool:
             yield pool
+
+
+def _reachable(address: str) -> None:
+    """Fail in one line, within ``DASK_TIMEOUT``, if nothing listens at a scheduler address.
+
+    Dask's client would retry for 30 s and end in a long traceback; a plain TCP connection
+    tells a wrong host or port at once.
+    """
+    import socket
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    try:
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        host = port = None
+    if not host or port is None:
+        raise UserError(
+            f"--dask {address}: expected 'local' or a scheduler address tcp://HOST:PORT"
+        )
+    if parts.scheme not in ("tcp", "tls"):
+        return  # other transports (inproc, ucx) are Dask's to check
+    try:
+        with socket.create_connection((host, port), timeout=DASK_TIMEOUT):
+            pass
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise UserError(
+            f"--dask {address}: no scheduler reachable at {host}:{port} ({reason}); start one "
+            "(dask scheduler) or use --dask local"
+        ) from None
 
 
 def _plot(args: argparse.Namespace) -> int:

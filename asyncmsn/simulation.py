@@ -7,7 +7,7 @@ Model (this module), agents (``robot``), space (``radio.index``) and data collec
 from __future__ import annotations
 
 import math
-from collections.abc import Generator
+from collections.abc import Callable, Generator
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -184,6 +184,8 @@ class Simulation:
         cfg: The validated scenario.
         recorder: Where data go; a default ``Recorder`` following ``cfg.logging`` if omitted.
         verdict_rule: How the run is judged. Default ``VerdictRule()``.
+        progress: Called with the simulated time (s) at every state sample, e.g. a
+            progress bar (``asyncmsn.progress.RunProgress``). Default none.
     """
 
     def __init__(
@@ -191,8 +193,10 @@ class Simulation:
         cfg: ScenarioConfig,
         recorder: Recorder | None = None,
         verdict_rule: VerdictRule | None = None,
+        progress: Callable[[float], object] | None = None,
     ):
         self.cfg = cfg
+        self.progress = progress
         self.recorder = recorder or Recorder(
             log_topology=cfg.logging.topology, log_packets=cfg.logging.packets
         )
@@ -375,6 +379,8 @@ class Simulation:
         rule = self.verdict_rule
         while True:
             energy = self.sample()
+            if self.progress is not None:
+                self.progress(self.env.now)
             if self.env.now <= self.warmup and math.isfinite(energy):
                 self._reference_energy = max(self._reference_energy, energy)
             reason = rule.divergence(energy, self._reference_energy)
@@ -517,15 +523,39 @@ def fault_summary(faults: pd.DataFrame) -> dict:
     )
 
 
-def run(cfg: ScenarioConfig, recorder: Recorder | None = None) -> Result:
-    """Build and run a scenario; the one-call entry point for notebooks and tests."""
-    return Simulation(cfg, recorder).run()
+def run(
+    cfg: ScenarioConfig,
+    recorder: Recorder | None = None,
+    progress: Callable[[float], object] | None = None,
+) -> Result:
+    """Build and run a scenario; the one-call entry point for notebooks and tests.
+
+    Args:
+        cfg: The validated scenario.
+        recorder: Where data go. Default: a ``Recorder`` following ``cfg.logging``.
+        progress: Called with the simulated time (s) at every state sample. Default none.
+
+    Returns:
+        The tables, summary and final state.
+    """
+    return Simulation(cfg, recorder, progress=progress).run()
 
 
-def run_to_folder(cfg: ScenarioConfig, out_dir: str | Path) -> Result:
-    """Run a scenario and write its results folder (tables, summary, manifest, picture)."""
+def run_to_folder(
+    cfg: ScenarioConfig, out_dir: str | Path, progress: Callable[[float], object] | None = None
+) -> Result:
+    """Run a scenario and write its results folder (tables, summary, manifest, picture).
+
+    Args:
+        cfg: The validated scenario.
+        out_dir: The results folder.
+        progress: Called with the simulated time (s) at every state sample. Default none.
+
+    Returns:
+        The run's result.
+    """
     from asyncmsn.recording.writer import write_run
 
-    result = run(cfg)
+    result = run(cfg, progress=progress)
     write_run(result, Path(out_dir))
     return result

@@ -301,6 +301,14 @@ def test_sigkill_part_way_then_restart_redoes_only_the_rest(tmp_path):
     proc.wait()
     before = finished_stamps(out)
     assert 2 <= len(before) < 10, "the batch must be killed part-way"
+    # The killed batch left a true partial summary: every 'done' row is a finished run (the
+    # run that ended as the batch was killed may still read 'pending'), the rest pending.
+    partial = pd.read_parquet(out / "summary.parquet")
+    assert len(partial) == 10
+    done_rows = set(partial.loc[partial["status"] == "done", "id"])
+    assert done_rows <= set(before) and len(done_rows) >= len(before) - 1
+    assert set(partial["status"]) <= {"done", "pending"}
+    assert partial.loc[partial["status"] == "done", "verdict"].notna().all()
     # Every final-named folder is complete: its tables read.
     for run in (out / "runs").iterdir():
         if not run.name.startswith(".tmp-"):

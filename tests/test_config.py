@@ -56,9 +56,20 @@ def test_example_configs_validate(path):
     load_config(path)
 
 
-def test_empty_file_means_all_defaults(tmp_path):
-    assert load_config(write(tmp_path, "")) == ScenarioConfig()
-    assert load_config(write(tmp_path, "# only a comment\n")) == ScenarioConfig()
+@pytest.mark.parametrize("text", ["", "# only a comment\n", "---\n"])
+def test_empty_file_is_an_error_pointing_to_the_embedded_default(tmp_path, text):
+    # An empty file used to run the models' defaults (an ideal radio), not the default scenario.
+    with pytest.raises(ConfigError) as info:
+        load_config(write(tmp_path, text))
+    (line,) = info.value.lines
+    assert line.endswith(
+        ":1: <root>: the file is empty (no settings); run without CONFIG "
+        "for the embedded default scenario"
+    )
+
+
+def test_an_empty_mapping_still_means_the_models_defaults(tmp_path):
+    assert load_config(write(tmp_path, "{}\n")) == ScenarioConfig()
 
 
 def test_dump_is_json_data():

@@ -156,7 +156,10 @@ def test_obstacle_numbering_and_free_space():
     assert world.n_obstacles == 7
     free = world.free([[50, 50], [80, 20], [-1, 50], [20, 20], [20.0, 85.0]])
     assert free.tolist() == [False, False, False, True, False]
-    assert world.blame([50, 50]) == "is inside polygon obstacle 0"
+    # Named as the user's list names them, without the arena's edges counted first.
+    assert world.blame([50, 50]) == "is inside world.obstacles.0 (a polygon)"
+    assert world.obstacle_name(3) == "arena edge 3"
+    assert world.obstacle_name(6) == "world.obstacles.2"
     assert world.blame([-1, 50]) == "is outside the arena"
 
 

@@ -127,8 +127,23 @@ def test_robot_placed_in_an_obstacle_is_a_config_error(tmp_path, capsys):
     )
     assert status == 2
     assert err.endswith(
-        "world.yaml:7: robots.placement.positions.1: [50.0, 50.0] is inside disc obstacle 0"
+        "world.yaml:7: robots.placement.positions.1: [50.0, 50.0] is inside world.obstacles.0 "
+        "(a disc)"
     )
+
+
+def test_obstacles_are_named_by_the_users_index_not_after_the_arena_edges(tmp_path, capsys):
+    # The only obstacle used to be "disc obstacle 4": the arena's four edges were counted first.
+    status, err = _validate(
+        tmp_path,
+        "robots:\n  count: 2\n  placement:\n    kind: explicit\n    positions:\n"
+        "      - [1, 1]\n      - [50, 50]\n"
+        "world:\n  arena: [0, 0, 100, 100]\n"
+        "  obstacles:\n    - {kind: disc, centre: [50, 52], radius: 5}\n",
+        capsys,
+    )
+    assert status == 2
+    assert err.endswith("[50.0, 50.0] is inside world.obstacles.0 (a disc)")
 
 
 def test_self_crossing_polygon_is_a_config_error(tmp_path, capsys):

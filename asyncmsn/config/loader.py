@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import difflib
 import json
+import re
 import types
 import typing
 from collections.abc import Iterable, Sequence
@@ -22,7 +23,15 @@ from pydantic import BaseModel, Discriminator, Tag, ValidationError
 
 from asyncmsn.config.models import ScenarioConfig
 
-__all__ = ["DEFAULT_LABEL", "ConfigError", "dump_config", "load_config"]
+__all__ = [
+    "DEFAULT_LABEL",
+    "MAX_ALIAS_EXPANSION",
+    "ConfigError",
+    "dump_config",
+    "load_config",
+    "parse_value",
+    "top_level_keys",
+]
 
 DEFAULT_LABEL = "<default>"
 """What ``FILE`` is in messages about the embedded default scenario."""
@@ -71,7 +80,8 @@ def load_config(
     lines: dict[_Path, int] = {}
     text = _read(path, label, errors)
     if text is not None:
-        parsed, lines = _parse(text, label, errors)
+        empty = f"{_EMPTY}; run without CONFIG for the embedded default scenario"
+        parsed, lines = _parse(text, label, errors, empty)
     # Overrides are still checked when the file is unusable, so all mistakes show at once.
     data = parsed if parsed is not None else {}
 
@@ -95,6 +105,20 @@ def load_config(
     if errors or cfg is None:
         raise ConfigError(_render(errors))
     return cfg
+
+
+def top_level_keys(path: str | PathLike[str]) -> set[str]:
+    """The keys at the top of a YAML file (empty if unreadable), e.g. to tell sweeps apart.
+
+    Args:
+        path: The file.
+
+    Returns:
+        Its top-level keys; an empty set if it cannot be read or parsed as a mapping.
+    """
+    text = _read(path, str(path), [])
+    parsed = _parse(text, str(path), [])[0] if text is not None else None
+    return {str(key) for key in parsed} if parsed else set()
 
 
 def dump_config(cfg: ScenarioConfig) -> dict[str, Any]:
@@ -153,16 +177,114 @@ def _read(path: str | PathLike[str] | None, label: str, errors: list[_Error]) ->
         return None
 
 
-def _parse(text: str, label: str, errors: list[_Error]) -> tuple[dict | None, dict[_Path, int]]:
+MAX_ALIAS_EXPANSION = 100_000
+"""Most nodes that aliases (``*name``) may add to a file once expanded.
+
+A few hundred bytes of nested aliases ("billion laughs") expand to billions of nodes; real
+scenarios reuse a block a handful of times. Nodes written out in the file do not count."""
+
+_EMPTY = "the file is empty (no settings)"
+
+
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader reading floats as YAML 1.2 does.
+
+    YAML 1.1 (PyYAML) reads ``1e-3`` and ``2E6`` as strings, since its float needs a dot; with
+    numbers checked strictly a user's ``rate: 1e3`` would then be refused as text.
+    """
+
+
+_Loader.yaml_implicit_resolvers = {
+    key: [(tag, regexp) for tag, regexp in resolvers if tag != "tag:yaml.org,2002:float"]
+    for key, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        |[-+]?[0-9][0-9_]*(?::[0-5]?[0-9])+\.[0-9_]*
+        |[-+]?\.(?:inf|Inf|INF)
+        |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
+
+
+def parse_value(text: str) -> Any:
+    """Parse one ``--set`` value as the scenario files are parsed (YAML, 1.2 floats).
+
+    Args:
+        text: The text after ``=``.
+
+    Returns:
+        The value.
+
+    Raises:
+        yaml.YAMLError: If it is not YAML.
+    """
+    return yaml.load(text, Loader=_Loader)  # a SafeLoader subclass: safe
+
+
+def _alias_expansion(root: yaml.Node) -> int:
+    """How many nodes aliases add once the document is expanded (each node counted per use).
+
+    Computed on the composed node graph, where an alias is the same node object again, with
+    one pass per distinct node: a billion laughs costs microseconds, not memory.
+    """
+    expanded: dict[int, int] = {}
+    distinct = 0
+
+    def size(node: yaml.Node, active: set[int]) -> int:
+        nonlocal distinct
+        key = id(node)
+        if key in expanded:
+            return expanded[key]
+        if key in active:  # a recursive alias; _index reports nothing for it either
+            return 0
+        active.add(key)
+        distinct += 1
+        total = 1
+        if isinstance(node, yaml.MappingNode):
+            total += sum(size(k, active) + size(v, active) for k, v in node.value)
+        elif isinstance(node, yaml.SequenceNode):
+            total += sum(size(item, active) for item in node.value)
+        active.discard(key)
+        expanded[key] = total
+        return total
+
+    return size(root, set()) - distinct
+
+
+def _parse(
+    text: str, label: str, errors: list[_Error], empty: str = _EMPTY
+) -> tuple[dict | None, dict[_Path, int]]:
     """Return the file's data and the line of every key path in it.
 
-    The data is ``{}`` for an empty file and ``None`` (with a problem recorded in ``errors``)
-    for one that is not YAML or whose top level is not a mapping.
+    The data is ``None`` (with a problem recorded in ``errors``) for a file that is empty,
+    is not YAML, expands its aliases beyond ``MAX_ALIAS_EXPANSION`` nodes, or whose top level
+    is not a mapping. ``empty`` is the message for an empty file.
     """
-    loader = yaml.SafeLoader(text)
+    loader = _Loader(text)
     try:
         node = loader.get_single_node()
-        data = loader.construct_document(node) if node is not None else None
+        if node is None:
+            errors.append(_Error(label, 1, "<root>", empty))
+            return None, {}
+        added = _alias_expansion(node)
+        if added > MAX_ALIAS_EXPANSION:
+            message = (
+                f"aliases expand the file by {added:,} nodes, more than the "
+                f"{MAX_ALIAS_EXPANSION:,} allowed; write the repeated settings out"
+            )
+            errors.append(_Error(label, 1, "<yaml>", message))
+            return None, {}
+        data = loader.construct_document(node)
+    except RecursionError:
+        errors.append(_Error(label, 1, "<yaml>", "nested too deeply"))
+        return None, {}
     except yaml.MarkedYAMLError as exc:
         errors.append(_Error(label, _yaml_line(exc), "<yaml>", _yaml_message(exc)))
         return None, {}
@@ -175,8 +297,9 @@ def _parse(text: str, label: str, errors: list[_Error]) -> tuple[dict | None, di
     finally:
         loader.dispose()
 
-    if data is None:
-        return {}, {}
+    if data is None:  # ``---`` or ``~`` alone: no settings either
+        errors.append(_Error(label, 1, "<root>", empty))
+        return None, {}
     if not isinstance(data, dict):
         kind = type(data).__name__
         errors.append(_Error(label, 1, "<root>", f"top level must be a mapping, got {kind}"))
@@ -266,7 +389,7 @@ def _apply_override(data: dict, override: str, position: int, errors: list[_Erro
     if not all(k.strip() for k in keys):
         return fail(f"malformed key {key_text!r}")
     try:
-        value = yaml.safe_load(value_text)
+        value = parse_value(value_text)
     except yaml.YAMLError as exc:
         problem = getattr(exc, "problem", None) or str(exc).replace("\n", " ")
         return fail(f"cannot parse value {value_text!r}: {problem}")
@@ -274,6 +397,13 @@ def _apply_override(data: dict, override: str, position: int, errors: list[_Erro
     node: Any = data
     for depth, key in enumerate(path[:-1]):
         if isinstance(node, dict):
+            if node.get(key) is None and isinstance(path[depth + 1], int):
+                # A list the file leaves out has no items to set a key of.
+                inside = _dotted(path[: depth + 1])
+                return fail(
+                    f"{inside} is an empty list; no item {path[depth + 1]} (set the whole list, "
+                    f"e.g. --set '{inside}=[...]')"
+                )
             # An empty section (``radio:`` with nothing under it) loads as None.
             if node.get(key) is None:
                 node[key] = {}

@@ -5,7 +5,8 @@ A batch folder holds::
     runs/<id>/          one finished run (tables, manifest.json, summary.json), <id> = run_id
     runs/.tmp-*/        a run being written; renamed to runs/<id> when complete
     failed/<id>.json    a run that raised: id, parameters, error, traceback
-    summary.parquet     one row per point: id, swept keys, status, the run's summary metrics
+    summary.parquet     one row per point: id, swept keys, status, the run's summary metrics;
+                        rewritten (atomically) as runs end, so it is true at any moment
     errors.parquet      the failed runs
     manifest.json       the sweep, versions and the timings of every session
 
@@ -20,6 +21,7 @@ folder must be on storage every worker sees.
 from __future__ import annotations
 
 import json
+import math
 import os
 import platform
 import shutil
@@ -58,6 +60,9 @@ HEADLINE = (
 """Summary entries that lead each row of ``summary.parquet``, after the point's own columns."""
 LOG_INTERVAL = 10.0
 """Seconds between progress lines when stderr is not a terminal."""
+TABLES_INTERVAL = 1.0
+"""Least seconds between two rewrites of ``summary.parquet`` while runs end (one small
+file each time); a run that ended in the last second may still read ``pending``."""
 
 
 # --- one run, in a worker -----------------------------------------------------------------
@@ -330,6 +335,10 @@ def run_batch(
     report = BatchReport(total=len(sweep.points), skipped=len(finished))
     window = window or max(256, 4 * (os.cpu_count() or 1))
     bar = _Progress(len(todo), stream, progress)
+    # Written now and as runs end, so that a batch killed at any moment (SIGKILL included)
+    # leaves a summary whose rows are true: done rows are finished runs.
+    tables = _Tables(sweep, root)
+    tables.write()
     try:
         for point, ok in _outcomes(todo, root, executor, window):
             if point is None:
@@ -338,6 +347,8 @@ def run_batch(
             report.done += ok
             report.failed += not ok
             bar.update(ok)
+            tables.ended(point)
+            tables.write(every=TABLES_INTERVAL)
     except BrokenExecutor as exc:
         report.problem = f"the executor broke ({type(exc).__name__}: {exc}); run again to resume"
     finally:
@@ -346,7 +357,7 @@ def run_batch(
         report.not_run = sum(
             1 for point in sweep.points if not _finished(root, point) and not _failed(root, point)
         )
-        report.failed_total = write_tables(sweep, root)
+        report.failed_total = tables.write()
         _write_manifest(sweep, root, report, executor, started_at, retry_failed)
     return report
 
@@ -374,6 +385,65 @@ def _swept_columns(sweep: Sweep) -> dict[str, list[Any]]:
     return columns
 
 
+class _Tables:
+    """``summary.parquet`` and ``errors.parquet``, kept as rows and rewritten as runs end.
+
+    Each row is read from its run's ``summary.json`` (or failure record) once, when the run
+    ends or when the batch starts, so the parent never holds a run's tables and a rewrite
+    costs one small Parquet file, not a pass over every run folder.
+    """
+
+    def __init__(self, sweep: Sweep, root: Path):
+        self.sweep, self.root = sweep, root
+        self.swept = _swept_columns(sweep)
+        self.numbers = {point.id: number for number, point in enumerate(sweep.points)}
+        self.rows = [self._row(number, point) for number, point in enumerate(sweep.points)]
+        self.last = -math.inf
+
+    def _row(self, number: int, point: Point) -> tuple[dict[str, Any], dict | None]:
+        row: dict[str, Any] = {"id": point.id}
+        row.update({key: values[number] for key, values in self.swept.items()})
+        row.update(replication=point.replication, seed=point.config.seed)
+        summary = self.root / RUNS / point.id / "summary.json"
+        failure = self.root / FAILED / f"{point.id}.json"
+        error = None
+        if summary.is_file():
+            row["status"] = "done"
+            flat = _flatten(json.loads(summary.read_text()))
+            # Headline metrics first, the rest as summary.json has them (sorted by key).
+            order = [k for k in HEADLINE if k in flat] + [k for k in flat if k not in HEADLINE]
+            row.update({key: flat[key] for key in order if key not in row})
+        elif failure.is_file():
+            row["status"] = "failed"
+            error = json.loads(failure.read_text())
+        else:
+            row["status"] = "pending"
+        return row, error
+
+    def ended(self, point: Point) -> None:
+        """Read the row of a point that has just finished or failed."""
+        number = self.numbers[point.id]
+        self.rows[number] = self._row(number, point)
+
+    def write(self, every: float = 0.0) -> int:
+        """Rewrite both tables atomically, unless they were written less than ``every`` s ago.
+
+        Returns:
+            How many points have failed.
+        """
+        errors = [error for _, error in self.rows if error is not None]
+        now = time.monotonic()
+        if now - self.last < every:
+            return len(errors)
+        self.last = now
+        write_parquet(pd.DataFrame([row for row, _ in self.rows]), self.root / "summary.parquet")
+        frame = pd.DataFrame(errors, columns=list(ERROR_COLUMNS)).astype(
+            {"id": str, "parameters": str, "error": str, "traceback": str, "seconds": float}
+        )
+        write_parquet(frame, self.root / "errors.parquet")
+        return len(errors)
+
+
 def write_tables(sweep: Sweep, root: Path) -> int:
     """Write ``summary.parquet`` and ``errors.parquet`` from the run folders.
 
@@ -383,32 +453,7 @@ def write_tables(sweep: Sweep, root: Path) -> int:
     Returns:
         How many points have failed.
     """
-    rows, errors = [], []
-    swept = _swept_columns(sweep)
-    for number, point in enumerate(sweep.points):
-        row: dict[str, Any] = {"id": point.id}
-        row.update({key: values[number] for key, values in swept.items()})
-        row.update(replication=point.replication, seed=point.config.seed)
-        summary = root / RUNS / point.id / "summary.json"
-        failure = root / FAILED / f"{point.id}.json"
-        if summary.is_file():
-            row["status"] = "done"
-            flat = _flatten(json.loads(summary.read_text()))
-            # Headline metrics first, the rest as summary.json has them (sorted by key).
-            order = [k for k in HEADLINE if k in flat] + [k for k in flat if k not in HEADLINE]
-            row.update({key: flat[key] for key in order if key not in row})
-        elif failure.is_file():
-            row["status"] = "failed"
-            errors.append(json.loads(failure.read_text()))
-        else:
-            row["status"] = "pending"
-        rows.append(row)
-    write_parquet(pd.DataFrame(rows), root / "summary.parquet")
-    frame = pd.DataFrame(errors, columns=list(ERROR_COLUMNS)).astype(
-        {"id": str, "parameters": str, "error": str, "traceback": str, "seconds": float}
-    )
-    write_parquet(frame, root / "errors.parquet")
-    return len(errors)
+    return _Tables(sweep, root).write()
 
 
 def _versions() -> dict[str, str | None]:

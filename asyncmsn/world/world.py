@@ -47,6 +47,9 @@ class World:
         arena: The arena's corners counter-clockwise, (k, 2), or ``None`` (open space).
         solids: Every polygon obstacle's corners counter-clockwise.
         gap: Distance in metres a robot is kept from a wall it touches (``contact_gap``).
+        arena_edges: How many of the obstacle numbers are the arena's edges (they come
+            first); ``world.obstacles.N`` is obstacle ``arena_edges + N``. Default 0.
+        solid_owner: Obstacle number of each polygon in ``solids``. Default: 0, 1, ...
     """
 
     seg_a: NDArray[np.float64]
@@ -60,12 +63,14 @@ class World:
     arena: NDArray[np.float64] | None
     solids: tuple[NDArray[np.float64], ...]
     gap: float = 1e-6
+    arena_edges: int = 0
+    solid_owner: tuple[int, ...] | None = None
 
     @classmethod
     def from_config(cls, cfg: WorldConfig) -> World:
         """Build the walls of a validated ``world`` section."""
         starts, ends, sides, owners = [], [], [], []
-        centres, radii, disc_owners, solids = [], [], [], []
+        centres, radii, disc_owners, solids, solid_owners = [], [], [], [], []
         count = 0
 
         def add_ring(corners: NDArray[np.float64], side: float, one_owner: bool) -> int:
@@ -83,10 +88,12 @@ class World:
         if cfg.arena is not None:
             arena = arena_polygon(cfg.arena)
             count = add_ring(arena, 1.0, one_owner=False)
+        arena_edges = count
         for obstacle in cfg.obstacles:
             if isinstance(obstacle, PolygonObstacle):
                 corners = check_simple_polygon(obstacle.vertices)
                 solids.append(corners)
+                solid_owners.append(count)
                 count = add_ring(corners, -1.0, one_owner=True)
             elif isinstance(obstacle, SegmentObstacle):
                 starts.append(np.array(obstacle.a, float))
@@ -111,6 +118,8 @@ class World:
             arena=arena,
             solids=tuple(solids),
             gap=cfg.contact_gap,
+            arena_edges=arena_edges,
+            solid_owner=tuple(solid_owners),
         )
 
     # --- sensing ---------------------------------------------------------------------------
@@ -178,14 +187,29 @@ class World:
         pts = as_points([point])
         if self.arena is not None and not inside_polygon(self.arena, pts)[0]:
             return "is outside the arena"
-        for number, corners in enumerate(self.solids):
+        owners = self.solid_owner or range(len(self.solids))
+        for owner, corners in zip(owners, self.solids, strict=True):
             if inside_polygon(corners, pts)[0]:
-                return f"is inside polygon obstacle {number}"
+                return f"is inside {self.obstacle_name(owner)} (a polygon)"
         inside = np.flatnonzero(self._in_discs(pts)[0])
         if len(inside):
-            return f"is inside disc obstacle {int(self.disc_owner[inside[0]])}"
+            return f"is inside {self.obstacle_name(int(self.disc_owner[inside[0]]))} (a disc)"
         owner = int(np.argmin(self.closest_points(pts)[1][0]))
-        return f"touches obstacle {owner} (obstacles are numbered arena edges first)"
+        return f"touches {self.obstacle_name(owner)}"
+
+    def obstacle_name(self, owner: int) -> str:
+        """An obstacle number as the config names it: ``world.obstacles.N`` or an arena edge.
+
+        Args:
+            owner: Obstacle number (arena edges first, as in ``seg_owner``).
+
+        Returns:
+            ``world.obstacles.N`` with N the index in the user's list, or ``arena edge K``
+            (the edge from corner K to corner K + 1).
+        """
+        if owner < self.arena_edges:
+            return f"arena edge {owner}"
+        return f"world.obstacles.{owner - self.arena_edges}"
 
     # --- line of sight ----------------------------------------------------------------------
 
