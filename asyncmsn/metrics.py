@@ -14,7 +14,6 @@ column ``cvt_energy``).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -145,101 +144,6 @@ def coverage_metrics(
     return coverage(running, region, sensing_radius)._asdict()
 
 
-@dataclass(frozen=True)
-class VerdictRule:
-    """The rule that turns an energy trace into ``converged``, ``unstable`` or ``undecided``.
-
-    Applied in this order:
-
-    1. ``unstable`` if any sample is not finite, or the total energy ever exceeds
-       ``divergence_factor`` times the reference energy (and ``energy_floor``). The reference
-       is the largest energy during the warm-up, the time robots need to hear their
-       neighbours (at t = 0 nobody has heard anyone, so the graph and its energy are empty).
-       The simulation applies the same test to every sample as it is taken
-       (``divergence``) and, with ``stop_on_divergence``, ends the run there.
-    2. ``converged`` if, over the final ``window`` fraction of the samples (at least 3), every
-       robot is slower than ``speed_tol`` and the total energy did not grow by more than a
-       relative ``growth_tol`` from the window's first sample to its last. A frustrated local
-       minimum (energy > 0 but at rest) is converged: the verdict is about settling.
-    3. ``undecided`` otherwise (still moving at the end: run longer).
-
-    The decay rate reported with it is ``-slope`` of a least-squares line through
-    ``log(total_energy)`` over the window, in 1/s (positive: decaying).
-
-    Attributes:
-        window: Fraction of the samples at the end that is judged. Default 0.2.
-        speed_tol: Speed in m/s below which a robot counts as at rest. Default 0.05.
-        growth_tol: Relative energy growth tolerated over the window. Default 1e-3.
-        divergence_factor: Energy growth factor that means divergence. Default 100.
-        energy_floor: Absolute energy in m²/s² below which nothing counts as divergence.
-            Default 1e-9.
-        stop_on_divergence: Whether a simulation ends at the first divergent sample.
-            Default true.
-    """
-
-    window: float = 0.2
-    speed_tol: float = 0.05
-    growth_tol: float = 1e-3
-    divergence_factor: float = 100.0
-    energy_floor: float = 1e-9
-    stop_on_divergence: bool = True
-
-    @classmethod
-    def from_config(cls, cfg) -> VerdictRule:
-        """The rule a scenario's ``verdict`` section describes (a ``VerdictConfig``)."""
-        return cls(**cfg.model_dump())
-
-    def divergence(self, energy: float, reference: float) -> str | None:
-        """Why one total-energy sample shows divergence, or ``None`` if it does not.
-
-        Args:
-            energy: Total energy of the sample, m²/s².
-            reference: Largest total energy during the warm-up, m²/s².
-        """
-        if not math.isfinite(energy):
-            return "non-finite energy"
-        if energy > max(self.divergence_factor * reference, self.energy_floor):
-            return f"energy exceeded {self.divergence_factor:g}x its value after warm-up"
-        return None
-
-    def judge(self, metrics: pd.DataFrame, warmup: float = 0.0) -> tuple[str, str, float]:
-        """Judge a metrics table.
-
-        Args:
-            metrics: The run's ``metrics`` table.
-            warmup: Seconds from the start over which the reference energy is taken.
-
-        Returns:
-            The verdict, the reason in words, and the decay rate in 1/s.
-        """
-        if len(metrics) == 0:
-            return "undecided", "no samples", math.nan
-        energy = metrics["total_energy"].to_numpy()
-        times = metrics["t"].to_numpy()
-        size = max(3, math.ceil(self.window * len(metrics)))
-        tail = slice(max(0, len(metrics) - size), None)
-        decay = decay_rate(times[tail], energy[tail])
-        reference = warmup_reference(times, energy, warmup)
-        if not np.all(np.isfinite(energy)):
-            return "unstable", "non-finite energy", decay
-        reason = self.divergence(float(energy.max()), reference)
-        if reason is not None:
-            return "unstable", reason, decay
-        speeds = metrics["max_speed"].to_numpy()[tail]
-        window_energy = energy[tail]
-        growth_limit = window_energy[0] * (1 + self.growth_tol) + self.energy_floor
-        if speeds.max() <= self.speed_tol and window_energy[-1] <= growth_limit:
-            return "converged", f"at rest (< {self.speed_tol:g} m/s) over the final window", decay
-        return "undecided", "still moving at the end of the run", decay
-
-
-def warmup_reference(times: np.ndarray, energy: np.ndarray, warmup: float) -> float:
-    """Largest finite total energy among the samples up to ``warmup`` (at least the first)."""
-    head = energy[: max(1, int(np.searchsorted(times, warmup, side="right")))]
-    head = head[np.isfinite(head)]
-    return float(head.max()) if len(head) else math.inf
-
-
 def time_to_converge(metrics: pd.DataFrame, speed_tol: float = 0.05) -> float:
     """Earliest sample time from which every robot stays slower than ``speed_tol`` (m/s).
 
@@ -258,12 +162,3 @@ def time_to_converge(metrics: pd.DataFrame, speed_tol: float = 0.05) -> float:
     last_moving = np.flatnonzero(moving)
     start = last_moving[-1] + 1 if len(last_moving) else 0
     return float(metrics["t"].iloc[start])
-
-
-def decay_rate(times: np.ndarray, energy: np.ndarray) -> float:
-    """``-d log(E)/dt`` in 1/s by least squares; NaN when fewer than 2 positive samples."""
-    positive = energy > 0
-    if positive.sum() < 2 or np.ptp(times[positive]) == 0:
-        return math.nan
-    slope = np.polyfit(times[positive], np.log(energy[positive]), 1)[0]
-    return float(-slope)

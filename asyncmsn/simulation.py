@@ -31,10 +31,8 @@ from asyncmsn.geometry import GeometryError, as_points
 from asyncmsn.geometry.coverage import Region, as_region
 from asyncmsn.metrics import (
     COVERAGE_COLUMNS,
-    VerdictRule,
     coverage_metrics,
     network_metrics,
-    time_to_converge,
     used_edges,
 )
 from asyncmsn.radio.build import loss_model, mac_model
@@ -51,6 +49,7 @@ from asyncmsn.robot.sensing import ObstacleSensing
 from asyncmsn.robot.unicycle import build_kinematics, point_speed_limit
 from asyncmsn.robot.walls import WallContacts
 from asyncmsn.streams import Component, Streams
+from asyncmsn.verdict import VerdictRule
 from asyncmsn.world.shapes import arena_polygon
 from asyncmsn.world.world import World
 
@@ -199,7 +198,6 @@ class Simulation:
         self.verdict_rule = verdict_rule or VerdictRule.from_config(cfg.verdict)
         self.warmup = cfg.radio.neighbour_timeout_seconds + 1.0 / cfg.radio.rate
         """Seconds from the start over which the divergence reference energy is taken."""
-        self._reference_energy = -math.inf
         self.stopped: tuple[float, str] | None = None
         """``(time, reason)`` when the run ended early on divergence, else ``None``."""
         self.env = simpy.Environment()
@@ -250,6 +248,8 @@ class Simulation:
             rule, cruise = self.verdict_rule, 0.5 * len(self.kin) * ref.speed**2
             floor = max(rule.energy_floor, rule.divergence_factor * cruise)
             self.verdict_rule = replace(rule, energy_floor=floor)
+        self.watch = self.verdict_rule.watch(self.warmup)
+        """Exact observations of the dynamics the verdict is judged on."""
 
         nbhd = cfg.neighbourhood
         self.neighbourhood = make_neighbourhood(nbhd.kind, nbhd.knn, self.kin, nbhd.consistency)
@@ -280,6 +280,8 @@ class Simulation:
         # The sampler is created first so that at any instant it observes the state before
         # the robots act (t = 0 is the initial configuration).
         self.env.process(self._sampler(cfg.logging.interval))
+        watch_interval = self.verdict_rule.watch_interval or 1.0 / radio.rate
+        self.env.process(self._watcher(watch_interval))
         self.sensing = None
         if cfg.world is not None:
             self.sensing = ObstacleSensing(
@@ -366,28 +368,59 @@ class Simulation:
         if self.sweep is not None:
             row.update(self.sweep.observe(t, positions, kin.alive))
         self.recorder.add_metrics(row)
-        return row["total_energy"]
+        speeds = np.hypot(velocities[kin.alive, 0], velocities[kin.alive, 1])
+        return self._observe(t, row["potential_energy"], row["kinetic_energy"], speeds)
+
+    def probe(self) -> bool:
+        """Show the watch the state now without recording a sample; whether the run stops."""
+        t = self.env.now
+        self.channel.flush(t, inclusive=t < self.cfg.duration)
+        kin = self.kin
+        positions, velocities = kin.positions_at(t), kin.velocities_at(t)
+        velocities = velocities[kin.alive]
+        potential = self.law.potential_energy(positions, self.edges_in_use())
+        kinetic = float(0.5 * np.einsum("ij,ij->", velocities, velocities))
+        return self._observe(t, potential, kinetic, np.hypot(velocities[:, 0], velocities[:, 1]))
+
+    def _observe(self, t: float, potential: float, kinetic: float, speeds: np.ndarray) -> bool:
+        """Feed the watch; on divergence with ``stop_on_divergence``, stop the run now."""
+        tol = self.verdict_rule.speed_tol
+        top = float(speeds.max()) if len(speeds) else 0.0
+        moving = int((speeds >= tol).sum())
+        reason = self.watch.observe(t, potential, kinetic, top, moving, len(speeds))
+        if reason is None or not self.verdict_rule.stop_on_divergence or self.stopped:
+            return False
+        self.stopped = (t, reason)
+        # How SimPy itself ends env.run(until=...): an event whose callback raises
+        # StopSimulation; nothing after this instant's urgent arrivals runs.
+        halt = self.env.event()
+        halt.callbacks.append(simpy.core.StopSimulation.callback)
+        halt.succeed()
+        return True
 
     def _sampler(self, interval: float) -> Generator[simpy.Event, object, None]:
         # Sample times are computed as multiples of the interval, never accumulated, so
         # that they do not drift.
         step = 0
-        rule = self.verdict_rule
-        while True:
-            energy = self.sample()
-            if self.env.now <= self.warmup and math.isfinite(energy):
-                self._reference_energy = max(self._reference_energy, energy)
-            reason = rule.divergence(energy, self._reference_energy)
-            if reason is not None and rule.stop_on_divergence:
-                self.stopped = (self.env.now, reason)
-                # How SimPy itself ends env.run(until=...): an event whose callback raises
-                # StopSimulation; nothing after this instant's urgent arrivals runs.
-                halt = self.env.event()
-                halt.callbacks.append(simpy.core.StopSimulation.callback)
-                halt.succeed()
-                return
+        while not self.sample():
             step += 1
             yield self.env.timeout(step * interval - self.env.now)
+
+    def _watcher(self, interval: float) -> Generator[simpy.Event, object, None]:
+        # The watch's own instants, on its own grid and at the end of the warm-up (where the
+        # reference energy is taken), so that the verdict does not depend on the logging.
+        step, warmup_seen = 1, False
+        while True:
+            due = step * interval
+            if not warmup_seen and self.warmup <= due:
+                due, warmup_seen = self.warmup, True
+            else:
+                step += 1
+            if due >= self.cfg.duration:
+                return  # the final sample is the last observation
+            yield self.env.timeout(due - self.env.now)
+            if self.stopped or self.probe():
+                return
 
     # --- running --------------------------------------------------------------------------
 
@@ -421,14 +454,12 @@ class Simulation:
 
     def summary(self, metrics: pd.DataFrame) -> dict:
         """Counts, final values and the verdict of a finished run (JSON-ready)."""
-        verdict, reason, decay = self.verdict_rule.judge(metrics, self.warmup)
-        if self.stopped is not None:
-            verdict, reason = (
-                "unstable",
-                f"{self.stopped[1]}; run stopped at t = {self.stopped[0]:g} s",
-            )
         last = metrics.iloc[-1]
         end_time = float(last["t"])
+        judged = self.verdict_rule.judge(self.watch, end_time)
+        verdict, reason = judged.verdict, judged.reason
+        if self.stopped is not None:
+            reason = f"{self.stopped[1]}; run stopped at t = {self.stopped[0]:g} s"
         return dict(
             robots=len(self.kin),
             duration=self.cfg.duration,
@@ -451,10 +482,9 @@ class Simulation:
             **distance_summary(self.kin.distances_at(end_time)),
             verdict=verdict,
             verdict_reason=reason,
-            decay_rate=decay,
-            time_to_converge=_finite_or_none(
-                time_to_converge(metrics, self.verdict_rule.speed_tol)
-            ),
+            decay_rate=judged.decay_rate,
+            at_rest_since=judged.at_rest_since,
+            time_to_converge=judged.at_rest_since if verdict == "converged" else None,
             index_rebuilds=int(self.index.rebuilds),
             **fault_summary(self.recorder.faults_table()),
             muted_beacons=int(self.fleet.muted_beacons),

@@ -341,7 +341,7 @@ def assert_converges(
 ) -> None:
     """Assert the run settles: by the verdict, or at rest ``within`` s after the last fault.
 
-    Without ``within`` the run's verdict (``asyncmsn.metrics.VerdictRule``) must be
+    Without ``within`` the run's verdict (``asyncmsn.verdict.VerdictRule``) must be
     ``converged``. With it, every running robot must be slower than ``speed_tol`` in every
     sample from ``within`` s after the reference time to the end, and the run must not have
     diverged. The reference is ``after`` if given, else the latest of the fault injections
@@ -372,11 +372,11 @@ def assert_converges(
         if summary.get("verdict") == "converged":
             return
         _fail(
-            "the verdict 'converged' (at rest over the final window)",
+            "the verdict 'converged' (at rest over the rest window at the end)",
             f"it is '{summary.get('verdict')}' ({summary.get('verdict_reason')}); at the end "
             f"{fastest}, decay rate {summary.get('decay_rate', math.nan):.3g} 1/s",
-            "metrics max_speed and total_energy over the last "
-            f"{result.config.verdict.window:.0%} of the run (or run longer)",
+            "metrics max_speed and total_energy towards the end of the run (or run longer); "
+            "the rule is in docs/verdict.md",
         )
     found = _episodes(result)
     if after is not None or not found:

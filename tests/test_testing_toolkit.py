@@ -150,7 +150,9 @@ def test_assert_converges_by_the_verdict_and_after_the_fault():
 def test_assert_converges_reports_the_verdict_and_the_fastest_robot(chain):
     message = failure(assert_converges, chain)
     assert "expected the verdict 'converged'" in message
-    assert "but it is 'undecided' (still moving at the end of the run); at the end robot" in message
+    assert "but it is 'undecided' (still moving at the end: " in message
+    assert "running robots at or above 0.05 m/s, the fastest at" in message
+    assert "); at the end robot" in message
 
 
 def test_assert_converges_within_names_the_first_robot_still_moving(chain):

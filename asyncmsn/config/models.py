@@ -408,25 +408,33 @@ class LoggingConfig(Strict):
 class VerdictConfig(Strict):
     """The rule that judges a run ``converged``, ``unstable`` or ``undecided``.
 
-    See ``asyncmsn.metrics.VerdictRule`` for the rule itself.
+    See ``asyncmsn.verdict.VerdictRule`` for the rule itself and ``docs/verdict.md``.
     """
 
     window: float = Field(0.2, gt=0, le=1)
-    """Fraction of the samples at the end of the run that is judged (dimensionless).
-    Default 0.2."""
+    """Fraction of the run, at its end, over which the energy's decay rate is fitted
+    (dimensionless). Default 0.2."""
+    rest_window: float | None = Field(None, gt=0)
+    """Seconds every robot must have been at rest at the end of the run for it to be
+    converged; ``None`` (the default) for twice the warm-up (neighbour timeout plus a beacon
+    period), long enough for every robot to hear its neighbours at rest and act on it."""
     speed_tol: float = Field(0.05, ge=0)
     """Speed in m/s below which a robot counts as at rest. Default 0.05."""
     growth_tol: float = Field(1e-3, ge=0)
-    """Relative growth of the total energy tolerated over the final window (dimensionless).
-    Default 1e-3."""
+    """Relative growth of the perturbation energy tolerated over the rest window
+    (dimensionless). Default 1e-3."""
     divergence_factor: float = Field(100.0, gt=1)
-    """Growth of the total energy over its warm-up value that means divergence
+    """Growth of the perturbation energy (kinetic energy plus the potential's excess over its
+    best-known level) over the energy available after warm-up that means divergence
     (dimensionless). Default 100."""
     energy_floor: float = Field(1e-9, ge=0)
-    """Total energy in m²/s² below which nothing counts as divergence. Default 1e-9."""
+    """Perturbation energy in m²/s² below which nothing counts as divergence. Default 1e-9."""
     stop_on_divergence: bool = True
-    """End the run at the first sample that shows divergence (the summary says so).
+    """End the run at the first observation that shows divergence (the summary says so).
     Default true."""
+    watch_interval: float | None = Field(None, gt=0)
+    """Seconds between the verdict's own exact observations of the state, independent of
+    ``logging.interval``; ``None`` (the default) for the beacon period ``1 / radio.rate``."""
 
 
 # --- faults -------------------------------------------------------------------------------
