@@ -58,6 +58,7 @@ DEFAULT_NS = [1000, 5000, 10000]
 RATE_HZ = 10.0
 SEED = 1
 WSNSIMPY_DIRECT_FROM = 2000  # the library's own O(n^3) setup takes minutes beyond this
+STOPPED_EARLY_EXIT = 3  # throughput.py --one: the run stopped before its duration
 SLOW_FROM = 10000  # --skip-slow drops the process-per-delivery SimPy peer from this n on
 
 OURS_RADIO = "asyncmsn radio"
@@ -708,11 +709,17 @@ def main(argv: list[str] | None = None) -> int:
             )
             if child["timed_out"]:
                 run.update(status="timeout", reason=f"> {args.timeout:g} s")
+            elif child["returncode"] == STOPPED_EARLY_EXIT:
+                # Its rates would be per simulated second it never ran.
+                tail = child["stderr"].strip().splitlines()[-1:]
+                run.update(status="refused", reason="the run stopped early", stderr=tail)
             elif child["returncode"] != 0 or result is None:
                 tail = child["stderr"].strip().splitlines()[-5:]
                 run.update(status="failed", reason=f"exit {child['returncode']}", stderr=tail)
             else:
-                run["metrics"] = metrics(job.impl, result, job.sim_seconds)
+                # Our runs say how long they simulated (their end_time); peers run as told.
+                run["sim_seconds"] = result.get("sim_seconds", job.sim_seconds)
+                run["metrics"] = metrics(job.impl, result, run["sim_seconds"])
                 run["metrics"].setdefault("peak_rss_mib", child["child_peak_rss_mib"])
             if run["status"] != "ok":
                 failures += 1

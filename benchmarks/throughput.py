@@ -73,8 +73,19 @@ def scenario(case: str, n: int, duration: float, seed: int = 1):
     )
 
 
+class StoppedEarly(RuntimeError):
+    """A run that ended before its configured duration: its rates would be wrong."""
+
+
 def measure(case: str, n: int, duration: float) -> dict:
-    """Run one case in this process and return its figures."""
+    """Run one case in this process and return its figures.
+
+    Simulated time is the run's own ``end_time``, never the configured duration.
+
+    Raises:
+        StoppedEarly: If the run stopped before ``duration`` (the verdict's divergence
+            stop); its figures are in the exception's second argument, not reported.
+    """
     from asyncmsn.simulation import Simulation
 
     cfg = scenario(case, n, duration)
@@ -85,20 +96,29 @@ def measure(case: str, n: int, duration: float) -> dict:
     result = sim.run()
     wall = time.perf_counter() - start
     summary = result.summary
+    simulated = summary["end_time"]
     peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    return dict(
+    row = dict(
         case=case,
         n=n,
-        sim_seconds=duration,
+        sim_seconds=simulated,
+        stopped_early=summary["stopped_early"],
         setup_s=round(setup, 3),
         wall_s=round(wall, 3),
         deliveries=summary["packets"]["delivered"],
         deliveries_per_s=round(summary["packets"]["delivered"] / wall),
         broadcasts_per_s=round(summary["broadcasts"] / wall),
         control_updates_per_s=round(summary["control_updates"] / wall),
-        sim_s_per_wall_s=round(duration / wall, 4),
+        sim_s_per_wall_s=round(simulated / wall, 4),
         peak_rss_mib=round(peak_mib, 1),
     )
+    if summary["stopped_early"] or simulated < duration:
+        raise StoppedEarly(
+            f"{case} n={n}: the run stopped at t = {simulated:g} s of {duration:g} s "
+            f"({summary['verdict_reason']}); not reported",
+            row,
+        )
+    return row
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -122,10 +142,14 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.one:
         case, n, duration = args.one
-        print(json.dumps(measure(case, int(n), float(duration))))
+        try:
+            print(json.dumps(measure(case, int(n), float(duration))))
+        except StoppedEarly as exc:
+            print(exc.args[0], file=sys.stderr)
+            return 3
         return 0
     cases = ["radio", "mobile"] if args.case == "both" else [args.case]
-    rows = []
+    rows, refused = [], 0
     for case in cases:
         for n in args.n:
             duration = args.duration or (10.0 if case == "radio" else max(0.5, min(10.0, 2000 / n)))
@@ -133,8 +157,11 @@ def main(argv: list[str] | None = None) -> int:
                 [sys.executable, __file__, "--one", case, str(n), str(duration)],
                 capture_output=True,
                 text=True,
-                check=True,
             )
+            if out.returncode != 0:
+                refused += 1
+                print(out.stderr.strip().splitlines()[-1], file=sys.stderr, flush=True)
+                continue
             row = json.loads(out.stdout.strip().splitlines()[-1])
             rows.append(row)
             print(json.dumps(row), flush=True)
@@ -153,7 +180,7 @@ def main(argv: list[str] | None = None) -> int:
     print("|" + "---|" * len(header))
     for row in rows:
         print("| " + " | ".join(str(row[key]) for key in header) + " |")
-    return 0
+    return 1 if refused else 0
 
 
 if __name__ == "__main__":

@@ -55,7 +55,7 @@ def test_throughput_one(case):
     assert [key for key in FIELDS if key not in row] == []
     assert row["case"] == case
     assert row["n"] == 60
-    assert row["sim_seconds"] == 0.5
+    assert row["sim_seconds"] == 0.5 and not row["stopped_early"]
     assert row["setup_s"] >= 0
     for key in ("wall_s", "broadcasts_per_s", "sim_s_per_wall_s", "peak_rss_mib"):
         assert row[key] > 0, key
@@ -106,3 +106,37 @@ def test_compare_quick(tmp_path):
         assert f"| {row['label']} | {row['unit']} |" in table
     # atomic writes leave no temporary files behind
     assert sorted(path.name for path in tmp_path.iterdir()) == ["compare.json", "compare.md"]
+
+
+def load_throughput():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("throughput", THROUGHPUT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_throughput_refuses_a_run_that_stopped_early(monkeypatch, capsys):
+    from tests.helpers import explicit
+
+    throughput = load_throughput()
+    # Two robots held 2.5 s under a 2 s ZOH bound: the verdict stops it after a few periods.
+    diverging = explicit(
+        [[0.0, 0.0], [60.0, 0.0]],
+        controller={"k": 0.25, "c": 40.0, "kv": 1.0},
+        radio={"rate": 0.4, "latency": 0.0, "loss": 0.0, "jitter": 0.0},
+        duration=200.0,
+    )
+    monkeypatch.setattr(throughput, "scenario", lambda case, n, duration: diverging)
+    with pytest.raises(throughput.StoppedEarly) as caught:
+        throughput.measure("mobile", 2, 200.0)
+    message, row = caught.value.args
+    assert row["stopped_early"] and row["sim_seconds"] < 200.0
+    # Had it been reported, its rate would be per simulated second it ran, not per 200 s.
+    rate = row["sim_s_per_wall_s"]
+    assert rate == pytest.approx(row["sim_seconds"] / row["wall_s"], rel=0.1)
+    assert rate < 0.5 * 200.0 / row["wall_s"]
+    assert "stopped at t = " in message and "not reported" in message
+    assert throughput.main(["--one", "mobile", "2", "200"]) == 3
+    assert "not reported" in capsys.readouterr().err
