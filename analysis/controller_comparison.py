@@ -10,7 +10,7 @@
 # %% [markdown]
 # # Controllers compared: springs, Lloyd and repulsion under asynchronous beacons
 #
-# The three laws of `controller.kind` (README, Controllers) on the same scenarios, the same
+# The three laws of `controller.kind` (docs/controllers.md) on the same scenarios, the same
 # radio and the same seeds, across beacon rate and packet loss:
 #
 # - **dispersal**: 30 robots start packed in a 60 m square in open space;
@@ -261,7 +261,7 @@ shown = table[list(HEADINGS)]
 print(shown.round(3).to_string(index=False))
 
 # %% [markdown]
-# Two condensed views (the README shows them): every measure at the highest rate without
+# Two condensed views (docs/controllers.md shows them): every measure at the highest rate without
 # loss, and the covered area and the distance per robot at every rate and loss (the first
 # replication).
 

@@ -342,9 +342,9 @@ def test_detections_fall_back_on_the_packets_for_the_age(chain):
         assert_detected(none, 2, within=2, since="last_heard")
 
 
-def test_the_readme_example_passes(pytester):
-    readme = (Path(__file__).parents[1] / "README.md").read_text()
-    section = readme.split("## Failure-injection tests", 1)[1]
+def test_the_documented_example_passes(pytester):
+    page = (Path(__file__).parents[1] / "docs" / "faults.md").read_text()
+    section = page.split("## Failure-injection tests", 1)[1]
     code = re.search(r"```python\n(.*?)```", section, re.DOTALL).group(1)
     pytester.makepyfile(code)
     pytester.runpytest().assert_outcomes(passed=1)
