@@ -11,8 +11,10 @@ muted) notice only when its packets age past their ``neighbour_timeout`` and the
 ``t, kind, robot, detector, event, delay, age``, with ``event`` one of ``injected`` and
 ``ended`` (``detector`` -1), ``detected`` (``detector`` the robot that forgot the silent one,
 ``delay`` seconds since the injection, ``age`` the age of the last packet it had heard, on its
-own clock: just over the timeout) and ``rejected`` (``detector`` refused a packet of ``robot``
-that failed a plausibility check, ``RobustConfig``). Link faults have ``robot`` -1.
+own clock: just over the timeout; for ``clock_skew``, a receiver whose clock disagrees with
+``robot``'s stamps by more than the timeout, see ``ClockCheck``) and ``rejected``
+(``detector`` refused a packet of ``robot`` that failed a plausibility check,
+``RobustConfig``). Link faults have ``robot`` -1.
 
 Random targets (``fraction``) and times (``mtbf``) come from the fault's own stream, keyed by
 its position in the list, so adding a fault never changes another's draws.
@@ -166,6 +168,70 @@ class PlausibilityCheck:
         return receivers[ok]
 
 
+# --- clocks --------------------------------------------------------------------------------
+
+
+class ClockCheck:
+    """Receivers judge freshness on their own clock when a packet's stamp cannot be right.
+
+    A neighbour's packets are judged by their age, the receiver's clock minus the sender's
+    stamp. A clock that jumps by more than the timeout (``clock_skew``) breaks that for good:
+    a sender stepped back looks older than the timeout in every packet and everyone drops
+    it; one stepped forward makes its own clock say that everything it heard is stale. A
+    packet that arrives with an age beyond ``±timeout`` is therefore inconsistent (latency is
+    far below the timeout): the receiver stores it stamped with its own clock at arrival, so
+    the sender stays a neighbour as long as it is heard, and reports the pair once per jump,
+    as a ``detected`` row of ``faults.parquet`` (``robot`` the sender, ``detector`` the
+    receiver, ``age`` the apparent age on the receiver's clock, ``delay`` since the latest
+    jump). Installed only when the scenario has ``clock_skew`` faults, so that every other
+    run keeps the radio's batched fast paths.
+
+    Args:
+        fleet: The receivers' state, clocks and tables.
+        env: For the current time.
+        recorder: Where ``detected`` rows go.
+        timeout: The neighbour timeout, seconds.
+        inner: A check that runs first (the plausibility check), or ``None``.
+    """
+
+    def __init__(
+        self,
+        fleet: Fleet,
+        env: simpy.Environment,
+        recorder: Recorder,
+        timeout: float,
+        inner: Callable[[Packet, np.ndarray], np.ndarray] | None = None,
+    ):
+        self.fleet, self.env, self.recorder = fleet, env, recorder
+        self.timeout, self.inner = timeout, inner
+        self.jumps: list[float] = []
+        """Times of the ``clock_skew`` injections so far, s."""
+        self._reported: set[tuple[int, int, int]] = set()
+
+    def __call__(self, packet: Packet, receivers: np.ndarray) -> np.ndarray:
+        """The receivers whose clocks agree with ``packet``'s stamp; the others are served."""
+        if self.inner is not None:
+            receivers = self.inner(packet, receivers)
+        if not len(receivers):
+            return receivers
+        t, clock = self.env.now, self.fleet.clock
+        local = clock[receivers, 0] + clock[receivers, 1] * t
+        age = local - packet.stamp
+        odd = np.abs(age) > self.timeout
+        if not odd.any():
+            return receivers
+        since = self.jumps[-1] if self.jumps else math.nan
+        for r, now, apparent in zip(receivers[odd].tolist(), local[odd], age[odd], strict=True):
+            key = (r, packet.src, len(self.jumps))
+            if key not in self._reported:
+                self._reported.add(key)
+                self.recorder.fault(
+                    t, "clock_skew", packet.src, r, "detected", t - since, float(apparent)
+                )
+            self.fleet.take(packet._replace(stamp=float(now)), np.array([r]))
+        return receivers[~odd]
+
+
 # --- the injector ---------------------------------------------------------------------------
 
 
@@ -238,6 +304,11 @@ class FaultInjector:
         if robust is not None and robust.enabled:
             self.check = PlausibilityCheck(robust, fleet, env, recorder)
             fleet.accept = self.check
+        self.clock_check = None
+        if any(isinstance(fault, ClockSkewFault) for fault in faults):
+            timeout = fleet.settings.timeout
+            self.clock_check = ClockCheck(fleet, env, recorder, timeout, inner=self.check)
+            fleet.accept = self.clock_check
         n = len(robots)
         for index, fault in enumerate(faults):
             rng = streams.generator(Component.FAULTS, index)
@@ -276,6 +347,8 @@ class FaultInjector:
         if targets is None:
             targets = self._inside(fault.region)
         struck = [r for r in targets if self.fleet.kin.alive[r]]
+        if isinstance(fault, ClockSkewFault) and struck:
+            self.clock_check.jumps.append(now)
         for robot_id in struck:
             self._begin(fault, robot_id, rng)
             self.recorder.fault(now, fault.kind, robot_id, -1, "injected", math.nan)

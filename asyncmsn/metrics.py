@@ -1,4 +1,4 @@
-"""Network-level metrics and the stability verdict.
+"""Network-level metrics.
 
 Energy is the paper's eq. 6 with each edge counted once, on the graph the robots are actually
 using (the union of every running robot's current neighbour set):
@@ -8,7 +8,8 @@ using (the union of every running robot's current neighbour set):
 so that, with continuous communication and a fixed graph, ``dV/dt = -k_v Σ |v_i|² ≤ 0``.
 Under another ``controller.kind`` the potential term is that law's ``potential_energy`` on the
 same graph (the repulsive pair potential; 0 for ``lloyd``, whose objective is the coverage
-column ``cvt_energy``).
+column ``cvt_energy``). Connectivity (``n_components``) is judged on the mutual graph, the
+edges both ends are using: a one-sided edge carries information one way only.
 """
 
 from __future__ import annotations
@@ -24,6 +25,17 @@ from asyncmsn.control.spring import edge_lengths
 from asyncmsn.geometry.coverage import Region, coverage
 
 
+def _listed_pairs(neighbour_sets: list[np.ndarray], alive: np.ndarray) -> np.ndarray:
+    """Every listing of a neighbour as ``(min id, max id)``, once per end that lists it."""
+    sizes = np.array([len(ids) for ids in neighbour_sets], dtype=np.intp)
+    if sizes.sum() == 0:
+        return np.zeros((0, 2), dtype=np.int64)
+    src = np.repeat(np.arange(len(neighbour_sets)), sizes)
+    dst = np.concatenate(neighbour_sets).astype(np.int64)
+    keep = alive[src] & alive[dst] & (src != dst)
+    return np.column_stack([np.minimum(src, dst), np.maximum(src, dst)])[keep]
+
+
 def used_edges(neighbour_sets: list[np.ndarray], alive: np.ndarray) -> np.ndarray:
     """Undirected edges ``(i, j)``, ``i < j``, that some running robot is using.
 
@@ -34,14 +46,25 @@ def used_edges(neighbour_sets: list[np.ndarray], alive: np.ndarray) -> np.ndarra
     Returns:
         Unique sorted rows, shape (m, 2), int64.
     """
-    sizes = np.array([len(ids) for ids in neighbour_sets], dtype=np.intp)
-    if sizes.sum() == 0:
-        return np.zeros((0, 2), dtype=np.int64)
-    src = np.repeat(np.arange(len(neighbour_sets)), sizes)
-    dst = np.concatenate(neighbour_sets).astype(np.int64)
-    keep = alive[src] & alive[dst] & (src != dst)
-    pairs = np.column_stack([np.minimum(src, dst), np.maximum(src, dst)])[keep]
-    return np.unique(pairs, axis=0).astype(np.int64)
+    return np.unique(_listed_pairs(neighbour_sets, alive), axis=0).astype(np.int64)
+
+
+def mutual_edges(neighbour_sets: list[np.ndarray], alive: np.ndarray) -> np.ndarray:
+    """Undirected edges ``(i, j)``, ``i < j``, that both running ends are using.
+
+    The graph connectivity is judged on: a one-sided edge (``j`` in ``i``'s set but not ``i``
+    in ``j``'s, as after one end timed the other out) carries information one way only.
+
+    Args:
+        neighbour_sets: Each robot's current neighbour ids (each id at most once per set).
+        alive: Running robots; edges touching a stopped robot are left out.
+
+    Returns:
+        Unique sorted rows, shape (m, 2), int64.
+    """
+    pairs = _listed_pairs(neighbour_sets, alive)
+    unique, counts = np.unique(pairs, axis=0, return_counts=True)
+    return unique[counts == 2].astype(np.int64)
 
 
 def components(alive: np.ndarray, edges: np.ndarray) -> int:
@@ -76,6 +99,7 @@ def network_metrics(
     k: float,
     c: float,
     potential: float | None = None,
+    mutual: np.ndarray | None = None,
 ) -> dict[str, float]:
     """One row of ``metrics.parquet``.
 
@@ -91,10 +115,13 @@ def network_metrics(
         c: Natural length, metres.
         potential: The control law's potential energy of ``edges``, m²/s²; ``None`` (the
             default) for the spring law's ``½ Σ_edges k (d - c)²``.
+        mutual: The edges both ends use (``mutual_edges``), which ``n_components`` counts
+            on; ``None`` (the default) for ``edges``.
 
     Returns:
         ``t, potential_energy, kinetic_energy, total_energy, mean_abs_distance_error,
-        n_components, mean_degree, mean_age_of_information, n_edges, n_alive``.
+        n_components, mean_degree, mean_age_of_information, n_edges, n_mutual_edges,
+        n_alive, max_speed``.
     """
     lengths = edge_lengths(positions, edges) if len(edges) else np.zeros(0)
     if potential is None:
@@ -108,10 +135,11 @@ def network_metrics(
         kinetic_energy=kinetic,
         total_energy=potential + kinetic,
         mean_abs_distance_error=float(np.mean(np.abs(lengths - c))) if len(lengths) else math.nan,
-        n_components=components(alive, edges),
+        n_components=components(alive, edges if mutual is None else mutual),
         mean_degree=float(np.mean(degrees[alive])) if n_alive else math.nan,
         mean_age_of_information=float(np.mean(ages)) if len(ages) else math.nan,
         n_edges=len(edges),
+        n_mutual_edges=len(edges if mutual is None else mutual),
         n_alive=n_alive,
         max_speed=float(np.sqrt(speeds2.max())) if len(speeds2) else 0.0,
     )

@@ -32,6 +32,7 @@ from asyncmsn.geometry.coverage import Region, as_region
 from asyncmsn.metrics import (
     COVERAGE_COLUMNS,
     coverage_metrics,
+    mutual_edges,
     network_metrics,
     used_edges,
 )
@@ -361,6 +362,7 @@ class Simulation:
         row = network_metrics(
             t, positions, velocities, kin.alive, edges, degrees, self.table_ages(t), ctl.k, ctl.c,
             potential=self.law.potential_energy(positions, edges),
+            mutual=mutual_edges(self.fleet.neighbours, kin.alive),
         )  # fmt: skip
         if self.coverage_region is not None:
             radius = self.cfg.coverage.sensing_radius

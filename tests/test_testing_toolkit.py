@@ -121,7 +121,10 @@ def test_assert_reconnects_says_how_long_it_took(chain):
         message
     )
     assert "robot 2 at t = 10 s" in message
-    assert "but it took 1 s (split into up to 2 components, in one piece from t = 11 s)" in message
+    # Robot 3 lists robot 1 at 10.998 s, robot 1 lists 3 at 11.011 s: mutual at the next sample.
+    assert "but it took 1.5 s (split into up to 2 components, in one piece from t = 11.5 s)" in (
+        message
+    )
     assert "Look at: metrics n_components from t = 10 s" in message
 
 

@@ -211,6 +211,10 @@ class Fleet:
             receivers = self.accept(packet, receivers)
             if len(receivers) == 0:
                 return
+        self.take(packet, receivers)
+
+    def take(self, packet: Packet, receivers: np.ndarray) -> None:
+        """Store ``packet`` in the tables of ``receivers`` and react, past any ``accept``."""
         if not (self.reacts and self.compiled):
             self.tables.deliver(receivers, packet)
             if self._heard is not None:
