@@ -29,6 +29,7 @@ import numpy as np
 import pandas as pd
 from scipy.spatial import cKDTree
 
+from asyncmsn.config.loader import validate_data
 from asyncmsn.config.models import ScenarioConfig
 from asyncmsn.experiments.sweep import _set_dotted
 from asyncmsn.recovery import (
@@ -202,9 +203,14 @@ def msn_scenario(
             (``**{"radio.latency": 0.1}``).
 
     Returns:
-        The validated ``ScenarioConfig``; invalid settings raise pydantic's
-        ``ValidationError`` naming the field.
+        The validated ``ScenarioConfig``.
+
+    Raises:
+        asyncmsn.config.ConfigError: On invalid settings, one line per problem as the CLI
+            gives them, ``msn_scenario: dotted.key: message`` (with a did-you-mean for a
+            misspelt key or kind).
     """
+    __tracebackhide__ = True
     section = dict(robots) if isinstance(robots, Mapping) else {"count": int(robots)}
     data = _merge(default_sections(int(section.get("count", 50))), {"robots": section})
     data.update(seed=seed, duration=duration, faults=[dict(f) for f in faults])
@@ -213,7 +219,7 @@ def msn_scenario(
             _set_dotted(data, key, value)
         else:
             data = _merge(data, {key: value})
-    return ScenarioConfig.model_validate(data)
+    return validate_data(data, "msn_scenario")
 
 
 # --- describing what happened -------------------------------------------------------------

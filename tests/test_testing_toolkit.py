@@ -11,6 +11,7 @@ import pytest
 from pydantic import ValidationError
 
 from asyncmsn import testing
+from asyncmsn.config import ConfigError
 from asyncmsn.testing import (
     assert_converges,
     assert_detected,
@@ -102,10 +103,35 @@ def test_msn_scenario_merges_sections_replaces_variants_and_takes_dotted_keys():
 
 
 def test_msn_scenario_reports_bad_faults_as_config_errors():
-    with pytest.raises(ValidationError, match=r"robot ids \[9\] do not exist"):
+    with pytest.raises(ConfigError) as caught:
         msn_scenario(robots=5, faults=[crash(robots=[9], at=1)])
-    with pytest.raises(ValidationError, match="crsh"):
+    assert caught.value.lines == [
+        "msn_scenario: faults.0.robots: robot ids [9] do not exist (robots.count is 5)"
+    ]
+    with pytest.raises(ConfigError, match=r"unknown kind 'crsh'.*; did you mean 'crash'[?]$"):
         msn_scenario(robots=5, faults=[fault("crsh", robots=[1], at=1)])
+
+
+@pytest.mark.parametrize(
+    "settings",
+    [{"radio": {"rat": 2}}, {"radio.rat": 2}],
+    ids=["section", "dotted"],
+)
+def test_msn_scenario_gives_the_cli_one_line_error_for_a_misspelt_key(settings):
+    with pytest.raises(ConfigError) as caught:
+        msn_scenario(robots=5, **settings)
+    # As the CLI words it, with the source in place of FILE:LINE; no pydantic dump.
+    expected = "msn_scenario: radio.rat: unknown key 'rat'; did you mean 'rate'?"
+    assert caught.value.lines == [expected]
+    assert not isinstance(caught.value, ValidationError)
+
+
+def test_the_msn_run_fixture_gives_the_same_one_line_error(msn_run):
+    with pytest.raises(ConfigError) as caught:
+        msn_run(robots=4, controler={"k": 1.0})
+    assert str(caught.value) == (
+        "msn_scenario: controler: unknown key 'controler'; did you mean 'controller'?"
+    )
 
 
 # --- assert_reconnects --------------------------------------------------------------------

@@ -11,8 +11,8 @@ import difflib
 import json
 import types
 import typing
-from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, replace
 from importlib import resources
 from os import PathLike
 from typing import Any, Literal, Union
@@ -22,7 +22,7 @@ from pydantic import BaseModel, Discriminator, Tag, ValidationError
 
 from asyncmsn.config.models import ScenarioConfig
 
-__all__ = ["DEFAULT_LABEL", "ConfigError", "dump_config", "load_config"]
+__all__ = ["DEFAULT_LABEL", "ConfigError", "dump_config", "load_config", "validate_data"]
 
 DEFAULT_LABEL = "<default>"
 """What ``FILE`` is in messages about the embedded default scenario."""
@@ -97,6 +97,27 @@ def load_config(
     return cfg
 
 
+def validate_data(data: Mapping[str, Any], label: str) -> ScenarioConfig:
+    """Validate a scenario built in code, reporting problems as ``load_config`` does.
+
+    For data with no file behind it (``asyncmsn.testing.msn_scenario``): each problem is one
+    line ``LABEL: dotted.key: message``, with the did-you-mean of a misspelt key or kind.
+
+    Args:
+        data: The scenario's sections, as ``ScenarioConfig`` takes them.
+        label: What the messages name as the source, e.g. ``msn_scenario``.
+
+    Raises:
+        ConfigError: With every problem found, one line each.
+    """
+    try:
+        return ScenarioConfig.model_validate(data)
+    except ValidationError as exc:
+        sources = [_Source(label, 0, ())]
+        errors = [replace(_from_pydantic(err, {}, sources), line=0) for err in exc.errors()]
+    raise ConfigError(_render(errors))
+
+
 def dump_config(cfg: ScenarioConfig) -> dict[str, Any]:
     """Return the scenario as plain JSON-compatible data, e.g. for a run manifest."""
     return cfg.model_dump(mode="json")
@@ -115,6 +136,8 @@ class _Error:
     """Sort rank of ``file``: the scenario file first, then overrides in the order given."""
 
     def render(self) -> str:
+        if not self.line:  # data built in code: no line to name
+            return f"{self.file}: {self.key}: {self.message}"
         return f"{self.file}:{self.line}: {self.key}: {self.message}"
 
 
