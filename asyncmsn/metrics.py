@@ -25,15 +25,24 @@ from asyncmsn.control.spring import edge_lengths
 from asyncmsn.geometry.coverage import Region, coverage
 
 
-def _listed_pairs(neighbour_sets: list[np.ndarray], alive: np.ndarray) -> np.ndarray:
-    """Every listing of a neighbour as ``(min id, max id)``, once per end that lists it."""
+def _listed_keys(neighbour_sets: list[np.ndarray], alive: np.ndarray) -> np.ndarray:
+    """Every listing of a neighbour as the key ``min id * n + max id``, once per end listing it.
+
+    One integer per pair, so that sorting and counting them is a 1-D ``np.unique`` (many
+    times faster than ``np.unique(pairs, axis=0)``) in the same lexicographic order.
+    """
     sizes = np.array([len(ids) for ids in neighbour_sets], dtype=np.intp)
     if sizes.sum() == 0:
-        return np.zeros((0, 2), dtype=np.int64)
-    src = np.repeat(np.arange(len(neighbour_sets)), sizes)
+        return np.zeros(0, dtype=np.int64)
+    src = np.repeat(np.arange(len(neighbour_sets), dtype=np.int64), sizes)
     dst = np.concatenate(neighbour_sets).astype(np.int64)
     keep = alive[src] & alive[dst] & (src != dst)
-    return np.column_stack([np.minimum(src, dst), np.maximum(src, dst)])[keep]
+    src, dst = src[keep], dst[keep]
+    return np.minimum(src, dst) * len(neighbour_sets) + np.maximum(src, dst)
+
+
+def _pairs(keys: np.ndarray, n: int) -> np.ndarray:
+    return np.column_stack([keys // n, keys % n]).astype(np.int64).reshape(-1, 2)
 
 
 def used_edges(neighbour_sets: list[np.ndarray], alive: np.ndarray) -> np.ndarray:
@@ -46,7 +55,7 @@ def used_edges(neighbour_sets: list[np.ndarray], alive: np.ndarray) -> np.ndarra
     Returns:
         Unique sorted rows, shape (m, 2), int64.
     """
-    return np.unique(_listed_pairs(neighbour_sets, alive), axis=0).astype(np.int64)
+    return _pairs(np.unique(_listed_keys(neighbour_sets, alive)), len(neighbour_sets))
 
 
 def mutual_edges(neighbour_sets: list[np.ndarray], alive: np.ndarray) -> np.ndarray:
@@ -62,9 +71,8 @@ def mutual_edges(neighbour_sets: list[np.ndarray], alive: np.ndarray) -> np.ndar
     Returns:
         Unique sorted rows, shape (m, 2), int64.
     """
-    pairs = _listed_pairs(neighbour_sets, alive)
-    unique, counts = np.unique(pairs, axis=0, return_counts=True)
-    return unique[counts == 2].astype(np.int64)
+    keys, counts = np.unique(_listed_keys(neighbour_sets, alive), return_counts=True)
+    return _pairs(keys[counts == 2], len(neighbour_sets))
 
 
 def components(alive: np.ndarray, edges: np.ndarray) -> int:
