@@ -251,6 +251,7 @@ class Simulation:
             self.verdict_rule = replace(rule, energy_floor=floor)
         self.watch = self.verdict_rule.watch(self.warmup)
         """Exact observations of the dynamics the verdict is judged on."""
+        self._watched_edges: np.ndarray | None = None
 
         nbhd = cfg.neighbourhood
         self.neighbourhood = make_neighbourhood(nbhd.kind, nbhd.knn, self.kin, nbhd.consistency)
@@ -371,7 +372,9 @@ class Simulation:
             row.update(self.sweep.observe(t, positions, kin.alive))
         self.recorder.add_metrics(row)
         speeds = np.hypot(velocities[kin.alive, 0], velocities[kin.alive, 1])
-        return self._observe(t, row["potential_energy"], row["kinetic_energy"], speeds)
+        return self._observe(
+            t, positions, edges, row["potential_energy"], row["kinetic_energy"], speeds
+        )
 
     def probe(self) -> bool:
         """Show the watch the state now without recording a sample; whether the run stops."""
@@ -380,16 +383,43 @@ class Simulation:
         kin = self.kin
         positions, velocities = kin.positions_at(t), kin.velocities_at(t)
         velocities = velocities[kin.alive]
-        potential = self.law.potential_energy(positions, self.edges_in_use())
+        edges = self.edges_in_use()
+        potential = self.law.potential_energy(positions, edges)
         kinetic = float(0.5 * np.einsum("ij,ij->", velocities, velocities))
-        return self._observe(t, potential, kinetic, np.hypot(velocities[:, 0], velocities[:, 1]))
+        speeds = np.hypot(velocities[:, 0], velocities[:, 1])
+        return self._observe(t, positions, edges, potential, kinetic, speeds)
 
-    def _observe(self, t: float, potential: float, kinetic: float, speeds: np.ndarray) -> bool:
-        """Feed the watch; on divergence with ``stop_on_divergence``, stop the run now."""
+    def _observe(
+        self,
+        t: float,
+        positions: np.ndarray,
+        edges: np.ndarray,
+        potential: float,
+        kinetic: float,
+        speeds: np.ndarray,
+    ) -> bool:
+        """Feed the watch; on divergence with ``stop_on_divergence``, stop the run now.
+
+        Args:
+            t: Now, s.
+            positions: True positions now, (n, 2), m.
+            edges: The graph in use now, (m, 2).
+            potential: Its potential energy, m²/s².
+            kinetic: Kinetic energy of the running robots, m²/s².
+            speeds: Speeds of the running robots, m/s.
+        """
+        # What the graph's changes since the last observation added, at today's positions:
+        # a new edge brings its stored energy with it, which no control law put there.
+        previous, alive = self._watched_edges, self.kin.alive
+        self._watched_edges = edges
+        added = 0.0
+        if previous is not None and not np.array_equal(previous, edges):
+            kept = previous[alive[previous[:, 0]] & alive[previous[:, 1]]]
+            added = potential - self.law.potential_energy(positions, kept)
         tol = self.verdict_rule.speed_tol
         top = float(speeds.max()) if len(speeds) else 0.0
         moving = int((speeds >= tol).sum())
-        reason = self.watch.observe(t, potential, kinetic, top, moving, len(speeds))
+        reason = self.watch.observe(t, potential, kinetic, top, moving, len(speeds), added)
         if reason is None or not self.verdict_rule.stop_on_divergence or self.stopped:
             return False
         self.stopped = (t, reason)

@@ -13,14 +13,16 @@ energy plus the potential's excess over the best level known so far,
     E_p(t) = K(t) + P(t) - P_min(t),    P_min(t) = min over watched s in [t_w, t] of P(s),
 
 against the energy the run had to spend above that level once its robots had heard their
-neighbours (the warm-up ``t_w``):
+neighbours (the warm-up ``t_w``), plus what the graph's changes brought since:
 
-    E_ref(t) = max over watched s in [0, t_w] of (K + P)(s) - P_min(t).
+    E_ref(t) = max over watched s in [0, t_w] of (K + P)(s) + G(t) - P_min(t),
 
-A passive run (``dV/dt <= 0``) keeps ``E_p <= E_ref`` for ever, whatever it settles into (a
-lower minimum, a frustrated one, off a saddle); one that draws energy from its sampled-data
-control grows ``E_p`` past any multiple of ``E_ref``, even around a stressed equilibrium
-whose stored potential dwarfs the perturbation.
+``G(t)`` the sum over watched instants after ``t_w`` of the positive changes of ``P`` that
+the graph's changes alone make at that instant's positions (a new edge brings its stored
+energy with it). A passive run (``dV/dt <= 0`` on each graph) keeps ``E_p <= E_ref`` for
+ever, whatever it settles into (a lower minimum, a frustrated one, off a saddle); one that
+draws energy from its sampled-data control grows ``E_p`` past any multiple of ``E_ref``,
+even around a stressed equilibrium whose stored potential dwarfs the perturbation.
 """
 
 from __future__ import annotations
@@ -58,6 +60,8 @@ class Watch:
         """Largest finite total energy observed up to the warm-up, m²/s²."""
         self.settled = math.inf
         """Lowest potential energy observed from the warm-up on, m²/s²."""
+        self.added = 0.0
+        """Potential energy the graph's changes brought after the warm-up, m²/s²."""
         self.divergence: tuple[float, str] | None = None
         self._rows: list[tuple[float, float, float, float, int, int]] = []
         self._perturbation: list[float] = []
@@ -70,6 +74,7 @@ class Watch:
         max_speed: float,
         n_moving: int,
         n_running: int,
+        added: float = 0.0,
     ) -> str | None:
         """Record the state at ``t``; why it shows divergence, or ``None``.
 
@@ -80,6 +85,8 @@ class Watch:
             max_speed: Speed of the fastest running robot, m/s.
             n_moving: Running robots at or above the rest speed.
             n_running: Running robots.
+            added: Change of ``potential`` that the graph's changes since the previous
+                observation alone make (at the positions now), m²/s². Default 0.
 
         Returns:
             The reason for the first divergent observation (``None`` for every later one).
@@ -95,9 +102,12 @@ class Watch:
         else:
             if t <= self.warmup:
                 self.reference = max(self.reference, energy)
+            if t > self.warmup and math.isfinite(added):
+                self.added += max(added, 0.0)
             if t >= self.warmup:
                 self.settled = min(self.settled, potential)
-                excess, available = energy - self.settled, self.reference - self.settled
+                excess = energy - self.settled
+                available = self.reference + self.added - self.settled
                 self._perturbation.append(excess)
                 if excess > max(self.divergence_factor * available, self.energy_floor):
                     reason = (

@@ -92,7 +92,9 @@ def test_divergent_run_stops_at_the_first_observation_past_the_bound():
     assert "stopped at" in summary["verdict_reason"]
     assert summary["end_time"] < 200.0
     assert metrics["t"].iloc[-1] == summary["end_time"]
-    # Recompute the rule from its definition on what the watch saw.
+    # Recompute the rule from its definition on what the watch saw (one spring throughout:
+    # no graph change added energy).
+    assert sim.watch.added == 0.0
     watch = sim.watch.table()
     t = watch["t"].to_numpy()
     total = (watch["potential_energy"] + watch["kinetic_energy"]).to_numpy()
@@ -223,3 +225,13 @@ def test_rule_order_and_reasons():
     assert "2 of 4 running robots" in watched(rule, moving).reason
     creeping = [(t, 1.0, 1e-6 * t, 0.0, 0, 4) for t in times]
     assert "grew" in watched(rule, creeping).reason
+
+
+def test_energy_a_new_edge_brings_is_no_divergence():
+    rule = VerdictRule(rest_window=3.0)
+    # At rest near 1 m²/s² until an edge of 500 m²/s² appears at t = 5 s, then settling.
+    rows = [(t, 1.0 if t < 5 else 1.0 + 500 * math.exp(5 - t), 0.0, 0.0, 0, 4) for t in range(12)]
+    joined = [(*row, 500.0 if row[0] == 5 else 0.0) for row in rows]
+    assert watched(rule, joined).verdict == "converged"
+    # The same jump with nothing to account for it is divergence.
+    assert watched(rule, rows).verdict == "unstable"
