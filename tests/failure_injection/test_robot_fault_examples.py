@@ -6,6 +6,7 @@ One example per fault kind, written with ``asyncmsn.testing`` as a user would; e
 
 import numpy as np
 
+from asyncmsn.recovery import result_recovery
 from asyncmsn.testing import (
     assert_converges,
     assert_detected,
@@ -51,8 +52,10 @@ def test_a_muted_robot_is_noticed_and_heard_again_once_its_radio_is_back(msn_sce
     copies = result.tables["packets"]
     sent = copies.loc[copies["src"] == 3, "t_send"]
     assert not ((sent >= AT) & (sent < AT + 5)).any() and (sent >= AT + 5).any()
-    # Still hearing, it keeps its neighbours: the graph in use never comes apart.
-    assert_reconnects(result, within=0)
+    # Still hearing, it keeps its neighbours, but they drop it: one-sided edges do not
+    # connect, so the graph is split until it is heard again (a period after the mute).
+    assert result_recovery(result).iloc[0]["disconnected"]
+    assert_reconnects(result, within=5 + period + 0.5)
     assert_settles(result, within=10)
 
 
@@ -68,7 +71,9 @@ def test_a_deaf_robot_loses_every_copy_and_its_table_empties(msn_scenario, msn_r
     degree = track(result, 3, AT + cfg.radio.neighbour_timeout_seconds + 0.5, AT + 4.5)["degree"]
     assert (degree == 0).all()
     assert track(result, 3, AT + 6, AT + 6)["degree"].iloc[0] > 0
-    assert_reconnects(result, within=1)
+    # The others still hear it, but a one-sided edge does not connect: split while deaf.
+    assert result_recovery(result).iloc[0]["disconnected"]
+    assert_reconnects(result, within=5 + 1)
     assert_settles(result, within=10)
 
 
