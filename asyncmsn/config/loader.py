@@ -12,8 +12,8 @@ import json
 import re
 import types
 import typing
-from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, replace
 from importlib import resources
 from os import PathLike
 from typing import Any, Literal, Union
@@ -31,6 +31,7 @@ __all__ = [
     "load_config",
     "parse_value",
     "top_level_keys",
+    "validate_data",
 ]
 
 DEFAULT_LABEL = "<default>"
@@ -121,6 +122,27 @@ def top_level_keys(path: str | PathLike[str]) -> set[str]:
     return {str(key) for key in parsed} if parsed else set()
 
 
+def validate_data(data: Mapping[str, Any], label: str) -> ScenarioConfig:
+    """Validate a scenario built in code, reporting problems as ``load_config`` does.
+
+    For data with no file behind it (``asyncmsn.testing.msn_scenario``): each problem is one
+    line ``LABEL: dotted.key: message``, with the did-you-mean of a misspelt key or kind.
+
+    Args:
+        data: The scenario's sections, as ``ScenarioConfig`` takes them.
+        label: What the messages name as the source, e.g. ``msn_scenario``.
+
+    Raises:
+        ConfigError: With every problem found, one line each.
+    """
+    try:
+        return ScenarioConfig.model_validate(data)
+    except ValidationError as exc:
+        sources = [_Source(label, 0, ())]
+        errors = [replace(_from_pydantic(err, {}, sources), line=0) for err in exc.errors()]
+    raise ConfigError(_render(errors))
+
+
 def dump_config(cfg: ScenarioConfig) -> dict[str, Any]:
     """Return the scenario as plain JSON-compatible data, e.g. for a run manifest."""
     return cfg.model_dump(mode="json")
@@ -139,6 +161,8 @@ class _Error:
     """Sort rank of ``file``: the scenario file first, then overrides in the order given."""
 
     def render(self) -> str:
+        if not self.line:  # data built in code: no line to name
+            return f"{self.file}: {self.key}: {self.message}"
         return f"{self.file}:{self.line}: {self.key}: {self.message}"
 
 
