@@ -4,7 +4,9 @@
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
-PIP := $(BIN)/python -m pip install -q --disable-pip-version-check
+# --no-compile: byte-compiling every installed package costs more than half of the install;
+# Python compiles the modules a run imports on first use.
+PIP := $(BIN)/python -m pip install -q --disable-pip-version-check --no-compile
 
 .PHONY: demo gif test test-all lint bench docs clean
 

@@ -97,3 +97,25 @@ def test_images_in_pages_exist(page):
     for link in LINK.findall(text):
         if link.endswith((".png", ".gif", ".svg")):
             assert (ROOT / "docs" / link).exists(), link
+
+
+def _demo_block(text: str) -> list[str]:
+    lines = text.split("    default scenario: done\n", 1)[1].split("\n\n", 1)[0].splitlines()
+    return ["default scenario: done", *(line.removeprefix("    ") for line in lines)]
+
+
+def test_readme_and_getting_started_show_the_same_demo_output():
+    readme = _demo_block((ROOT / "README.md").read_text())
+    page = _demo_block((ROOT / "docs" / "getting-started.md").read_text())
+    assert readme == page and len(readme) == 8
+
+
+@pytest.mark.slow
+def test_the_demo_prints_what_readme_says(tmp_path, monkeypatch, capsys):
+    # What `make demo` runs (about 20 s): README must show its output as it is.
+    from asyncmsn import cli
+
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["run", "--out", "results/demo"]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    assert printed == _demo_block((ROOT / "README.md").read_text())

@@ -132,6 +132,10 @@ def test_failure_recovery_notebook_runs_a_small_batch(tmp_path):
     assert recovery["time_to_reconnect"].notna().all()
 
 
+# The longest default test (about 2.5 min on a busy 2-core machine). The default suite still
+# runs reproduce() end to end on two paper configs (tests/test_reproduce_cli.py) and loads every
+# paper config (tests/test_cli_errors.py::test_the_demo_and_the_examples_are_within_the_bound).
+@pytest.mark.slow
 def test_reproduce_paper_notebook_runs_every_paper_config(tmp_path):
     import pandas as pd
 

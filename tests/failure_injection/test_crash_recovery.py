@@ -25,6 +25,9 @@ def beacon_bounds(cfg):
     return radio.neighbour_timeout_seconds, (1 + radio.jitter / 2) / radio.rate, radio.latency.high
 
 
+# The same scenario as the documented example (docs/faults.md), which the default suite runs
+# through pytester (tests/test_testing_toolkit.py) with the same reconnection check.
+@pytest.mark.slow
 def test_if_ten_percent_of_the_robots_crash_the_network_reconnects_within_30_s(msn_run):
     result = msn_run(robots=20, faults=[crash(fraction=0.1, at=20)], duration=50)
     assert result.summary["faults_injected"] == 2
