@@ -219,7 +219,7 @@ def _validate(args: argparse.Namespace) -> int:
 
 
 def _point_label(sweep: str, number: int, point) -> str:
-    params = ", ".join(f"{key}={value}" for key, value in point.params.items())
+    params = ", ".join(f"{key}={_format(value)}" for key, value in point.params.items())
     return f"{sweep}: point {number}" + (f" ({params})" if params else "")
 
 

@@ -243,7 +243,13 @@ def test_dask_local_cluster_gives_the_same_summary(tmp_path):
 
 
 def finished_stamps(out: Path) -> dict[str, int]:
-    return {path.parent.name: path.stat().st_mtime_ns for path in out.glob("runs/*/summary.json")}
+    # pathlib's * matches hidden names too: a run killed between writing summary.json into its
+    # temporary folder and the rename is not finished.
+    return {
+        path.parent.name: path.stat().st_mtime_ns
+        for path in out.glob("runs/*/summary.json")
+        if not path.parent.name.startswith(batch.TEMP_PREFIX)
+    }
 
 
 def test_a_restart_skips_finished_runs_and_cleans_what_a_crash_left(tmp_path):

@@ -407,7 +407,7 @@ def test_validate_checks_every_point_of_a_sweep_file(tmp_path, capsys):
     )
     status, _, err = _main(capsys, "validate", str(tmp_path / "long.yaml"))
     assert status == 2
-    assert "point 1 (radio.rate=1000000000000.0): too much work" in _one_line(err)
+    assert "point 1 (radio.rate=1e+12): too much work" in _one_line(err)
 
 
 def _closed_port() -> int:
