@@ -221,7 +221,12 @@ class Simulation:
             loss_rng=streams.generator(Component.CHANNEL_LOSS),
             delay_rng=streams.generator(Component.CHANNEL_DELAY),
             log=self.recorder.packets,
-            mac=mac_model(radio.mac, loss, streams.generator(Component.CHANNEL_MAC)),
+            mac=mac_model(
+                radio.mac,
+                loss,
+                streams.generator(Component.CHANNEL_MAC),
+                streams.generator(Component.RECEPTION),
+            ),
         )
         ctl = cfg.controller
         self.law = make_law(ctl, bounding_region(cfg), radio.range)

@@ -23,6 +23,7 @@ class Component(IntEnum):
     CLOCK = 5
     CHANNEL_MAC = 6
     HEADING = 7
+    RECEPTION = 8
 
 
 class Streams:

@@ -395,6 +395,8 @@ def test_csma_beacon_of_a_robot_that_fails_while_waiting_is_never_sent():
 
 
 def clique_run(mac, rate, n=20, duration=12.0, seed=3, **radio):
+    # These runs check the all-or-nothing rule's closed forms.
+    mac = {"kind": mac, "reception": "collision"} if isinstance(mac, str) else mac
     cfg = scenario(
         seed=seed,
         robots={"count": n, "placement": {"kind": "uniform", "box": [0, 0, 50, 50]}},
@@ -452,10 +454,16 @@ def test_csma_collides_less_than_aloha_at_the_same_load(rate):
 @pytest.mark.parametrize(
     "radio",
     [
-        {"mac": "aloha", "latency": 0.0},
+        {"mac": {"kind": "aloha", "reception": "collision"}, "latency": 0.0},
         {"mac": {"kind": "aloha", "capture_threshold_db": 6, "propagation": True}},
-        {"mac": "csma", "latency": {"kind": "uniform", "high": 0.01}},
-        {"mac": {"kind": "csma", "min_exponent": 0, "turnaround": 0}, "latency": 0.002},
+        {
+            "mac": {"kind": "csma", "reception": "collision"},
+            "latency": {"kind": "uniform", "high": 0.01},
+        },
+        {
+            "mac": {"kind": "csma", "min_exponent": 0, "turnaround": 0, "reception": "collision"},
+            "latency": 0.002,
+        },
     ],
     ids=["aloha", "aloha-capture-prop", "csma-uniform", "csma-eager-sense"],
 )

@@ -24,7 +24,7 @@ from pydantic import (
 )
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
-from asyncmsn.config.base import Strict, kind_or
+from asyncmsn.config.base import FieldError, Strict, kind_or
 
 # --- loss -------------------------------------------------------------------------------
 
@@ -218,8 +218,44 @@ class NoMacConfig(Strict):
     """Selects this variant (``none``). Default ``none`` when omitted in its section."""
 
 
+class LogDistancePathLossConfig(Strict):
+    """Log-distance path loss P(d) = P_t − PL(d0) − 10 η log10(d / d0) (ns-3's defaults)."""
+
+    kind: Literal["log_distance"] = "log_distance"
+    """Selects this variant (``log_distance``). Default ``log_distance`` when omitted."""
+    tx_power_dbm: float = Field(0.0, allow_inf_nan=False)
+    """Transmit power P_t in dBm. Default 0."""
+    reference_loss_db: float = Field(46.6777, allow_inf_nan=False)
+    """Path loss PL(d0) at the reference distance in dB. Default 46.6777 (ns-3)."""
+    reference_distance: float = Field(1.0, gt=0, allow_inf_nan=False)
+    """Reference distance d0 in metres; closer receivers get PL(d0). Default 1."""
+    exponent: float = Field(3.0, gt=0, allow_inf_nan=False)
+    """Path-loss exponent η (dimensionless). Default 3."""
+
+
+class FixedRssConfig(Strict):
+    """Every copy arrives at one received power (ns-3's FixedRssLossModel)."""
+
+    kind: Literal["fixed_rss"] = "fixed_rss"
+    """Selects this variant (``fixed_rss``); required to choose it. Default ``fixed_rss``."""
+    rss_dbm: float = Field(-80.0, allow_inf_nan=False)
+    """Received power in dBm. Default −80."""
+
+
+PathLossSetting = Annotated[
+    Annotated[LogDistancePathLossConfig, Tag("log_distance")]
+    | Annotated[FixedRssConfig, Tag("fixed_rss")],
+    kind_or("log_distance"),
+]
+"""Type of ``radio.mac.path_loss``: ``{kind: log_distance | fixed_rss, ...}``."""
+
+
 class SharedMediumConfig(Strict):
-    """Settings common to every MAC on a shared medium."""
+    """Settings common to every MAC on a shared medium.
+
+    ``reception`` chooses what an overlap does (``asyncmsn.radio.reception`` for ``sinr``,
+    ``asyncmsn.radio.mac`` for ``collision``); the keys after it set the SINR model.
+    """
 
     packet_bytes: int = Field(32, ge=1)
     """Bytes on the air per beacon, headers included. Default 32 (1.024 ms at 250 kbit/s)."""
@@ -233,6 +269,36 @@ class SharedMediumConfig(Strict):
     gives the mean received power (dimensionless). Default 3."""
     propagation: bool = False
     """Add the propagation delay distance / speed of light to every copy. Default false."""
+    reception: Literal["sinr", "collision"] | None = None
+    """``sinr``: per-receiver preamble lock and the 802.15.4 O-QPSK error model at the SINR;
+    ``collision``: every overlap loses both copies (or capture by ``capture_threshold_db``).
+    Default null: ``collision`` when ``capture_threshold_db`` is set, else ``sinr``."""
+    path_loss: PathLossSetting = Field(default_factory=LogDistancePathLossConfig)
+    """Received power of a copy under ``sinr`` (with a ``shadowing`` loss model, that model's
+    mean power and per-copy draw are used instead). Default log-distance, ns-3's defaults."""
+    noise_floor_dbm: float = Field(-106.99, allow_inf_nan=False)
+    """Noise power under ``sinr`` in dBm. Default −106.99 (k·290 K over 5 MHz, as ns-3)."""
+    lock_threshold_db: float = Field(-5.0, allow_inf_nan=False)
+    """SINR in dB a copy must exceed at its start to lock an idle receiver. Default −5."""
+    cca_threshold_dbm: float | None = Field(-96.58, allow_inf_nan=False)
+    """Energy on the air in dBm at which CSMA senses busy under ``sinr``; null: any copy on
+    the air. Default −96.58 (ns-3: sensitivity −106.58 dBm + 10 dB)."""
+    rx_turnaround: float = Field(192e-6, ge=0, allow_inf_nan=False)
+    """Seconds after its own transmission during which a robot cannot lock onto a copy under
+    ``sinr`` (TX-to-RX turnaround). Default 192e-6 (12 symbols)."""
+
+    @property
+    def reception_kind(self) -> str:
+        """The reception model in force: ``reception``, or its default."""
+        if self.reception is not None:
+            return self.reception
+        return "collision" if self.capture_threshold_db is not None else "sinr"
+
+    @model_validator(mode="after")
+    def _capture_needs_collision(self):
+        if self.reception == "sinr" and self.capture_threshold_db is not None:
+            raise FieldError(("capture_threshold_db",), "needs reception: collision")
+        return self
 
 
 class AlohaConfig(SharedMediumConfig):

@@ -63,7 +63,7 @@ from asyncmsn.radio.delay import ConstantDelay, DelayModel
 from asyncmsn.radio.draws import UniformBlock
 from asyncmsn.radio.index import RangeIndex
 from asyncmsn.radio.loss import LossModel
-from asyncmsn.radio.mac import SPEED_OF_LIGHT, Aloha, Medium, Reception
+from asyncmsn.radio.mac import SPEED_OF_LIGHT, Aloha, Reception
 from asyncmsn.radio.packet import STORED, Packet
 
 EARLY_FLUSH = 1 << 21
@@ -179,7 +179,7 @@ class Channel:
         self._order = itertools.count()
         self.broadcasts = 0
         self.mac = mac
-        self.medium = None if mac is None else Medium(n, mac.capture_threshold_db)
+        self.medium = None if mac is None else mac.medium(n)
         # Copies need nothing one by one (no medium, no packet log) while all robots listen.
         self._plain = self.medium is None and log is None
         self.beacons = 0
@@ -506,6 +506,25 @@ class Channel:
             receivers, there = self._drop(packet, receivers, there, ~blocked, CopyStatus.BLOCKED)
         return receivers, there
 
+    def _shadowed(
+        self, packet: Packet, here: np.ndarray, receivers: np.ndarray, there: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``_survivors`` for a shadowing loss model that also gives the copies' powers in dBm.
+
+        The same draws decide the same copies (``LogDistanceShadowing.keep_with_power``).
+        """
+        shadowing = self.mac.reception.shadowing
+        kept, power = shadowing.keep_with_power(here, there, self.loss_rng)
+        power = power[kept]
+        receivers, there = self._drop(packet, receivers, there, kept, CopyStatus.LOST)
+        for impairment in self.impairments:
+            if len(receivers) == 0:
+                break
+            clear = ~impairment.blocks(packet.src, receivers, there)
+            power = power[clear]
+            receivers, there = self._drop(packet, receivers, there, clear, CopyStatus.BLOCKED)
+        return receivers, there, power
+
     def _drop(
         self,
         packet: Packet,
@@ -537,21 +556,34 @@ class Channel:
         receivers, there = self.index.within_range(src, now)
         counts = self.counts
         counts[CopyStatus.OUT_OF_RANGE] += self.n - 1 - len(receivers)
+        mac = self.mac
+        reception = mac.reception
+        powers = None
         if len(receivers):
-            receivers, there = self._survivors(packet, here, receivers, there)
-        mac, m = self.mac, len(receivers)
+            if reception is not None and reception.shadowing is not None:
+                receivers, there, powers = self._shadowed(packet, here, receivers, there)
+            else:
+                receivers, there = self._survivors(packet, here, receivers, there)
+        m = len(receivers)
         prop = np.zeros(m)
-        powers = [0.0] * m
         if m and mac.needs_distance:
             d = np.hypot(there[:, 0] - here[0], there[:, 1] - here[1])
             if mac.propagation:
                 prop = d / SPEED_OF_LIGHT
-            if mac.capture_threshold_db is not None:
+            if powers is None and reception is not None:
+                powers = reception.path_loss.rx_power_dbm(d)
+            elif powers is None and mac.capture_threshold_db is not None:
                 powers = np.asarray(mac.rx_power_dbm(d), dtype=float).tolist()
         # The sender's own transmission goes on the air even when nobody is in range.
         airtime = mac.airtime_of(packet)
-        starts = (now + prop).tolist()
-        copies = self.medium.transmit(src, now, airtime, receivers.tolist(), starts, powers)
+        if reception is not None:
+            # Compiled medium: arrays as they are.
+            powers = np.zeros(0) if powers is None else powers
+            copies = self.medium.transmit(src, now, airtime, receivers, now + prop, powers)
+        else:
+            powers = [0.0] * m if powers is None else powers
+            starts = (now + prop).tolist()
+            copies = self.medium.transmit(src, now, airtime, receivers.tolist(), starts, powers)
         if m == 0:
             return
         delays = prop + airtime + self.delay.delay(here, there, self.delay_rng)
@@ -621,14 +653,16 @@ class Channel:
             self.sink(packet, receivers)
             return
         if copies is not None:
-            spoiled = self.medium.lost(copies)
-            if spoiled.any():
-                collided = receivers[spoiled]
-                counts[CopyStatus.COLLIDED] += len(collided)
-                if self.log is not None:
-                    times = np.full(len(collided), now)
-                    self.log.add(packet.t_send, times, packet.src, collided, CopyStatus.COLLIDED)
-                receivers = receivers[~spoiled]
+            spoiled, faded = self.medium.fates(copies)
+            for mask, status in ((spoiled, CopyStatus.COLLIDED), (faded, CopyStatus.LOST)):
+                if mask.any():
+                    gone = receivers[mask]
+                    counts[status] += len(gone)
+                    if self.log is not None:
+                        times = np.full(len(gone), now)
+                        self.log.add(packet.t_send, times, packet.src, gone, status)
+            if spoiled.any() or faded.any():
+                receivers = receivers[~(spoiled | faded)]
         listening = True if self._all_listening else self.listening[receivers]
         if listening is not True and not listening.all():
             down = receivers[~listening]

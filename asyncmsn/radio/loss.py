@@ -188,6 +188,31 @@ class LogDistanceShadowing(StatelessLoss):
         """PRR at each receiver's distance from ``a``, shape (m,)."""
         return self.prr(np.hypot(b[:, 0] - a[0], b[:, 1] - a[1]))
 
+    def keep_with_power(
+        self, a: np.ndarray, b: np.ndarray, rng: np.random.Generator
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``keep``'s decision and each copy's received power in dBm from the same draw.
+
+        The uniform u that ``keep`` compares with PRR(d) gives the shadowing term
+        X = −σ Φ⁻¹(u) ~ N(0, σ²), and u < PRR(d) is exactly P̄(d) + X > sensitivity: the
+        copies kept are ``keep``'s, bit for bit, and their powers are P̄(d) + X.
+
+        Args:
+            a: Sender position in metres, shape (2,).
+            b: Receiver positions in metres, shape (m, 2).
+            rng: The channel's loss stream; exactly m uniforms are drawn.
+
+        Returns:
+            The kept mask, shape (m,), and the powers in dBm, shape (m,).
+        """
+        d = np.hypot(b[:, 0] - a[0], b[:, 1] - a[1])
+        u = rng.random(len(b))
+        kept = u < self.prr(d)
+        power = self.mean_rx_power_dbm(d)
+        if self.sigma_db > 0:
+            power = power - self.sigma_db * ndtri(u)
+        return kept, power
+
 
 class Walls(Protocol):
     """What ``WallShadowing`` needs of the world (``asyncmsn.world.World`` has it)."""

@@ -27,6 +27,10 @@ listed bytes being those of the neighbour list a beacon may carry (``radio.packe
   it was sent before then. The delivery (eager event or deferred ``flush``) only reads it, so
   both arrival modes of the channel give the same tables.
 
+That is the ``collision`` rule (``radio.mac.reception: collision``). The default ``sinr`` rule
+(``radio.reception``: preamble lock, interference plus noise, the 802.15.4 error model) keeps
+the access policies below and replaces only the medium.
+
 Access policies decide when a beacon goes on the air:
 
 * ``Aloha``: at once, when the robot creates it.
@@ -54,6 +58,7 @@ from asyncmsn.radio.packet import Packet, listed_bytes
 
 if TYPE_CHECKING:
     from asyncmsn.radio.channel import Channel
+    from asyncmsn.radio.reception import SinrMedium, SinrReception
 
 SPEED_OF_LIGHT = 299_792_458.0
 """Propagation speed of radio waves in m/s."""
@@ -153,6 +158,11 @@ class Medium:
             copies.append(c)
         return copies
 
+    def fates(self, copies: list[Reception]) -> tuple[np.ndarray, np.ndarray]:
+        """Which receptions ``collided`` (``lost``) and which faded (none here), shape (m,)."""
+        spoiled = self.lost(copies)
+        return spoiled, np.zeros(len(spoiled), dtype=bool)
+
     def lost(self, copies: list[Reception]) -> np.ndarray:
         """Which receptions were spoiled (collision not captured, or half duplex), shape (m,)."""
         threshold = self.capture_threshold_db
@@ -207,6 +217,8 @@ class Aloha:
         propagation: Add the propagation delay distance / c to each copy. Default false.
         rx_power_dbm: Received power in dBm (or relative dB) as a function of distance in
             metres, used for capture. Default: ``path_loss_power(3.0)``.
+        reception: SINR reception (``radio.reception.SinrReception``) instead of the
+            collision rule above; ``None`` for the collision rule. Default ``None``.
     """
 
     def __init__(
@@ -216,6 +228,7 @@ class Aloha:
         capture_threshold_db: float | None = None,
         propagation: bool = False,
         rx_power_dbm: Callable[[np.ndarray], np.ndarray] | None = None,
+        reception: SinrReception | None = None,
     ):
         if packet_bytes < 1 or bitrate <= 0:
             raise ValueError("need packet_bytes >= 1 and bitrate > 0")
@@ -226,6 +239,9 @@ class Aloha:
         self.capture_threshold_db = capture_threshold_db
         self.propagation = bool(propagation)
         self.rx_power_dbm = rx_power_dbm or path_loss_power(3.0)
+        self.reception = reception
+        if reception is not None and capture_threshold_db is not None:
+            raise ValueError("capture applies to the collision rule only, not SINR reception")
         self.busy = 0
         """Busy channel assessments so far (CSMA only)."""
         self.dropped = 0
@@ -238,7 +254,18 @@ class Aloha:
     @property
     def needs_distance(self) -> bool:
         """Whether the channel must compute sender–receiver distances for this MAC."""
-        return self.propagation or self.capture_threshold_db is not None
+        return self.propagation or self.capture_threshold_db is not None or self.sinr
+
+    @property
+    def sinr(self) -> bool:
+        """Whether reception is by SINR (``radio.reception``) rather than by collision."""
+        return self.reception is not None
+
+    def medium(self, n: int) -> Medium | SinrMedium:
+        """A fresh shared medium for ``n`` robots under this MAC's reception rule."""
+        if self.reception is not None:
+            return self.reception.medium(n)
+        return Medium(n, self.capture_threshold_db)
 
     def access(self, channel: Channel, packet: Packet) -> None:
         """Transmit ``packet`` now."""

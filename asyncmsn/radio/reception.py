@@ -1,0 +1,415 @@
+"""SINR reception with preamble lock and the 802.15.4 error model, one receiver per robot.
+
+``SinrMedium`` has the interface of ``mac.Medium`` (``busy``, ``transmit``, ``fates``) and
+replaces its all-or-nothing rule (``radio.mac.reception: sinr``, the default for ``aloha``
+and ``csma``). At every receiver j:
+
+* **Power.** Each copy arrives at the power its sender's ``rx_power_dbm`` gives
+  (``radio.propagation``, shadowing included), in mW below. Interference at j at time t is
+  the summed power of every other copy on the air at j then (the copies that exist: in range
+  and kept by the loss model), whatever j does with them. The noise floor N is
+  ``noise_floor_dbm``, default −106.99 dBm: thermal noise k·290 K over the 5 MHz ns-3 LR-WPAN
+  integrates a channel over (noise factor 1).
+* **Preamble lock.** A copy starting at s locks an idle receiver iff its SINR at s,
+  P / (N + I(s)), exceeds ``lock_threshold_db`` (default −5 dB, ns-3's). The receiver is not
+  idle while it is locked, while it transmits, or for ``rx_turnaround`` seconds after its
+  transmission ends (TX-to-RX turnaround, default 192 µs = 12 symbols, as ns-3, whose MAC
+  switches back to RX_ON after each frame). A copy that does not lock is lost and only
+  interferes; there is no re-lock onto a stronger later copy.
+* **Half duplex.** A receiver that starts transmitting while locked loses the locked copy
+  (ns-3 cancels the reception when TX_ON is forced).
+* **Error model.** The locked copy survives with probability Π_k (1 − BER(γ_k))^{b_k} over
+  the chunks k of its reception between changes of interference (a copy starting or ending),
+  γ_k its SINR on chunk k and b_k = duration × ``bitrate`` its bits (not rounded), BER the
+  O-QPSK formula (``radio.error_model``). One uniform from the reception stream per locked
+  copy decides, drawn when the copy is delivered (in delivery order, so runs repeat).
+* **Sensing** (CSMA's clear channel assessment): busy while the robot transmits, is locked,
+  or the power on the air at it is at least ``cca_threshold_dbm`` (default −96.58 dBm, ns-3's
+  energy-detection threshold: sensitivity −106.58 dBm + 10 dB); ``None``: busy while any copy
+  is on the air at it (the collision medium's rule).
+
+A copy that fails ends ``collided`` if it overlapped another copy at its receiver or its
+receiver's own transmission, else ``lost`` (too weak against noise alone).
+
+Unlike ns-3 3.44, which evaluates a chunk at the interference present at its end (an
+interferer that ends mid-reception is not counted), chunks here follow every change; with
+frames of equal length the two differ only for an interferer that started before the lock.
+
+The bookkeeping is compiled (numba): per receiver, the copies on the air at it in a small
+table; per locked copy a record (its power, the time its error was accounted to, the log of
+its success probability so far), in a ring that grows when full. A broadcast's copies go
+through one call.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from asyncmsn.radio.error_model import _COEFFICIENTS, _EXPONENTS
+from asyncmsn.radio.loss import LogDistanceShadowing
+from asyncmsn.radio.propagation import LogDistance, Propagation
+
+COLLIDED = -1
+"""``transmit``'s code of a copy that cannot be received for interference or half duplex."""
+WEAK = -2
+"""``transmit``'s code of a copy too weak to lock against noise alone."""
+
+# Columns of the per-receiver state ``rx`` (float) and of the lock records ``rec`` (float).
+TX_START, TX_END, LOCK_END = 0, 1, 2
+R_POWER, R_TIME, R_LOG, R_RX, R_FLAGS = 0, 1, 2, 3, 4
+F_LIVE, F_DEAF, F_OVERLAP, F_FINAL = 1, 2, 4, 8
+
+
+@njit(cache=True)
+def _ber(sinr):  # pragma: no cover - compiled
+    total = 0.0
+    for k in range(_COEFFICIENTS.shape[0]):
+        total += _COEFFICIENTS[k] * math.exp(_EXPONENTS[k] * sinr)
+    ber = total * (8.0 / 15.0 / 16.0)
+    return min(max(ber, 0.0), 0.5)
+
+
+@njit(cache=True)
+def _interference(j, t, skip, starts, ends, powers, count):  # pragma: no cover - compiled
+    """Power in mW on the air at receiver ``j`` at ``t`` (half-open), slot ``skip`` aside."""
+    total = 0.0
+    for k in range(count[j]):
+        if k != skip and starts[j, k] <= t < ends[j, k]:
+            total += powers[j, k]
+    return total
+
+
+@njit(cache=True)
+def _advance(j, r, t, rec, slot, starts, ends, powers, count, noise, bitrate):
+    # pragma: no cover - compiled
+    """Account the locked record ``r`` at ``j`` from its time up to ``t``, chunk by chunk."""
+    u = rec[r, R_TIME]
+    if t <= u:
+        return
+    own = slot
+    signal = rec[r, R_POWER]
+    while u < t:
+        # The next change of interference after u: a start or an end of another copy.
+        nxt = t
+        for k in range(count[j]):
+            if k == own:
+                continue
+            if u < starts[j, k] < nxt:
+                nxt = starts[j, k]
+            if u < ends[j, k] < nxt:
+                nxt = ends[j, k]
+        interference = _interference(j, u, own, starts, ends, powers, count)
+        ber = _ber(signal / (noise + interference))
+        if ber > 0.0:
+            rec[r, R_LOG] += (nxt - u) * bitrate * math.log1p(-ber)
+        u = nxt
+    rec[r, R_TIME] = t
+
+
+@njit(cache=True)
+def _transmit(
+    src, t, airtime, receivers, arrive, powers, codes, rx, lock, lock_slot, starts, ends,
+    slot_power, count, rec, rec_next, noise, threshold, turnaround, bitrate,
+):  # pragma: no cover - compiled  # fmt: skip
+    """Put one broadcast on the air; ``codes[k]`` gets the record of copy k or a failure code.
+
+    Returns -1 when done, else the receiver whose table is full (the caller grows it and
+    calls again: nothing was changed) or -2 when the record ring needs to grow.
+    """
+    capacity = rec.shape[0]
+    width = starts.shape[1]
+    # Check room first, so that a retry after growth sees an untouched state.
+    needed = 0
+    for k in range(receivers.shape[0]):
+        j = receivers[k]
+        live = 0
+        for q in range(count[j]):
+            if ends[j, q] > arrive[k]:
+                live += 1
+        if live + 1 > width:
+            return j
+        needed += 1
+    if needed > capacity:
+        return -2
+    for q in range(needed):
+        if int(rec[(rec_next[0] + q) % capacity, R_FLAGS]) & F_LIVE:
+            return -2
+    end = t + airtime
+    # The sender's own transmission: a copy it is locked on is lost (half duplex).
+    r = lock[src]
+    if r >= 0 and rx[src, LOCK_END] > t:
+        _advance(src, r, t, rec, lock_slot[src], starts, ends, slot_power, count, noise, bitrate)
+        rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | F_DEAF | F_FINAL)
+        lock[src] = -1
+    if t < rx[src, TX_END]:
+        rx[src, TX_END] = max(rx[src, TX_END], end)
+    else:
+        rx[src, TX_START] = t
+        rx[src, TX_END] = end
+    for k in range(receivers.shape[0]):
+        j = receivers[k]
+        s = arrive[k]
+        e = s + airtime
+        p = powers[k]
+        r = lock[j]
+        if r >= 0:
+            if rx[j, LOCK_END] <= s:
+                # The lock ended before this copy: account it to its end and free the receiver.
+                _advance(j, r, rx[j, LOCK_END], rec, lock_slot[j], starts, ends, slot_power,
+                         count, noise, bitrate)  # fmt: skip
+                rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | F_FINAL)
+                lock[j] = -1
+                r = -1
+            else:
+                _advance(j, r, s, rec, lock_slot[j], starts, ends, slot_power, count, noise,
+                         bitrate)  # fmt: skip
+                rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | F_OVERLAP)
+        # Drop the copies over at j by s, keeping the locked one's slot index current.
+        n_live = 0
+        for q in range(count[j]):
+            if ends[j, q] > s:
+                if r >= 0 and q == lock_slot[j]:
+                    lock_slot[j] = n_live
+                starts[j, n_live] = starts[j, q]
+                ends[j, n_live] = ends[j, q]
+                slot_power[j, n_live] = slot_power[j, q]
+                n_live += 1
+        count[j] = n_live
+        interference = _interference(j, s, -1, starts, ends, slot_power, count)
+        overlapped = interference > 0.0 or n_live > 0
+        deaf = rx[j, TX_START] < e and s < rx[j, TX_END] + turnaround
+        if r >= 0 or deaf:
+            codes[k] = COLLIDED
+        elif 10.0 * math.log10(p / (noise + interference)) > threshold:
+            r = rec_next[0]
+            rec_next[0] = (r + 1) % capacity
+            rec[r, R_POWER] = p
+            rec[r, R_TIME] = s
+            rec[r, R_LOG] = 0.0
+            rec[r, R_RX] = j
+            rec[r, R_FLAGS] = float(F_LIVE | (F_OVERLAP if overlapped else 0))
+            lock[j] = r
+            lock_slot[j] = n_live
+            rx[j, LOCK_END] = e
+            codes[k] = r
+        else:
+            weak = 10.0 * math.log10(p / noise) <= threshold
+            codes[k] = WEAK if weak else COLLIDED
+        starts[j, n_live] = s
+        ends[j, n_live] = e
+        slot_power[j, n_live] = p
+        count[j] = n_live + 1
+    return -1
+
+
+@njit(cache=True)
+def _settle(codes, rec, lock, lock_slot, rx, starts, ends, slot_power, count, noise, bitrate):
+    # pragma: no cover - compiled
+    """Account every locked copy among ``codes`` to its end (all its interferers are known)."""
+    for k in range(codes.shape[0]):
+        r = codes[k]
+        if r < 0 or int(rec[r, R_FLAGS]) & F_FINAL:
+            continue
+        j = int(rec[r, R_RX])
+        _advance(j, r, rx[j, LOCK_END], rec, lock_slot[j], starts, ends, slot_power, count,
+                 noise, bitrate)  # fmt: skip
+        rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | F_FINAL)
+        lock[j] = -1
+
+
+@njit(cache=True)
+def _busy(i, t, rx, lock, starts, ends, slot_power, count, cca):  # pragma: no cover - compiled
+    if rx[i, TX_START] <= t < rx[i, TX_END]:
+        return True
+    if lock[i] >= 0 and rx[i, LOCK_END] > t:
+        return True
+    total = 0.0
+    for k in range(count[i]):
+        if starts[i, k] <= t < ends[i, k]:
+            if cca < 0.0:
+                return True
+            total += slot_power[i, k]
+    return cca >= 0.0 and total >= cca
+
+
+def dbm_to_mw(dbm: np.ndarray | float) -> np.ndarray:
+    """Power in mW of ``dbm`` dBm."""
+    return 10.0 ** (np.asarray(dbm, dtype=float) / 10.0)
+
+
+class SinrMedium:
+    """The air at every robot under SINR reception (module docstring).
+
+    Args:
+        n: Number of robots.
+        rng: Stream of the error-model draws (one per locked copy delivered).
+        bitrate: Bits per second on the air, > 0; sets the bits of a chunk. Default 250 000.
+        noise_floor_dbm: Noise power N in dBm. Default −106.99.
+        lock_threshold_db: SINR in dB a copy must exceed at its start to lock. Default −5.
+        cca_threshold_dbm: Energy on the air in dBm at which sensing reports busy; ``None``:
+            any copy on the air. Default −96.58.
+        rx_turnaround: Seconds after its own transmission during which a robot cannot lock,
+            >= 0. Default 192e-6.
+    """
+
+    def __init__(
+        self,
+        n: int,
+        rng: np.random.Generator,
+        bitrate: float = 250_000.0,
+        noise_floor_dbm: float = -106.99,
+        lock_threshold_db: float = -5.0,
+        cca_threshold_dbm: float | None = -96.58,
+        rx_turnaround: float = 192e-6,
+    ):
+        if bitrate <= 0 or rx_turnaround < 0:
+            raise ValueError("need bitrate > 0 and rx_turnaround >= 0")
+        self.rng = rng
+        self.bitrate = float(bitrate)
+        self.noise = float(dbm_to_mw(noise_floor_dbm))
+        self.lock_threshold_db = float(lock_threshold_db)
+        self.cca = -1.0 if cca_threshold_dbm is None else float(dbm_to_mw(cca_threshold_dbm))
+        self.rx_turnaround = float(rx_turnaround)
+        self.rx = np.full((n, 3), -np.inf)
+        self.lock = np.full(n, -1, dtype=np.int64)
+        self.lock_slot = np.zeros(n, dtype=np.int64)
+        self.count = np.zeros(n, dtype=np.int64)
+        self.starts = np.zeros((n, 8))
+        self.ends = np.zeros((n, 8))
+        self.slot_power = np.zeros((n, 8))
+        self.rec = np.zeros((1024, 5))
+        self.rec_next = np.zeros(1, dtype=np.int64)
+
+    def _widen(self) -> None:
+        """Double the room for copies on the air at one receiver."""
+        for name in ("starts", "ends", "slot_power"):
+            old = getattr(self, name)
+            new = np.zeros((old.shape[0], 2 * old.shape[1]))
+            new[:, : old.shape[1]] = old
+            setattr(self, name, new)
+
+    def _grow_records(self) -> None:
+        """Double the ring of lock records; live records keep their index."""
+        old = self.rec
+        self.rec = np.zeros((2 * len(old), old.shape[1]))
+        self.rec[: len(old)] = old
+        self.rec_next[0] = len(old)
+
+    def busy(self, i: int, t: float) -> bool:
+        """Whether robot ``i`` senses the medium busy at time ``t`` in seconds."""
+        return bool(
+            _busy(i, t, self.rx, self.lock, self.starts, self.ends, self.slot_power,
+                  self.count, self.cca)
+        )  # fmt: skip
+
+    def transmit(
+        self,
+        src: int,
+        t: float,
+        airtime: float,
+        receivers: list[int],
+        starts: list[float],
+        powers: list[float],
+    ) -> np.ndarray:
+        """Put a transmission of ``src`` starting at ``t`` on the air.
+
+        Args:
+            src: Sender id.
+            t: Transmit time in seconds (calls come in time order).
+            airtime: Duration of the transmission in seconds, > 0.
+            receivers: Receivers of the copies that exist, shape (m,).
+            starts: Start of reception at each receiver in seconds, >= ``t``.
+            powers: Received power at each receiver in dBm.
+
+        Returns:
+            One code per copy (a lock record, ``COLLIDED`` or ``WEAK``) for ``fates``.
+        """
+        receivers = np.asarray(receivers, dtype=np.int64)
+        arrive = np.asarray(starts, dtype=float)
+        mw = dbm_to_mw(powers) if len(receivers) else np.zeros(0)
+        codes = np.empty(len(receivers), dtype=np.int64)
+        while True:
+            code = _transmit(
+                src, t, airtime, receivers, arrive, mw, codes, self.rx, self.lock,
+                self.lock_slot, self.starts, self.ends, self.slot_power, self.count, self.rec,
+                self.rec_next, self.noise, self.lock_threshold_db, self.rx_turnaround,
+                self.bitrate,
+            )  # fmt: skip
+            if code == -1:
+                return codes
+            if code == -2:
+                self._grow_records()
+            else:
+                self._widen()
+
+    def success_probability(self, copies) -> np.ndarray:
+        """Probability that each copy is received, shape (m,): 0 for a copy that did not lock.
+
+        Copies must have ended at their receivers (every copy overlapping them is known).
+        """
+        codes = np.asarray(copies, dtype=np.int64)
+        _settle(
+            codes, self.rec, self.lock, self.lock_slot, self.rx, self.starts, self.ends,
+            self.slot_power, self.count, self.noise, self.bitrate,
+        )  # fmt: skip
+        prob = np.zeros(len(codes))
+        locked = codes >= 0
+        rows = self.rec[codes[locked]]
+        deaf = (rows[:, R_FLAGS].astype(np.int64) & F_DEAF) != 0
+        prob[locked] = np.where(deaf, 0.0, np.exp(rows[:, R_LOG]))
+        return prob
+
+    def fates(self, copies) -> tuple[np.ndarray, np.ndarray]:
+        """Which delivered copies ``collided`` and which were ``lost`` (masks, shape (m,)).
+
+        Draws one uniform per copy that locked its receiver, in order, and frees its record.
+        """
+        codes = np.asarray(copies, dtype=np.int64)
+        prob = self.success_probability(codes)
+        locked = codes >= 0
+        received = np.zeros(len(codes), dtype=bool)
+        n_locked = int(np.count_nonzero(locked))
+        if n_locked:
+            received[locked] = self.rng.random(n_locked) < prob[locked]
+            rows = codes[locked]
+            overlap = (self.rec[rows, R_FLAGS].astype(np.int64) & (F_OVERLAP | F_DEAF)) != 0
+            self.rec[rows, R_FLAGS] = 0.0
+            weak = np.zeros(len(codes), dtype=bool)
+            weak[locked] = ~overlap
+        else:
+            weak = np.zeros(len(codes), dtype=bool)
+        lost = (codes == WEAK) | (weak & ~received)
+        collided = ~received & ~lost
+        return collided, lost
+
+
+class SinrReception:
+    """What a MAC needs to put its copies on a ``SinrMedium``: powers and the medium's settings.
+
+    Args:
+        rng: Stream of the error-model draws.
+        path_loss: Mean received power model (``radio.propagation``). Default ``LogDistance()``.
+        shadowing: A ``LogDistanceShadowing`` loss model whose per-copy draw decides both
+            whether a copy exists and its power (then ``path_loss`` is unused); ``None`` for
+            none. Default ``None``.
+        **medium: ``SinrMedium``'s settings (bitrate, noise floor, thresholds, turnaround).
+    """
+
+    def __init__(
+        self,
+        rng: np.random.Generator,
+        path_loss: Propagation | None = None,
+        shadowing: LogDistanceShadowing | None = None,
+        **medium,
+    ):
+        self.rng = rng
+        self.path_loss = path_loss or LogDistance()
+        self.shadowing = shadowing
+        self.settings = medium
+
+    def medium(self, n: int) -> SinrMedium:
+        """A fresh medium for ``n`` robots."""
+        return SinrMedium(n, self.rng, **self.settings)
