@@ -1,0 +1,97 @@
+"""Cost of the shared medium on the ``radio`` workload: no MAC, CSMA with SINR reception, CSMA
+with the collision rule.
+
+The workload is ``benchmarks/throughput.py``'s ``radio`` case (static robots, about 12
+neighbours within 100 m, 10 Hz beacons, 1 ms latency, no loss); ``csma`` adds unslotted
+CSMA-CA with 32-byte frames at 250 kbit/s. Each (variant, n) runs in its own subprocess;
+the figure is the wall time of ``Simulation.run`` (setup apart), best of ``--repeat``, and its
+ratio to the no-MAC run of the same n.
+
+    python benchmarks/reception_cost.py                 # n = 1000, 10 simulated seconds
+    python benchmarks/reception_cost.py --n 300 1000 --duration 5 --repeat 3
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+VARIANTS = {
+    "none": "none",
+    "csma-sinr": {"kind": "csma", "reception": "sinr"},
+    "csma-collision": {"kind": "csma", "reception": "collision"},
+}
+
+
+def measure(variant: str, n: int, duration: float) -> dict:
+    """Run one variant here; its wall time and copy counts."""
+    from throughput import scenario
+
+    from asyncmsn.config.models import ScenarioConfig
+    from asyncmsn.simulation import Simulation
+
+    base = scenario("radio", n, duration).model_dump()
+    base["radio"]["mac"] = VARIANTS[variant]
+    cfg = ScenarioConfig.model_validate(base)
+    sim = Simulation(cfg)
+    start = time.perf_counter()
+    summary = sim.run().summary
+    wall = time.perf_counter() - start
+    return dict(
+        variant=variant,
+        n=n,
+        sim_seconds=duration,
+        wall_s=round(wall, 3),
+        broadcasts=summary["broadcasts"],
+        delivered=summary["packets"]["delivered"],
+        collided=summary["packets"]["collided"],
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawTextHelpFormatter
+    )
+    parser.add_argument("--n", type=int, nargs="+", default=[1000])
+    parser.add_argument("--duration", type=float, default=10.0)
+    parser.add_argument("--repeat", type=int, default=1)
+    parser.add_argument("--one", nargs=3, metavar=("VARIANT", "N", "DURATION"))
+    args = parser.parse_args(argv)
+    if args.one:
+        variant, n, duration = args.one
+        print(json.dumps(measure(variant, int(n), float(duration))))
+        return 0
+    rows = []
+    for n in args.n:
+        best = {}
+        for variant in VARIANTS:
+            for _ in range(args.repeat):
+                out = subprocess.run(
+                    [sys.executable, __file__, "--one", variant, str(n), str(args.duration)],
+                    capture_output=True,
+                    text=True,
+                    check=True,
+                )
+                row = json.loads(out.stdout.strip().splitlines()[-1])
+                if variant not in best or row["wall_s"] < best[variant]["wall_s"]:
+                    best[variant] = row
+        for variant, row in best.items():
+            row["ratio_to_none"] = round(row["wall_s"] / best["none"]["wall_s"], 2)
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    header = ["variant", "n", "sim_seconds", "wall_s", "ratio_to_none", "delivered", "collided"]
+    print("\n| " + " | ".join(header) + " |")
+    print("|" + "---|" * len(header))
+    for row in rows:
+        print("| " + " | ".join(str(row[key]) for key in header) + " |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
