@@ -5,7 +5,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo gif test test-all lint bench clean
+.PHONY: demo gif test test-all lint bench validate clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -33,6 +33,11 @@ test-all: lint
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/throughput.py
+
+# asyncmsn's SINR reception against ns-3.44 LR-WPAN (installs the ns3 extra, 69 MB; ~15 min).
+validate: $(STAMP)
+	$(BIN)/python -m pip install -q -e '.[ns3]'
+	$(BIN)/python validation/ns3/validate.py
 
 clean:
 	rm -rf $(VENV) results .pytest_cache .hypothesis
