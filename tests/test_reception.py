@@ -298,7 +298,9 @@ def test_sinr_runs_are_bit_identical():
     assert a.tables["packets"].equals(b.tables["packets"])
 
 
-def test_deferred_arrivals_equal_event_driven_delivery_under_sinr():
+@pytest.mark.parametrize("packets", [True, False], ids=["logged", "batched"])
+def test_deferred_arrivals_equal_event_driven_delivery_under_sinr(packets):
+    """Without a packet log, deferred copies are settled a batch at once (``_flush_sinr``)."""
     cfg = ScenarioConfig.model_validate(
         dict(
             seed=11,
@@ -313,7 +315,7 @@ def test_deferred_arrivals_equal_event_driven_delivery_under_sinr():
                 mac=dict(kind="csma", propagation=True),
                 latency=dict(kind="uniform", high=0.01),
             ),
-            logging=dict(packets=True, interval=0.25),
+            logging=dict(packets=packets, interval=0.25),
         )
     )
     lazy = Simulation(cfg)

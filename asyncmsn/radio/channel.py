@@ -182,6 +182,8 @@ class Channel:
         self.medium = None if mac is None else mac.medium(n)
         # Copies need nothing one by one (no medium, no packet log) while all robots listen.
         self._plain = self.medium is None and log is None
+        # Under SINR reception deferred copies can be settled all at once (``_flush_sinr``).
+        self._batch_fates = mac is not None and mac.sinr and log is None
         self.beacons = 0
         """Beacons offered to the MAC (with one, ``broadcasts`` counts transmissions)."""
         self.abandoned = 0
@@ -230,8 +232,8 @@ class Channel:
             sink_many: With ``deferred``, the same for many arrivals in order in one call,
                 ``sink_many(fields, receivers, offsets)``: packet k's first ``STORED`` fields
                 as floats in ``fields[k]``, its receivers ``receivers[offsets[k]:offsets[k+1]]``.
-                ``flush`` uses it when nothing else must see each copy (no MAC, no packet
-                log). Default none.
+                ``flush`` uses it when nothing else must see each copy (no packet log; no
+                MAC, or one under SINR reception, settled for the whole batch). Default none.
             sink_batch: Without ``deferred``: asked at each wake of the calendar, returns
                 ``receive(times, fields, receivers)`` if copies may be handed over ahead of
                 their own engine instants (copy k reaches ``receivers[k]`` at ``times[k]``;
@@ -242,6 +244,7 @@ class Channel:
         self.sink = sink
         self.deferred = deferred
         self._sink_many = sink_many if deferred else None
+        self._batch_fates = self._batch_fates and self._sink_many is not None
         self._sink_batch = None if deferred else sink_batch
 
     def flush(self, t: float, inclusive: bool = True) -> None:
@@ -255,6 +258,9 @@ class Channel:
             return
         if self._sink_many is not None and self._plain and self._all_listening:
             self._flush_batch(t, inclusive)
+            return
+        if self._batch_fates and self._all_listening:
+            self._flush_sinr(t, inclusive)
             return
         while pending and (pending[0][0] <= t if inclusive else pending[0][0] < t):
             arrival, _, packet, receivers, copies = heapq.heappop(pending)
@@ -276,6 +282,35 @@ class Channel:
         self.counts[CopyStatus.IN_FLIGHT] -= total
         self.counts[CopyStatus.DELIVERED] += total
         self._sink_many(fields, np.concatenate(parts), offsets)
+
+    def _flush_sinr(self, t: float, inclusive: bool) -> None:
+        """``_flush_batch`` under SINR reception: the fates of every due copy in one call.
+
+        The medium settles and draws copy by copy in the order given, so one call over the
+        groups in delivery order is the per-group calls' result, draw for draw.
+        """
+        pending, pop = self._pending, heapq.heappop
+        batch = []
+        while pending and (pending[0][0] <= t if inclusive else pending[0][0] < t):
+            batch.append(pop(pending))
+        if not batch:
+            return
+        sizes = np.array([len(entry[3]) for entry in batch], dtype=np.int64)
+        receivers = np.concatenate([entry[3] for entry in batch])
+        spoiled, faded = self.medium.fates(np.concatenate([entry[4] for entry in batch]))
+        counts = self.counts
+        counts[CopyStatus.IN_FLIGHT] -= len(receivers)
+        collided, lost = int(np.count_nonzero(spoiled)), int(np.count_nonzero(faded))
+        counts[CopyStatus.COLLIDED] += collided
+        counts[CopyStatus.LOST] += lost
+        counts[CopyStatus.DELIVERED] += len(receivers) - collided - lost
+        keep = ~(spoiled | faded)
+        per_group = np.add.reduceat(
+            keep.astype(np.int64), np.concatenate(([0], np.cumsum(sizes)[:-1]))
+        )
+        offsets = np.concatenate(([0], np.cumsum(per_group)))
+        fields = np.array([entry[2][:STORED] for entry in batch], dtype=float)
+        self._sink_many(fields, receivers[keep], offsets)
 
     def _flush_calendar(self, t: float, inclusive: bool) -> None:
         calendar = self._calendar

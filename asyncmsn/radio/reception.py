@@ -221,6 +221,27 @@ def _settle(codes, rec, lock, lock_slot, rx, starts, ends, slot_power, count, no
 
 
 @njit(cache=True)
+def _outcomes(codes, draws, rec, out):  # pragma: no cover - compiled
+    """``out[k]``: 0 received, 1 collided, 2 lost, for settled ``codes``; frees their records.
+
+    ``draws`` holds one uniform per locked copy, in order.
+    """
+    used = 0
+    for k in range(codes.shape[0]):
+        r = codes[k]
+        if r == COLLIDED:
+            out[k] = 1
+        elif r == WEAK:
+            out[k] = 2
+        else:
+            flags = int(rec[r, R_FLAGS])
+            ok = draws[used] < math.exp(rec[r, R_LOG]) and not flags & F_DEAF
+            used += 1
+            out[k] = 0 if ok else (1 if flags & (F_OVERLAP | F_DEAF) else 2)
+            rec[r, R_FLAGS] = 0.0
+
+
+@njit(cache=True)
 def _busy(i, t, rx, lock, starts, ends, slot_power, count, cca):  # pragma: no cover - compiled
     if rx[i, TX_START] <= t < rx[i, TX_END]:
         return True
@@ -368,22 +389,14 @@ class SinrMedium:
         Draws one uniform per copy that locked its receiver, in order, and frees its record.
         """
         codes = np.asarray(copies, dtype=np.int64)
-        prob = self.success_probability(codes)
-        locked = codes >= 0
-        received = np.zeros(len(codes), dtype=bool)
-        n_locked = int(np.count_nonzero(locked))
-        if n_locked:
-            received[locked] = self.rng.random(n_locked) < prob[locked]
-            rows = codes[locked]
-            overlap = (self.rec[rows, R_FLAGS].astype(np.int64) & (F_OVERLAP | F_DEAF)) != 0
-            self.rec[rows, R_FLAGS] = 0.0
-            weak = np.zeros(len(codes), dtype=bool)
-            weak[locked] = ~overlap
-        else:
-            weak = np.zeros(len(codes), dtype=bool)
-        lost = (codes == WEAK) | (weak & ~received)
-        collided = ~received & ~lost
-        return collided, lost
+        _settle(
+            codes, self.rec, self.lock, self.lock_slot, self.rx, self.starts, self.ends,
+            self.slot_power, self.count, self.noise, self.bitrate,
+        )  # fmt: skip
+        draws = self.rng.random(int(np.count_nonzero(codes >= 0)))
+        out = np.empty(len(codes), dtype=np.int64)
+        _outcomes(codes, draws, self.rec, out)
+        return out == 1, out == 2
 
 
 class SinrReception:
