@@ -25,12 +25,14 @@
 # the validation (a 10 m box, log-distance loss) and a 50-node field in a 300 m square, where
 # links exist up to about 100 m and hidden terminals abound. The figure of merit is copies
 # delivered per second per link (per ordered pair within 100 m), from whole runs with static
-# robots. With `ASYNCMSN_NOTEBOOK_SMALL=1` the sweep is tiny (the test suite runs it so).
+# robots. With `ASYNCMSN_NOTEBOOK_SMALL=1` the sweep is tiny (the test suite runs it so);
+# with `ASYNCMSN_TRADEOFF_REUSE=1` an existing `OUT/sweep.csv` is read instead of rerun.
 
 # %% tags=["parameters"]
 import os
 
 SMALL = os.environ.get("ASYNCMSN_NOTEBOOK_SMALL") == "1"
+REUSE = os.environ.get("ASYNCMSN_TRADEOFF_REUSE") == "1"
 OUT = os.environ.get("ASYNCMSN_NOTEBOOK_OUT", "results/collision_tradeoff")
 if SMALL:
     RATES = [20.0, 80.0, 200.0]
@@ -105,16 +107,20 @@ def run(name, mac, reception, rate, seed):
     )
 
 
-rows = [
-    run(name, mac, reception, rate, seed)
-    for name in LAYOUTS
-    for mac in ("csma", "aloha")
-    for reception in ("sinr", "collision")
-    for rate in RATES
-    for seed in SEEDS
-]
-sweep = pd.DataFrame(rows)
-sweep.to_csv(os.path.join(OUT, "sweep.csv"), index=False)
+saved = os.path.join(OUT, "sweep.csv")
+if REUSE and os.path.exists(saved):
+    sweep = pd.read_csv(saved)
+else:
+    rows = [
+        run(name, mac, reception, rate, seed)
+        for name in LAYOUTS
+        for mac in ("csma", "aloha")
+        for reception in ("sinr", "collision")
+        for rate in RATES
+        for seed in SEEDS
+    ]
+    sweep = pd.DataFrame(rows)
+    sweep.to_csv(saved, index=False)
 mean = sweep.groupby(["layout", "mac", "reception", "rate"], as_index=False).mean(numeric_only=True)
 
 # %% [markdown]
@@ -122,16 +128,24 @@ mean = sweep.groupby(["layout", "mac", "reception", "rate"], as_index=False).mea
 
 # %%
 fig, axes = plt.subplots(1, len(LAYOUTS), figsize=(5.5 * len(LAYOUTS), 4), squeeze=False)
+colours = {"csma": "tab:blue", "aloha": "tab:orange"}
 for ax, name in zip(axes[0], LAYOUTS, strict=True):
-    for (mac, reception), rows_ in mean[mean.layout == name].groupby(["mac", "reception"]):
+    here = mean[mean.layout == name]
+    for (mac, reception), rows_ in here.groupby(["mac", "reception"]):
         style = "-" if reception == "sinr" else "--"
-        ax.plot(rows_["rate"], rows_["per_link_per_s"], "o" + style, label=f"{mac}, {reception}")
-    ax.plot(RATES, RATES, color="grey", lw=0.8, label="every beacon delivered")
+        label = f"{mac}, {'SINR (validated)' if reception == 'sinr' else 'collision (old rule)'}"
+        ax.plot(
+            rows_["rate"], rows_["per_link_per_s"], "o" + style, color=colours[mac], label=label
+        )
+        peak = rows_.loc[rows_["per_link_per_s"].idxmax()]
+        ax.plot(peak["rate"], peak["per_link_per_s"], "*", ms=14, color=colours[mac], mec="k")
+    top = 1.3 * here["per_link_per_s"].max()
+    ax.plot([0, top], [0, top], color="grey", lw=0.8, label="every beacon delivered")
     ax.set(
-        title=name,
+        title=f"{name} (stars: best rate)",
         xlabel="beacon rate (Hz)",
         ylabel="copies delivered per link per second",
-        ylim=(0, None),
+        ylim=(0, top),
     )
     ax.legend(fontsize=8)
 fig.tight_layout()

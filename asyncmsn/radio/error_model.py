@@ -7,9 +7,9 @@ ns-3's ``LrWpanErrorModel`` uses:
 
 γ the linear signal-to-interference-plus-noise ratio. A chunk of ``bits`` bits at constant γ
 survives with probability (1 − BER(γ))^bits; a frame's success probability is the product
-over its chunks of constant interference. BER(0) = 1/2, and BER falls below 1e-5 near
-γ = 1.2 (0.8 dB): the spreading gain lets a frame survive an equal-power interferer over a
-few tens of bits.
+over its chunks of constant interference. BER(0) = 1/2; BER is 1.6e-4 at 0 dB, so a 256-bit
+frame at 0 dB (one equal-power interferer throughout) survives with probability 0.96, and
+0.014 at −3 dB (two).
 """
 
 from __future__ import annotations

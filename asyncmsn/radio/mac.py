@@ -27,9 +27,9 @@ listed bytes being those of the neighbour list a beacon may carry (``radio.packe
   it was sent before then. The delivery (eager event or deferred ``flush``) only reads it, so
   both arrival modes of the channel give the same tables.
 
-That is the ``collision`` rule (``radio.mac.reception: collision``). The default ``sinr`` rule
-(``radio.reception``: preamble lock, interference plus noise, the 802.15.4 error model) keeps
-the access policies below and replaces only the medium.
+That is the ``collision`` rule (``radio.mac.reception: collision``). The default ``sinr``
+rule (``asyncmsn.radio.reception``: preamble lock, interference plus noise, the 802.15.4 error
+model) keeps the access policies below and replaces only the medium.
 
 Access policies decide when a beacon goes on the air:
 
@@ -217,7 +217,7 @@ class Aloha:
         propagation: Add the propagation delay distance / c to each copy. Default false.
         rx_power_dbm: Received power in dBm (or relative dB) as a function of distance in
             metres, used for capture. Default: ``path_loss_power(3.0)``.
-        reception: SINR reception (``radio.reception.SinrReception``) instead of the
+        reception: SINR reception (``asyncmsn.radio.reception.SinrReception``) instead of the
             collision rule above; ``None`` for the collision rule. Default ``None``.
     """
 
@@ -258,7 +258,7 @@ class Aloha:
 
     @property
     def sinr(self) -> bool:
-        """Whether reception is by SINR (``radio.reception``) rather than by collision."""
+        """Whether reception is by SINR (``radio.mac.reception: sinr``), not by collision."""
         return self.reception is not None
 
     def medium(self, n: int) -> Medium | SinrMedium:

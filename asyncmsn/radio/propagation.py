@@ -2,8 +2,9 @@
 
 One tiny interface, as in ns-3's propagation module: ``rx_power_dbm(d)`` maps distances in
 metres (shape (m,)) to mean received powers in dBm (shape (m,)). Shadowing, when in use, is a
-per-copy term added by the channel (``radio.reception``), not part of these models, so that
-the loss model's draw and the power the receiver sees are one and the same.
+per-copy term taken from the shadowing loss model's own draw (``LogDistanceShadowing.
+keep_with_power``), not part of these models, so that the loss model's draw and the power
+the receiver sees are one and the same.
 """
 
 from __future__ import annotations

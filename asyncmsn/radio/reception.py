@@ -4,10 +4,10 @@
 replaces its all-or-nothing rule (``radio.mac.reception: sinr``, the default for ``aloha``
 and ``csma``). At every receiver j:
 
-* **Power.** Each copy arrives at the power its sender's ``rx_power_dbm`` gives
-  (``radio.propagation``, shadowing included), in mW below. Interference at j at time t is
-  the summed power of every other copy on the air at j then (the copies that exist: in range
-  and kept by the loss model), whatever j does with them. The noise floor N is
+* **Power.** Each copy arrives at the power ``radio.mac.path_loss`` gives (or the shadowing
+  loss model's own draw), in mW below. Interference at j at time t is the summed power of
+  every other copy on the air at j then (the copies that exist: in range and kept by the
+  loss model), whatever j does with them. The noise floor N is
   ``noise_floor_dbm``, default −106.99 dBm: thermal noise k·290 K over the 5 MHz ns-3 LR-WPAN
   integrates a channel over (noise factor 1).
 * **Preamble lock.** A copy starting at s locks an idle receiver iff its SINR at s,
@@ -404,7 +404,8 @@ class SinrReception:
 
     Args:
         rng: Stream of the error-model draws.
-        path_loss: Mean received power model (``radio.propagation``). Default ``LogDistance()``.
+        path_loss: Mean received power model (``radio.mac.path_loss``). Default
+            ``LogDistance()``.
         shadowing: A ``LogDistanceShadowing`` loss model whose per-copy draw decides both
             whether a copy exists and its power (then ``path_loss`` is unused); ``None`` for
             none. Default ``None``.
