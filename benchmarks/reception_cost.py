@@ -1,5 +1,6 @@
-"""Cost of the shared medium on the ``radio`` workload: no MAC, CSMA with SINR reception, CSMA
-with the collision rule.
+"""Cost of the shared medium on the ``radio`` workload, with and without a MAC.
+
+Three variants: no MAC, CSMA with SINR reception, CSMA with the collision rule.
 
 The workload is ``benchmarks/throughput.py``'s ``radio`` case (static robots, about 12
 neighbours within 100 m, 10 Hz beacons, 1 ms latency, no loss); ``csma`` adds unslotted
@@ -81,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
                 row = json.loads(out.stdout.strip().splitlines()[-1])
                 if variant not in best or row["wall_s"] < best[variant]["wall_s"]:
                     best[variant] = row
-        for variant, row in best.items():
+        for row in best.values():
             row["ratio_to_none"] = round(row["wall_s"] / best["none"]["wall_s"], 2)
             rows.append(row)
             print(json.dumps(row), flush=True)
