@@ -18,6 +18,7 @@ which matters only for rare events (access failures at low rates).
     python validation/ns3/validate.py                      # all cells, 6 × 10 s (~10 min)
     python validation/ns3/validate.py --replications 3 --duration 2 --only clique
     python validation/ns3/validate.py --quick              # 2 cells, 3 × 2 s (the ns3 test)
+    python validation/ns3/validate.py --from-csv results/replications.csv  # table only
 
 Writes ``OUT/replications.csv`` and ``OUT/table.md`` (default OUT: validation/ns3/results)
 and prints the table; exit status 1 if a cell fails.
@@ -83,15 +84,22 @@ def interval(values: pd.Series) -> tuple[float, float]:
     return mean, float(stats.t.ppf(0.975, k - 1) * values.std(ddof=1) / np.sqrt(k))
 
 
-def agrees(ours: tuple, theirs: tuple, tolerance: float) -> bool:
-    """Whether asyncmsn's (mean, half-width) agrees with ns-3's.
+def agrees(ours: tuple, theirs: tuple, tolerance: float) -> str:
+    """How asyncmsn's (mean, half-width) agrees with ns-3's: the first criterion met.
 
-    Within ``tolerance`` relative of ns-3's mean, inside ns-3's interval, or the difference
-    inside its own 95 % interval (rare events, such as access failures at low rates).
+    ``"tolerance"``: within ``tolerance`` relative of ns-3's mean; ``"interval"``: inside
+    ns-3's interval (the issue's targets); ``"difference"``: the difference inside its own 95 %
+    interval, the half-widths in quadrature (rare events, such as access failures); ``""``:
+    none.
     """
     gap = abs(ours[0] - theirs[0])
-    joint = float(np.hypot(ours[1], theirs[1]))
-    return gap <= tolerance * abs(theirs[0]) or gap <= theirs[1] or gap <= joint
+    if gap <= tolerance * abs(theirs[0]):
+        return "tolerance"
+    if gap <= theirs[1]:
+        return "interval"
+    if gap <= float(np.hypot(ours[1], theirs[1])):
+        return "difference"
+    return ""
 
 
 def table(rows: pd.DataFrame) -> tuple[str, bool]:
@@ -104,20 +112,26 @@ def table(rows: pd.DataFrame) -> tuple[str, bool]:
     ]
     ok_all = True
     for (scenario, mac, rate), group in rows.groupby(["scenario", "mac", "rate"], sort=False):
-        cells_text, ok = [], True
+        cells_text, how = [], []
         for metric in METRICS:
             if mac == "aloha" and metric != "delivered_fraction":
                 cells_text += ["–", "–"]
                 continue
             ours = interval(group[group.simulator == "asyncmsn"][metric])
             theirs = interval(group[group.simulator == "ns-3"][metric])
-            ok &= agrees(ours, theirs, TOLERANCE[metric])
+            how.append(agrees(ours, theirs, TOLERANCE[metric]))
             cells_text += [f"{m:.4f} ± {h:.4f}" for m, h in (ours, theirs)]
+        ok = all(how)
         ok_all &= ok
+        verdict = "FAIL" if not ok else ("pass*" if "difference" in how else "pass")
         lines.append(
-            f"| {scenario} | {mac} | {rate:g} | " + " | ".join(cells_text)
-            + f" | {'pass' if ok else 'FAIL'} |"
-        )  # fmt: skip
+            f"| {scenario} | {mac} | {rate:g} | " + " | ".join(cells_text) + f" | {verdict} |"
+        )
+    lines.append(
+        "\npass: every figure within its tolerance (10 % delivered, 5 % busy and failures) or "
+        "inside ns-3's interval; pass*: some figure only inside the 95 % interval of the "
+        "difference."
+    )
     return "\n".join(lines), ok_all
 
 
@@ -131,7 +145,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--only", default="", help="run the scenarios whose name contains this")
     parser.add_argument("--quick", action="store_true", help="2 cells, 3 × 2 s")
     parser.add_argument("--out", type=Path, default=HERE / "results")
+    parser.add_argument("--from-csv", type=Path, help="tabulate a replications.csv, run nothing")
     args = parser.parse_args(argv)
+    if args.from_csv:
+        text, ok = table(pd.read_csv(args.from_csv))
+        print(text)
+        return 0 if ok else 1
     if args.quick:
         todo = cells(SCENARIOS[:1], rates=(20.0,))
         args.replications, args.duration = 3, 2.0
