@@ -19,4 +19,4 @@ def test_clique_at_equal_power_agrees_with_ns3(tmp_path):
 
     assert validate.main(["--quick", "--out", str(tmp_path)]) == 0
     table = (tmp_path / "table.md").read_text()
-    assert table.count("| pass |") == 2
+    assert table.count("| pass") == 2  # pass, or pass* (within the interval of the difference)
