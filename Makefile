@@ -8,7 +8,7 @@ BIN := $(VENV)/bin
 # Python compiles the modules a run imports on first use.
 PIP := $(BIN)/python -m pip install -q --disable-pip-version-check --no-compile
 
-.PHONY: demo gif test test-all lint bench docs clean
+.PHONY: demo gif test test-all lint bench docs validate clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -20,6 +20,10 @@ $(VENV)/.installed-run: pyproject.toml | $(BIN)/python
 
 $(VENV)/.installed-dev: pyproject.toml | $(BIN)/python
 	$(PIP) -e '.[dev,notebooks,dask,video]'
+	touch $@
+
+$(VENV)/.installed-ns3: pyproject.toml | $(BIN)/python
+	$(PIP) -e '.[ns3]'
 	touch $@
 
 $(VENV)/.installed-docs: pyproject.toml | $(BIN)/python
@@ -50,6 +54,10 @@ bench: $(VENV)/.installed-run
 # The site in site/ (broken links and anchors fail the build); `$(BIN)/mkdocs serve` previews it.
 docs: $(VENV)/.installed-docs
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+
+# asyncmsn's SINR reception against ns-3.44 LR-WPAN (the ns3 extra, 69 MB; about 15 min).
+validate: $(VENV)/.installed-ns3
+	$(BIN)/python validation/ns3/validate.py
 
 clean:
 	rm -rf $(VENV) results site .pytest_cache .hypothesis

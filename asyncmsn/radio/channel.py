@@ -63,7 +63,7 @@ from asyncmsn.radio.delay import ConstantDelay, DelayModel
 from asyncmsn.radio.draws import UniformBlock
 from asyncmsn.radio.index import RangeIndex
 from asyncmsn.radio.loss import LossModel
-from asyncmsn.radio.mac import SPEED_OF_LIGHT, Aloha, Medium, Reception
+from asyncmsn.radio.mac import SPEED_OF_LIGHT, Aloha, Reception
 from asyncmsn.radio.packet import STORED, Packet
 
 EARLY_FLUSH = 1 << 21
@@ -179,9 +179,11 @@ class Channel:
         self._order = itertools.count()
         self.broadcasts = 0
         self.mac = mac
-        self.medium = None if mac is None else Medium(n, mac.capture_threshold_db)
+        self.medium = None if mac is None else mac.medium(n)
         # Copies need nothing one by one (no medium, no packet log) while all robots listen.
         self._plain = self.medium is None and log is None
+        # Under SINR reception deferred copies can be settled all at once (``_flush_sinr``).
+        self._batch_fates = mac is not None and mac.sinr and log is None
         self.beacons = 0
         """Beacons offered to the MAC (with one, ``broadcasts`` counts transmissions)."""
         self.abandoned = 0
@@ -230,8 +232,8 @@ class Channel:
             sink_many: With ``deferred``, the same for many arrivals in order in one call,
                 ``sink_many(fields, receivers, offsets)``: packet k's first ``STORED`` fields
                 as floats in ``fields[k]``, its receivers ``receivers[offsets[k]:offsets[k+1]]``.
-                ``flush`` uses it when nothing else must see each copy (no MAC, no packet
-                log). Default none.
+                ``flush`` uses it when nothing else must see each copy (no packet log; no
+                MAC, or one under SINR reception, settled for the whole batch). Default none.
             sink_batch: Without ``deferred``: asked at each wake of the calendar, returns
                 ``receive(times, fields, receivers)`` if copies may be handed over ahead of
                 their own engine instants (copy k reaches ``receivers[k]`` at ``times[k]``;
@@ -242,6 +244,7 @@ class Channel:
         self.sink = sink
         self.deferred = deferred
         self._sink_many = sink_many if deferred else None
+        self._batch_fates = self._batch_fates and self._sink_many is not None
         self._sink_batch = None if deferred else sink_batch
 
     def flush(self, t: float, inclusive: bool = True) -> None:
@@ -255,6 +258,9 @@ class Channel:
             return
         if self._sink_many is not None and self._plain and self._all_listening:
             self._flush_batch(t, inclusive)
+            return
+        if self._batch_fates and self._all_listening:
+            self._flush_sinr(t, inclusive)
             return
         while pending and (pending[0][0] <= t if inclusive else pending[0][0] < t):
             arrival, _, packet, receivers, copies = heapq.heappop(pending)
@@ -276,6 +282,35 @@ class Channel:
         self.counts[CopyStatus.IN_FLIGHT] -= total
         self.counts[CopyStatus.DELIVERED] += total
         self._sink_many(fields, np.concatenate(parts), offsets)
+
+    def _flush_sinr(self, t: float, inclusive: bool) -> None:
+        """``_flush_batch`` under SINR reception: the fates of every due copy in one call.
+
+        The medium settles and draws copy by copy in the order given, so one call over the
+        groups in delivery order is the per-group calls' result, draw for draw.
+        """
+        pending, pop = self._pending, heapq.heappop
+        batch = []
+        while pending and (pending[0][0] <= t if inclusive else pending[0][0] < t):
+            batch.append(pop(pending))
+        if not batch:
+            return
+        sizes = np.array([len(entry[3]) for entry in batch], dtype=np.int64)
+        receivers = np.concatenate([entry[3] for entry in batch])
+        spoiled, faded = self.medium.fates(np.concatenate([entry[4] for entry in batch]))
+        counts = self.counts
+        counts[CopyStatus.IN_FLIGHT] -= len(receivers)
+        collided, lost = int(np.count_nonzero(spoiled)), int(np.count_nonzero(faded))
+        counts[CopyStatus.COLLIDED] += collided
+        counts[CopyStatus.LOST] += lost
+        counts[CopyStatus.DELIVERED] += len(receivers) - collided - lost
+        keep = ~(spoiled | faded)
+        per_group = np.add.reduceat(
+            keep.astype(np.int64), np.concatenate(([0], np.cumsum(sizes)[:-1]))
+        )
+        offsets = np.concatenate(([0], np.cumsum(per_group)))
+        fields = np.array([entry[2][:STORED] for entry in batch], dtype=float)
+        self._sink_many(fields, receivers[keep], offsets)
 
     def _flush_calendar(self, t: float, inclusive: bool) -> None:
         calendar = self._calendar
@@ -506,6 +541,25 @@ class Channel:
             receivers, there = self._drop(packet, receivers, there, ~blocked, CopyStatus.BLOCKED)
         return receivers, there
 
+    def _shadowed(
+        self, packet: Packet, here: np.ndarray, receivers: np.ndarray, there: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``_survivors`` for a shadowing loss model that also gives the copies' powers in dBm.
+
+        The same draws decide the same copies (``LogDistanceShadowing.keep_with_power``).
+        """
+        shadowing = self.mac.reception.shadowing
+        kept, power = shadowing.keep_with_power(here, there, self.loss_rng)
+        power = power[kept]
+        receivers, there = self._drop(packet, receivers, there, kept, CopyStatus.LOST)
+        for impairment in self.impairments:
+            if len(receivers) == 0:
+                break
+            clear = ~impairment.blocks(packet.src, receivers, there)
+            power = power[clear]
+            receivers, there = self._drop(packet, receivers, there, clear, CopyStatus.BLOCKED)
+        return receivers, there, power
+
     def _drop(
         self,
         packet: Packet,
@@ -537,21 +591,34 @@ class Channel:
         receivers, there = self.index.within_range(src, now)
         counts = self.counts
         counts[CopyStatus.OUT_OF_RANGE] += self.n - 1 - len(receivers)
+        mac = self.mac
+        reception = mac.reception
+        powers = None
         if len(receivers):
-            receivers, there = self._survivors(packet, here, receivers, there)
-        mac, m = self.mac, len(receivers)
+            if reception is not None and reception.shadowing is not None:
+                receivers, there, powers = self._shadowed(packet, here, receivers, there)
+            else:
+                receivers, there = self._survivors(packet, here, receivers, there)
+        m = len(receivers)
         prop = np.zeros(m)
-        powers = [0.0] * m
         if m and mac.needs_distance:
             d = np.hypot(there[:, 0] - here[0], there[:, 1] - here[1])
             if mac.propagation:
                 prop = d / SPEED_OF_LIGHT
-            if mac.capture_threshold_db is not None:
+            if powers is None and reception is not None:
+                powers = reception.path_loss.rx_power_dbm(d)
+            elif powers is None and mac.capture_threshold_db is not None:
                 powers = np.asarray(mac.rx_power_dbm(d), dtype=float).tolist()
         # The sender's own transmission goes on the air even when nobody is in range.
         airtime = mac.airtime_of(packet)
-        starts = (now + prop).tolist()
-        copies = self.medium.transmit(src, now, airtime, receivers.tolist(), starts, powers)
+        if reception is not None:
+            # Compiled medium: arrays as they are.
+            powers = np.zeros(0) if powers is None else powers
+            copies = self.medium.transmit(src, now, airtime, receivers, now + prop, powers)
+        else:
+            powers = [0.0] * m if powers is None else powers
+            starts = (now + prop).tolist()
+            copies = self.medium.transmit(src, now, airtime, receivers.tolist(), starts, powers)
         if m == 0:
             return
         delays = prop + airtime + self.delay.delay(here, there, self.delay_rng)
@@ -621,14 +688,16 @@ class Channel:
             self.sink(packet, receivers)
             return
         if copies is not None:
-            spoiled = self.medium.lost(copies)
-            if spoiled.any():
-                collided = receivers[spoiled]
-                counts[CopyStatus.COLLIDED] += len(collided)
-                if self.log is not None:
-                    times = np.full(len(collided), now)
-                    self.log.add(packet.t_send, times, packet.src, collided, CopyStatus.COLLIDED)
-                receivers = receivers[~spoiled]
+            spoiled, faded = self.medium.fates(copies)
+            for mask, status in ((spoiled, CopyStatus.COLLIDED), (faded, CopyStatus.LOST)):
+                if mask.any():
+                    gone = receivers[mask]
+                    counts[status] += len(gone)
+                    if self.log is not None:
+                        times = np.full(len(gone), now)
+                        self.log.add(packet.t_send, times, packet.src, gone, status)
+            if spoiled.any() or faded.any():
+                receivers = receivers[~(spoiled | faded)]
         listening = True if self._all_listening else self.listening[receivers]
         if listening is not True and not listening.all():
             down = receivers[~listening]
