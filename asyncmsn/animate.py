@@ -11,7 +11,6 @@ matplotlib); an ``.mp4`` through ffmpeg, taken from the optional ``video`` extra
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,20 +24,22 @@ import pandas as pd
 import pyarrow
 from matplotlib.animation import AbstractMovieWriter, FFMpegWriter, FuncAnimation, PillowWriter
 from matplotlib.collections import LineCollection
-from matplotlib.lines import Line2D
 from pydantic import ValidationError
 
 from asyncmsn.config.models import ScenarioConfig
 from asyncmsn.plots import (
     EDGE_STYLE,
+    ONE_SIDED_STYLE,
     RUNNING_STYLE,
     STOPPED_STYLE,
+    edge_legend,
     edge_segments,
+    extent,
     map_axes,
-    padded_box,
     world_box,
 )
 from asyncmsn.plots import draw_world as draw_walls
+from asyncmsn.recording.replay import neighbour_graphs, split_edges
 from asyncmsn.recording.writer import atomic_write, unfinished
 
 __all__ = [
@@ -51,9 +52,6 @@ __all__ = [
     "neighbour_graphs",
     "split_edges",
 ]
-
-ONE_SIDED_STYLE = dict(colors="tab:orange", linewidths=0.8, linestyles=(0, (2, 2)))
-"""How an edge only one of its ends uses is drawn (``LineCollection`` keywords)."""
 
 FORMATS = (".gif", ".mp4")
 """Output suffixes ``animate_run`` knows."""
@@ -148,70 +146,6 @@ def load_run(run_dir: str | Path) -> RecordedRun:
     return RecordedRun(times, positions, alive, topology, config)
 
 
-def neighbour_graphs(
-    topology: pd.DataFrame, robots: int, times: Sequence[float]
-) -> Iterator[np.ndarray]:
-    """Every robot's neighbour set at each of ``times``, replayed from its topological events.
-
-    An event at exactly one of ``times`` is not yet in that instant's graph: the simulation
-    samples each instant before the robots act on it (``Simulation``), so the graph of a
-    sample time is the one its ``states`` row saw (its ``degree`` column is the row sums).
-
-    Args:
-        topology: A ``topology`` table: ``t`` (s), ``robot``, ``neighbour``, ``event``
-            (``gained`` or ``lost``), in the order recorded.
-        robots: Number of robots n.
-        times: Instants in seconds, nondecreasing.
-
-    Yields:
-        For each time, a fresh adjacency matrix (n, n), bool: row i, column j is true when j
-        is in robot i's neighbour set. Not symmetric in general (each robot has its own).
-
-    Raises:
-        ValueError: ``times`` decrease.
-    """
-    times = np.asarray(times, dtype=float)
-    if np.any(np.diff(times) < 0):
-        raise ValueError("times must be nondecreasing")
-    order = np.argsort(topology["t"].to_numpy(float), kind="stable")
-    t = topology["t"].to_numpy(float)[order]
-    keys = (
-        topology["robot"].to_numpy(np.int64)[order] * robots
-        + topology["neighbour"].to_numpy(np.int64)[order]
-    )
-    gained = (topology["event"] == "gained").to_numpy(bool)[order]
-    adjacency = np.zeros((robots, robots), dtype=bool)
-    start = 0
-    for end in np.searchsorted(t, times, side="left").tolist():
-        if end > start:
-            # The last event of a pair decides it: one instant may see a gain and a loss.
-            backwards = keys[start:end][::-1]
-            pairs, first = np.unique(backwards, return_index=True)
-            adjacency.flat[pairs] = gained[end - 1 - first]
-            start = end
-        yield adjacency.copy()
-
-
-def split_edges(adjacency: np.ndarray, alive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The undirected edges running robots use, split into mutual and one-sided ones.
-
-    Unlike ``metrics.used_edges`` an edge from a running robot to one that is down is kept
-    (as one-sided): the running robot still pulls on its stale entry until it times out.
-
-    Args:
-        adjacency: Neighbour sets as an (n, n) bool matrix (``neighbour_graphs``).
-        alive: Running robots (n,); a robot that is down uses no edge.
-
-    Returns:
-        ``(mutual, one_sided)``, each (m, 2) int64 rows ``(i, j)`` with ``i < j``, sorted:
-        edges both ends use, and edges only one end uses.
-    """
-    used = adjacency & np.asarray(alive, dtype=bool)[:, None]
-    both = np.triu(used & used.T, 1)
-    one = np.triu(used ^ used.T, 1)
-    return np.argwhere(both).astype(np.int64), np.argwhere(one).astype(np.int64)
-
-
 def draw_world(ax, cfg) -> None:
     """Draw the arena and the obstacles of the scenario's ``world`` section.
 
@@ -231,28 +165,6 @@ def draw_world(ax, cfg) -> None:
         (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
         ax.set_xlim(min(x0, box[0]), max(x1, box[2]))
         ax.set_ylim(min(y0, box[1]), max(y1, box[3]))
-
-
-def _limits(positions: np.ndarray) -> tuple[float, float, float, float]:
-    """A box holding every position of the run, with a 5 % margin (at least 1 m)."""
-    points = positions.reshape(-1, 2)
-    points = points[np.isfinite(points).all(axis=1)]
-    if not len(points):
-        return (-1.0, -1.0, 1.0, 1.0)
-    span = float(np.ptp(points, axis=0).max())
-    return padded_box(points, max(0.05 * span, 1.0))
-
-
-def _edge_handle(style: dict, label: str) -> Line2D:
-    """A legend entry looking like edges drawn with ``style`` (``LineCollection`` keywords)."""
-    return Line2D(
-        [],
-        [],
-        color=style["colors"],
-        linewidth=style["linewidths"],
-        linestyle=style.get("linestyles", "solid"),
-        label=label,
-    )
 
 
 class RunAnimation:
@@ -294,7 +206,7 @@ class RunAnimation:
             ]
         self.figure, ax = plt.subplots(figsize=size, dpi=dpi)
         self.axes = ax
-        box = _limits(run.positions)
+        box = extent(run.positions)
         ax.set_xlim(box[0], box[2])
         ax.set_ylim(box[1], box[3])
         map_axes(ax)
@@ -303,18 +215,7 @@ class RunAnimation:
         self.one_sided = ax.add_collection(LineCollection([], **ONE_SIDED_STYLE))
         (self.running,) = ax.plot([], [], **RUNNING_STYLE)
         (self.down,) = ax.plot([], [], **STOPPED_STYLE)
-        handles = [
-            Line2D([], [], **RUNNING_STYLE, label="running"),
-            Line2D([], [], **STOPPED_STYLE, label="down"),
-        ]
-        if self._graphs is not None:
-            handles += [
-                _edge_handle(EDGE_STYLE, "mutual neighbours"),
-                _edge_handle(ONE_SIDED_STYLE, "one-sided"),
-            ]
-        self.figure.legend(
-            handles=handles, loc="lower center", ncol=len(handles), fontsize=7, frameon=False
-        )
+        edge_legend(self.figure, "used" if self._graphs is not None else None)
         self.title = ax.set_title(" ")
         self.figure.tight_layout(rect=(0.0, 0.04, 1.0, 1.0))
 

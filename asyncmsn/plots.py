@@ -1,12 +1,20 @@
-"""Figures in the style of the paper: deployments with their DT and Voronoi diagram, energy.
+"""Figures in the style of the paper: deployments with the graph in use, Voronoi diagram, energy.
 
-Everything draws on the Agg backend into files; nothing opens a window.
+A deployment panel draws the edges the robots were using at that instant, replayed from the
+run's ``topology`` table (``asyncmsn.recording.replay``, shared with the animation): an edge
+both ends use solid, an edge only one end uses dashed. The global Delaunay triangulation is
+drawn only where it is that graph, for the ``dt`` oracle whose topology was not logged; any
+other kind without a topology table is drawn without edges and says so. Time series mark
+every fault injection (the ``faults`` table). Everything draws on the Agg backend into files;
+nothing opens a window.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -21,8 +29,10 @@ from matplotlib.collections import LineCollection, PolyCollection
 
 from asyncmsn.geometry import delaunay_edges, voronoi_cells
 from asyncmsn.metrics import time_to_converge
+from asyncmsn.recording.replay import neighbour_graphs, split_edges
 
 if TYPE_CHECKING:
+    from asyncmsn.config.models import ScenarioConfig
     from asyncmsn.config.world_models import WorldConfig
     from asyncmsn.simulation import Result
     from asyncmsn.world.world import World
@@ -33,7 +43,13 @@ RUNNING_STYLE = dict(linestyle="none", marker="o", color="tab:red", markersize=3
 STOPPED_STYLE = dict(linestyle="none", marker="x", color="black", markersize=5, zorder=3)
 """How a stopped (crashed) robot is drawn (``Axes.plot`` keywords)."""
 EDGE_STYLE = dict(colors="tab:blue", linewidths=0.9)
-"""How a graph edge is drawn (``LineCollection`` keywords)."""
+"""How an edge both its ends use is drawn (``LineCollection`` keywords)."""
+ONE_SIDED_STYLE = dict(colors="tab:orange", linewidths=0.8, linestyles=(0, (2, 2)))
+"""How an edge only one of its ends uses is drawn (``LineCollection`` keywords)."""
+FAULT_COLOUR = "tab:red"
+"""Colour of the fault marks on time series."""
+ENERGY_FLOOR = 1e-12
+"""Smallest energy drawn on the log axis, m²/s² (an exact 0 is drawn there)."""
 WALL_COLOUR = "0.25"
 """Colour of walls and obstacles."""
 
@@ -86,6 +102,25 @@ def padded_box(positions: np.ndarray, pad: float) -> tuple[float, float, float, 
     return (float(low[0]), float(low[1]), float(high[0]), float(high[1]))
 
 
+def extent(points: np.ndarray, margin: float = 0.05, minimum: float = 1.0) -> tuple:
+    """A box holding every finite point, grown by ``margin`` of its span (at least ``minimum``).
+
+    Args:
+        points: Positions of any shape ending in 2 (e.g. a whole run, (T, n, 2)), metres.
+        margin: Fraction of the larger side added on every side. Default 0.05.
+        minimum: Smallest margin in metres. Default 1.
+
+    Returns:
+        ``(xmin, ymin, xmax, ymax)``; ``(-1, -1, 1, 1)`` without a finite point.
+    """
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    points = points[np.isfinite(points).all(axis=1)]
+    if not len(points):
+        return (-1.0, -1.0, 1.0, 1.0)
+    span = float(np.ptp(points, axis=0).max())
+    return padded_box(points, max(margin * span, minimum))
+
+
 def edge_segments(positions: np.ndarray, edges: np.ndarray) -> np.ndarray:
     """The segments of a graph's edges for a ``LineCollection``.
 
@@ -109,6 +144,71 @@ def map_axes(ax, title: str | None = None) -> None:
         ax.set_title(title)
 
 
+@dataclass(frozen=True)
+class UsedGraph:
+    """The graph a run's robots used, at any instant, and how it is drawn.
+
+    Attributes:
+        topology: The run's ``topology`` table (``t, robot, neighbour, event``); ``None``
+            when the run did not log it.
+        kind: ``neighbourhood.kind`` of the run; without a topology table the global
+            Delaunay triangulation stands in for ``dt`` only (it is that oracle's graph).
+        settle: Seconds after the start from which the graph is complete enough to judge:
+            one beacon period (``1 / radio.rate``), by when every robot has beaconed once.
+            Before it the tables are still filling (at t = 0 they are empty). Default 0.
+    """
+
+    topology: pd.DataFrame | None
+    kind: str = "dt"
+    settle: float = 0.0
+
+    @classmethod
+    def of_run(cls, cfg: ScenarioConfig, topology: pd.DataFrame | None) -> UsedGraph:
+        """The graph of a run of ``cfg`` whose topology table is ``topology`` (or ``None``)."""
+        return cls(topology, cfg.neighbourhood.kind, 1.0 / cfg.radio.rate)
+
+    @property
+    def known(self) -> bool:
+        """Whether the edges can be drawn (a topology table, or the ``dt`` oracle)."""
+        return self.topology is not None or self.kind == "dt"
+
+    def edges(
+        self, t: float, positions: np.ndarray, alive: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(mutual, one_sided)`` edges in use at time ``t`` (s), each (m, 2) int64.
+
+        Replayed from the topology table (events at exactly ``t`` not yet applied, as the
+        ``states`` row of that instant saw them, see ``neighbour_graphs``); without one, the
+        Delaunay triangulation of the running robots for ``dt`` and no edges otherwise.
+        """
+        alive = np.asarray(alive, dtype=bool)
+        if self.topology is not None:
+            (adjacency,) = neighbour_graphs(self.topology, len(alive), [t])
+            return split_edges(adjacency, alive)
+        none = np.zeros((0, 2), dtype=np.int64)
+        if self.kind == "dt" and alive.sum() >= 2:
+            ids = np.flatnonzero(alive)
+            return ids[np.asarray(delaunay_edges(positions[alive]), int).reshape(-1, 2)], none
+        return none, none
+
+    def start(self, times: np.ndarray) -> float:
+        """The first sample time at or after ``settle`` (the last sample if none is)."""
+        times = np.sort(np.asarray(times, dtype=float))
+        later = times[times >= times[0] + self.settle - 1e-9]
+        return float(later[0] if len(later) else times[-1])
+
+    @property
+    def drawn(self) -> str | None:
+        """``"used"`` (replayed), ``"dt"`` (the oracle's triangulation) or ``None`` (no edges)."""
+        if self.topology is not None:
+            return "used"
+        return "dt" if self.kind == "dt" else None
+
+    def label(self) -> str:
+        """What the edges of a panel are, for its title."""
+        return {"used": "graph in use", "dt": "DT"}.get(self.drawn, "graph not logged")
+
+
 def draw_deployment(
     ax,
     positions: np.ndarray,
@@ -117,119 +217,337 @@ def draw_deployment(
     pad: float = 20.0,
     title: str | None = None,
     world: World | WorldConfig | None = None,
+    one_sided: np.ndarray | None = None,
+    box: tuple[float, float, float, float] | None = None,
 ) -> None:
-    """Draw robots, the Voronoi diagram (clipped to a padded box) and a graph.
+    """Draw robots, the Voronoi diagram (clipped to a box) and a graph.
 
     Args:
         ax: Matplotlib axes.
         positions: Robot positions (n, 2), metres.
-        edges: Graph to draw; the Delaunay triangulation of the running robots if omitted.
+        edges: Edges to draw solid (both ends use them); the Delaunay triangulation of the
+            running robots if omitted (the ``dt`` oracle's graph).
         alive: Running robots; stopped ones are drawn as crosses and left out of the cells.
-        pad: Margin in metres around the robots for the Voronoi box. Default 20.
+        pad: Margin in metres around the robots for the Voronoi box when neither ``box``
+            nor an arena is given. Default 20.
         title: Axes title.
-        world: Arena and obstacles to draw; the Voronoi box is then the arena's bounding box.
-            Default none.
+        world: Arena and obstacles to draw. Default none.
+        one_sided: Edges only one end uses, drawn dashed. Default none.
+        box: ``(xmin, ymin, xmax, ymax)`` in metres: the axes' limits and the Voronoi box
+            (panels that are compared pass the same). Default the arena's bounding box, else
+            the running robots padded by ``pad``.
     """
-    alive = np.ones(len(positions), dtype=bool) if alive is None else np.asarray(alive)
+    alive = np.ones(len(positions), dtype=bool) if alive is None else np.asarray(alive, bool)
     running = positions[alive]
     if edges is None:
         edges = np.flatnonzero(alive)[delaunay_edges(running)] if len(running) else np.zeros((0, 2))
     draw_world(ax, world)
     if len(running):
-        box = world_box(world) or padded_box(running, pad)
+        box = box or world_box(world) or padded_box(running, pad)
         cells = [cell for cell in voronoi_cells(running, box) if len(cell) >= 3]
         ax.add_collection(
             PolyCollection(cells, facecolors="none", edgecolors="0.6", linewidths=0.6)
         )
+    if box is not None:
         ax.set_xlim(box[0], box[2])
         ax.set_ylim(box[1], box[3])
     ax.add_collection(LineCollection(edge_segments(positions, edges), **EDGE_STYLE))
+    if one_sided is not None and len(one_sided):
+        ax.add_collection(LineCollection(edge_segments(positions, one_sided), **ONE_SIDED_STYLE))
     ax.plot(*running.T, **RUNNING_STYLE)
     if (~alive).any():
         ax.plot(*positions[~alive].T, **STOPPED_STYLE)
     map_axes(ax, title)
 
 
+def edge_legend(fig, edges: str | None = "used", **kwargs) -> None:
+    """A figure legend for deployment panels: running and down robots, and their edges.
+
+    Args:
+        fig: The figure.
+        edges: ``"used"`` (mutual solid, one-sided dashed), ``"dt"`` (Delaunay) or ``None``
+            (no edges drawn), as :attr:`UsedGraph.drawn` says.
+        **kwargs: ``Figure.legend`` keywords; default one row at the bottom centre.
+    """
+    from matplotlib.lines import Line2D
+
+    def edge(style: dict, label: str) -> Line2D:
+        return Line2D(
+            [], [], color=style["colors"], lw=style["linewidths"], label=label,
+            linestyle=style.get("linestyles", "solid"),
+        )  # fmt: skip
+
+    handles = [
+        Line2D([], [], **RUNNING_STYLE, label="running"),
+        Line2D([], [], **STOPPED_STYLE, label="down"),
+    ]
+    if edges == "used":
+        handles += [edge(EDGE_STYLE, "mutual neighbours"), edge(ONE_SIDED_STYLE, "one-sided")]
+    elif edges == "dt":
+        handles.append(edge(EDGE_STYLE, "Delaunay (dt)"))
+    kwargs = dict(loc="lower center", ncol=len(handles), fontsize=7, frameon=False) | kwargs
+    fig.legend(handles=handles, **kwargs)
+
+
 def save_final_deployment(result: Result, path: Path) -> None:
-    """The final deployment of a run with its Delaunay triangulation and Voronoi diagram."""
-    fig, ax = plt.subplots(figsize=(6, 6), dpi=110)
-    alive = result.tables["states"].query("t == t.max()")["alive"].to_numpy()
-    draw_deployment(
+    """The final deployment of a run with the graph in use and the Voronoi diagram."""
+    fig, ax = plt.subplots(figsize=(6, 6.3), dpi=110)
+    states = result.tables["states"]
+    graph = UsedGraph.of_run(result.config, result.tables.get("topology"))
+    draw_snapshot(
         ax,
-        result.final_positions,
-        alive=alive,
-        title="final deployment (DT + Voronoi)",
+        states,
+        float(states["t"].max()),
         world=result.config.world,
+        graph=graph,
+        box=world_box(result.config.world) or extent(result.final_positions, minimum=20.0),
     )
-    fig.tight_layout()
+    ax.set_title(f"final deployment, {ax.get_title()}")
+    edge_legend(fig, graph.drawn)
+    fig.tight_layout(rect=(0.0, 0.04, 1.0, 1.0))
     fig.savefig(path, format="png")
     plt.close(fig)
 
 
-def draw_energy(ax, metrics: pd.DataFrame) -> None:
-    """Potential, kinetic and total energy against time, log scale."""
+def informative(metrics: pd.DataFrame) -> pd.DataFrame:
+    """The samples from the first one with a positive total energy on (all if none has).
+
+    Before any robot has heard a neighbour the energy is exactly 0 (no springs yet): on a
+    log axis such a sample says nothing and would stretch the axis down to the floor.
+    """
+    positive = np.flatnonzero(metrics["total_energy"].to_numpy(float) > 0)
+    return metrics.iloc[positive[0] :] if len(positive) else metrics
+
+
+def draw_faults(ax, faults: pd.DataFrame | None) -> None:
+    """Mark every fault injection on a time axis: a dotted line and the fault's name.
+
+    Args:
+        ax: Axes whose horizontal axis is time in seconds.
+        faults: A run's ``faults`` table (``t, kind, robot, event``); only ``injected``
+            rows are drawn, one mark per instant and kind, naming the robots hit (``None``
+            or no injection draws nothing).
+    """
+    if faults is None or not len(faults):
+        return
+    injected = faults[faults["event"] == "injected"]
+    for (t, kind), rows in injected.groupby(["t", "kind"], sort=True, observed=True):
+        robots = sorted(int(r) for r in rows["robot"] if r >= 0)
+        ax.axvline(t, color=FAULT_COLOUR, linestyle=":", linewidth=1.0, zorder=1)
+        name = f"{kind} {', '.join(map(str, robots))}" if robots else str(kind)
+        ax.annotate(
+            name,
+            (t, 1.0),
+            xycoords=("data", "axes fraction"),
+            xytext=(2, -2),
+            textcoords="offset points",
+            rotation=90,
+            va="top",
+            fontsize=6,
+            color=FAULT_COLOUR,
+        )
+
+
+def draw_energy(ax, metrics: pd.DataFrame, faults: pd.DataFrame | None = None) -> None:
+    """Potential, kinetic and total energy against time, log scale, faults marked.
+
+    The curves start at the first informative sample (:func:`informative`); an energy
+    that reaches exactly 0 is drawn at :data:`ENERGY_FLOOR`.
+    """
+    shown = informative(metrics)
     for column, style in (
         ("total_energy", "-"),
         ("potential_energy", "--"),
         ("kinetic_energy", ":"),
     ):
-        values = metrics[column].clip(lower=1e-12)
-        ax.semilogy(metrics["t"], values, style, label=column.replace("_", " "))
+        values = shown[column].clip(lower=ENERGY_FLOOR)
+        ax.semilogy(shown["t"], values, style, label=column.replace("_", " "))
+    ax.set_xlim(float(metrics["t"].min()), float(metrics["t"].max()))
+    draw_faults(ax, faults)
     ax.set_xlabel("t (s)")
     ax.set_ylabel("energy (m²/s²)")
-    ax.legend()
+    ax.legend(fontsize=7)
     ax.grid(True, which="both", alpha=0.3)
+
+
+def run_config(run_dir: Path) -> ScenarioConfig | None:
+    """The scenario a results folder ran (from ``manifest.json``), ``None`` if unreadable."""
+    import json
+
+    from pydantic import ValidationError
+
+    from asyncmsn.config.models import ScenarioConfig
+
+    try:
+        data = json.loads((run_dir / "manifest.json").read_text())["config"]
+        return ScenarioConfig.model_validate(data)
+    except (OSError, ValueError, KeyError, TypeError, ValidationError):
+        return None
 
 
 def run_world(run_dir: Path) -> WorldConfig | None:
     """The ``world`` section of the scenario a results folder ran, ``None`` if it had none."""
-    import json
+    cfg = run_config(run_dir)
+    return None if cfg is None else cfg.world
 
-    manifest = run_dir / "manifest.json"
-    if not manifest.exists():
-        return None
-    from asyncmsn.config.world_models import WorldConfig
 
-    world = json.loads(manifest.read_text()).get("config", {}).get("world")
-    return None if world is None else WorldConfig.model_validate(world)
+def _optional_table(path: Path) -> pd.DataFrame | None:
+    return pd.read_parquet(path) if path.is_file() else None
 
 
 def plot_run(run_dir: str | Path) -> list[Path]:
-    """Draw a results folder: initial and final deployments, and the energy curve.
+    """Draw a results folder: initial and final deployments, the energy, a formation's sweep.
+
+    The deployments draw the graph in use (:class:`UsedGraph`) on one shared scale, the
+    initial one at the first sample after one beacon period; the energy marks the faults.
 
     Args:
         run_dir: A folder written by ``asyncmsn run``.
 
     Returns:
-        The PNG files written (``deployment.png``, ``energy.png``).
+        The PNG files written: ``deployment.png``, ``energy.png`` and, for a run following
+        a ``controller.reference``, ``formation.png`` (:func:`draw_formation`).
     """
     run_dir = Path(run_dir)
-    world = run_world(run_dir)
+    cfg = run_config(run_dir)
+    world = None if cfg is None else cfg.world
     states = pd.read_parquet(run_dir / "states.parquet")
     metrics = pd.read_parquet(run_dir / "metrics.parquet")
-    first = states[states["t"] == states["t"].min()].sort_values("robot")
-    last = states[states["t"] == states["t"].max()].sort_values("robot")
-    fig, axes = plt.subplots(1, 2, figsize=(11, 5.5), dpi=110)
-    for ax, frame, label in ((axes[0], first, "initial"), (axes[1], last, "final")):
-        positions = frame[["x", "y"]].to_numpy()
-        draw_deployment(
-            ax,
-            positions,
-            alive=frame["alive"].to_numpy(),
-            title=f"{label} deployment, t = {frame['t'].iloc[0]:g} s",
-            world=world,
-        )
-    fig.tight_layout()
-    deployment = run_dir / "deployment.png"
-    fig.savefig(deployment)
+    faults = _optional_table(run_dir / "faults.parquet")
+    topology = _optional_table(run_dir / "topology.parquet")
+    graph = UsedGraph.of_run(cfg, topology) if cfg is not None else UsedGraph(topology)
+    times = states["t"].unique()
+    box = world_box(world) or extent(states[["x", "y"]].to_numpy(), minimum=20.0)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5.9), dpi=110)
+    for ax, t, label in (
+        (axes[0], graph.start(times), "initial"),
+        (axes[1], float(times.max()), "final"),
+    ):
+        draw_snapshot(ax, states, t, world=world, graph=graph, box=box)
+        ax.set_title(f"{label} deployment, {ax.get_title()}")
+    edge_legend(fig, graph.drawn)
+    fig.tight_layout(rect=(0.0, 0.04, 1.0, 1.0))
+    written = [run_dir / "deployment.png"]
+    fig.savefig(written[-1])
     plt.close(fig)
     fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
-    draw_energy(ax, metrics)
+    draw_energy(ax, metrics, faults)
     fig.tight_layout()
-    energy = run_dir / "energy.png"
-    fig.savefig(energy)
+    written.append(run_dir / "energy.png")
+    fig.savefig(written[-1])
     plt.close(fig)
-    return [deployment, energy]
+    if cfg is not None and cfg.controller.reference is not None:
+        fig = formation_figure(cfg, states, metrics, graph)
+        written.append(run_dir / "formation.png")
+        fig.savefig(written[-1])
+        plt.close(fig)
+    return written
+
+
+# --- sweeping formations ------------------------------------------------------------------
+
+
+def swept_raster(states: pd.DataFrame, sensing_radius: float, cell: float):
+    """The swept-area raster of a run, rebuilt from its ``states`` samples.
+
+    The run's own ``swept_area`` metric paints the same capsules (each robot's disc moved
+    straight between consecutive samples, ``asyncmsn.formation.SweepObserver``), so the
+    area of this raster is that metric's final value.
+
+    Returns:
+        The ``asyncmsn.geometry.sweep.SweptRaster``.
+    """
+    from asyncmsn.formation import SweepObserver
+
+    ordered = states.sort_values(["t", "robot"], kind="stable")
+    n = int(ordered["robot"].max()) + 1
+    observer = SweepObserver(n, sensing_radius, cell)
+    for t, frame in ordered.groupby("t", sort=True):
+        observer.observe(float(t), frame[["x", "y"]].to_numpy(float), frame["alive"].to_numpy())
+    return observer.raster
+
+
+def draw_swept(ax, raster, colour: str = "tab:green", alpha: float = 0.35) -> None:
+    """Shade the set cells of a ``SweptRaster`` (one image over its tiles' bounding box)."""
+    from matplotlib.colors import ListedColormap
+
+    from asyncmsn.geometry.sweep import TILE
+
+    if not raster.tiles:
+        return
+    keys = np.array(list(raster.tiles), dtype=np.int64)
+    (tx0, ty0), (tx1, ty1) = keys.min(axis=0), keys.max(axis=0)
+    image = np.zeros(((ty1 - ty0 + 1) * TILE, (tx1 - tx0 + 1) * TILE), dtype=np.uint8)
+    for (tx, ty), tile in raster.tiles.items():
+        # A tile is indexed [i (x), j (y)]; an image is [row (y), column (x)].
+        rows, columns = (ty - ty0) * TILE, (tx - tx0) * TILE
+        image[rows : rows + TILE, columns : columns + TILE] = tile.T
+    side = TILE * raster.cell
+    ax.imshow(
+        np.ma.masked_equal(image, 0),
+        origin="lower",
+        extent=(tx0 * side, (tx1 + 1) * side, ty0 * side, (ty1 + 1) * side),
+        cmap=ListedColormap([colour]),
+        alpha=alpha,
+        interpolation="nearest",
+        zorder=0,
+    )
+
+
+def draw_reference(ax, reference) -> None:
+    """The reference path of a ``controller.reference`` section: dashed, arrows on its legs."""
+    path = np.asarray(reference.waypoints, dtype=float)
+    ax.plot(*path.T, "--", color="black", lw=1.2, label="reference path", zorder=2)
+    for a, b in itertools.pairwise(path):
+        mid = (a + b) / 2
+        ax.annotate(
+            "", mid + (b - a) * 0.02, mid, arrowprops=dict(arrowstyle="->", color="black", lw=1.2)
+        )
+
+
+def formation_figure(
+    cfg: ScenarioConfig, states: pd.DataFrame, metrics: pd.DataFrame, graph: UsedGraph
+):
+    """A sweeping formation: the area swept, the reference path, the trajectories, the error.
+
+    Left, the map: the swept area (the union of the sensing discs over the run, the raster
+    of the ``swept_area`` metric), the reference path, every robot's trajectory and the
+    formation at the start and at the end with the graph in use. Right, the swept area and
+    the formation error against time.
+    """
+    raster = swept_raster(states, cfg.coverage.sensing_radius, cfg.coverage.swept_cell)
+    fig = plt.figure(figsize=(12, 5), dpi=100)
+    grid = fig.add_gridspec(2, 3)
+    ax = fig.add_subplot(grid[:, :2])
+    draw_swept(ax, raster)
+    draw_world(ax, cfg.world)
+    draw_reference(ax, cfg.controller.reference)
+    ordered = states.sort_values(["robot", "t"])
+    paths = [group[["x", "y"]].to_numpy() for _, group in ordered.groupby("robot", sort=True)]
+    ax.add_collection(LineCollection(paths, colors="0.45", linewidths=0.6))
+    times = states["t"].unique()
+    for t in (graph.start(times), float(times.max())):
+        frame = _frame_at(states, t)
+        positions, alive = frame[["x", "y"]].to_numpy(), frame["alive"].to_numpy(bool)
+        mutual, one_sided = graph.edges(float(frame["t"].iloc[0]), positions, alive)
+        ax.add_collection(LineCollection(edge_segments(positions, mutual), **EDGE_STYLE))
+        ax.add_collection(LineCollection(edge_segments(positions, one_sided), **ONE_SIDED_STYLE))
+        ax.plot(*positions[alive].T, **RUNNING_STYLE)
+    ax.autoscale_view()
+    map_axes(
+        ax, f"swept area {raster.area:.0f} m² (sensing radius {cfg.coverage.sensing_radius:g} m)"
+    )
+    ax.legend(fontsize=7, loc="best")
+    area = fig.add_subplot(grid[0, 2])
+    area.plot(metrics["t"], metrics["swept_area"], color="tab:green")
+    area.set(ylabel="swept area (m²)")
+    area.grid(True, alpha=0.3)
+    error = fig.add_subplot(grid[1, 2], sharex=area)
+    error.plot(metrics["t"], metrics["formation_error"], color="tab:purple")
+    error.set(xlabel="t (s)", ylabel="formation error (m)")
+    error.grid(True, alpha=0.3)
+    fig.tight_layout()
+    return fig
 
 
 # --- analysis figures (analysis/ notebooks) -----------------------------------------------
@@ -248,23 +566,38 @@ def draw_snapshot(
     t: float,
     title: str | None = None,
     world: World | WorldConfig | None = None,
+    graph: UsedGraph | None = None,
+    box: tuple[float, float, float, float] | None = None,
 ) -> None:
-    """The deployment at the sample closest to ``t``, with its DT and Voronoi diagram.
+    """The deployment at the sample closest to ``t``, with a graph and the Voronoi diagram.
 
     Args:
         ax: Matplotlib axes.
         states: A run's ``states`` table (``t``, ``robot``, ``x``, ``y``, ``alive``).
         t: Time in seconds.
-        title: Axes title; default ``t = ... s``.
+        title: Axes title; default ``t = ... s`` and what the edges are.
         world: Arena and obstacles to draw. Default none.
+        graph: The graph in use (:class:`UsedGraph`); default the Delaunay triangulation of
+            the sample (right for ``dt`` runs only).
+        box: Axes limits and Voronoi box, as for :func:`draw_deployment`.
     """
     frame = _frame_at(states, t)
+    sample = float(frame["t"].iloc[0])
+    positions, alive = frame[["x", "y"]].to_numpy(), frame["alive"].to_numpy(bool)
+    mutual = one_sided = None
+    what = "DT"
+    if graph is not None:
+        mutual, one_sided = graph.edges(sample, positions, alive)
+        what = graph.label()
     draw_deployment(
         ax,
-        frame[["x", "y"]].to_numpy(),
-        alive=frame["alive"].to_numpy(bool),
-        title=title or f"t = {frame['t'].iloc[0]:g} s",
+        positions,
+        edges=mutual,
+        alive=alive,
+        title=title or f"t = {sample:g} s, {what}",
         world=world,
+        one_sided=one_sided,
+        box=box,
     )
 
 
@@ -273,6 +606,7 @@ def draw_trajectories(
     states: pd.DataFrame,
     title: str | None = "trajectories",
     world: World | WorldConfig | None = None,
+    box: tuple[float, float, float, float] | None = None,
 ) -> None:
     """Every robot's path: a circle at its start, a dot at its end (a cross if it stopped).
 
@@ -281,6 +615,8 @@ def draw_trajectories(
         states: A run's ``states`` table.
         title: Axes title.
         world: Arena and obstacles to draw. Default none.
+        box: Axes limits ``(xmin, ymin, xmax, ymax)`` in metres (the deployment panels'
+            to share their scale); default the paths' own extent.
     """
     draw_world(ax, world)
     ordered = states.sort_values(["robot", "t"])
@@ -294,53 +630,91 @@ def draw_trajectories(
     ax.plot(*end[alive].T, **RUNNING_STYLE, label="end")
     if (~alive).any():
         ax.plot(*end[~alive].T, **STOPPED_STYLE, label="stopped")
-    ax.autoscale_view()
-    ax.set_aspect("equal", adjustable="datalim")
+    if box is None:
+        ax.autoscale_view()
+        ax.set_aspect("equal", adjustable="datalim")
+    else:
+        ax.set_xlim(box[0], box[2])
+        ax.set_ylim(box[1], box[3])
+        ax.set_aspect("equal")
     ax.set(xlabel="x (m)", ylabel="y (m)")
     ax.legend(fontsize=7, loc="best")
     if title:
         ax.set_title(title)
 
 
-def draw_coverage(ax, metrics: pd.DataFrame) -> None:
-    """Covered area (union of sensing discs) and convex-hull area against time, m²."""
+def draw_coverage(ax, metrics: pd.DataFrame, faults: pd.DataFrame | None = None) -> None:
+    """Covered area (union of sensing discs) and hull area against time, m², faults marked."""
     ax.plot(metrics["t"], metrics["coverage_area"], "-", color="tab:green", label="covered area")
     if "hull_area" in metrics:
         ax.plot(metrics["t"], metrics["hull_area"], "--", color="tab:olive", label="hull area")
+    draw_faults(ax, faults)
     ax.set(xlabel="t (s)", ylabel="area (m²)")
     ax.legend(fontsize=7)
     ax.grid(True, alpha=0.3)
 
 
-def mean_edge_length(positions: np.ndarray, alive: np.ndarray | None = None) -> float:
-    """Mean length in metres of the Delaunay edges of the running robots (NaN if none)."""
-    running = positions if alive is None else positions[np.asarray(alive, bool)]
-    if len(running) < 2:
-        return math.nan
-    edges = np.asarray(delaunay_edges(running), dtype=int).reshape(-1, 2)
+def mean_edge_length(
+    positions: np.ndarray, alive: np.ndarray | None = None, edges: np.ndarray | None = None
+) -> float:
+    """Mean length in metres of a graph's edges (NaN without an edge).
+
+    Args:
+        positions: Robot positions (n, 2), metres.
+        alive: Running robots; default all. Without ``edges`` stopped robots are left out.
+        edges: The edges (m, 2) as robot ids, e.g. the graph in use
+            (:meth:`UsedGraph.edges`); default the Delaunay triangulation of the running
+            robots (the ``dt`` oracle's graph).
+    """
+    positions = np.asarray(positions, dtype=float)
+    if edges is None:
+        running = positions if alive is None else positions[np.asarray(alive, bool)]
+        if len(running) < 2:
+            return math.nan
+        edges = np.asarray(delaunay_edges(running), dtype=int).reshape(-1, 2)
+        positions = running
+    edges = np.asarray(edges, dtype=int).reshape(-1, 2)
     if not len(edges):
         return math.nan
-    return float(np.linalg.norm(running[edges[:, 0]] - running[edges[:, 1]], axis=1).mean())
+    return float(np.linalg.norm(positions[edges[:, 0]] - positions[edges[:, 1]], axis=1).mean())
 
 
-def run_outcomes(states: pd.DataFrame, metrics: pd.DataFrame, speed_tol: float = 0.05) -> dict:
+def _graph_mean_edge(states: pd.DataFrame, t: float, graph: UsedGraph | None) -> float:
+    frame = _frame_at(states, t)
+    positions, alive = frame[["x", "y"]].to_numpy(), frame["alive"].to_numpy(bool)
+    if graph is None:
+        return mean_edge_length(positions, alive)
+    mutual, one_sided = graph.edges(float(frame["t"].iloc[0]), positions, alive)
+    return mean_edge_length(positions, edges=np.concatenate([mutual, one_sided]))
+
+
+def run_outcomes(
+    states: pd.DataFrame,
+    metrics: pd.DataFrame,
+    speed_tol: float = 0.05,
+    graph: UsedGraph | None = None,
+) -> dict:
     """The measured outcomes of a deployment, from its ``states`` and ``metrics`` tables.
 
     Args:
         states: The run's ``states`` table.
         metrics: The run's ``metrics`` table.
         speed_tol: At-rest speed for :func:`time_to_converge`, m/s.
+        graph: The graph in use (:class:`UsedGraph`): the mean edges are of its edges
+            (mutual and one-sided), the initial one at :meth:`UsedGraph.start`. Default
+            none: the Delaunay triangulation of the running robots at the first and last
+            samples.
 
     Returns:
-        ``initial_mean_edge`` and ``final_mean_edge`` (m, Delaunay edges of the running robots),
-        ``final_energy`` (m²/s²), ``initial_coverage`` and ``final_coverage`` (m², when the
-        metrics carry ``coverage_area``) and ``time_to_converge`` (s, NaN if never).
+        ``initial_mean_edge`` and ``final_mean_edge`` (m), ``final_energy`` (m²/s²),
+        ``initial_coverage`` and ``final_coverage`` (m², when the metrics carry
+        ``coverage_area``) and ``time_to_converge`` (s, NaN if never).
     """
-    first = _frame_at(states, float(states["t"].min()))
-    last = _frame_at(states, float(states["t"].max()))
+    times = states["t"].unique()
+    start = float(times.min()) if graph is None else graph.start(times)
     row = dict(
-        initial_mean_edge=mean_edge_length(first[["x", "y"]].to_numpy(), first["alive"]),
-        final_mean_edge=mean_edge_length(last[["x", "y"]].to_numpy(), last["alive"]),
+        initial_mean_edge=_graph_mean_edge(states, start, graph),
+        final_mean_edge=_graph_mean_edge(states, float(times.max()), graph),
         final_energy=float(metrics["total_energy"].iloc[-1]),
     )
     if "coverage_area" in metrics:
@@ -357,8 +731,13 @@ def paper_figure(
     snapshots: Sequence[float] = (),
     labels: Sequence[str] = (),
     world: World | WorldConfig | None = None,
+    graph: UsedGraph | None = None,
+    faults: pd.DataFrame | None = None,
 ):
-    """A run in the paper's style: deployments with DT and Voronoi, trajectories, time series.
+    """A run in the paper's style: deployments with the graph in use, trajectories, time series.
+
+    Every map panel (the deployments and the trajectories) shares one scale: the arena, or
+    the box of every position of the run.
 
     Args:
         states: The run's ``states`` table.
@@ -368,45 +747,51 @@ def paper_figure(
             (e.g. just before each fault of Fig. 14).
         labels: A title for each snapshot panel (default ``deployment``); the time is added.
         world: Arena and obstacles to draw in the deployment and trajectory panels.
+        graph: The graph in use (:class:`UsedGraph`); the initial panel is then drawn at
+            its :meth:`UsedGraph.start`. Default the Delaunay triangulation of each sample.
+        faults: The run's ``faults`` table, marked on the time series. Default none.
 
     Returns:
-        The figure: a top row of deployments (initial, the snapshots, final), a bottom row
-        of trajectories, energy and (when logged) covered area against time.
+        The figure: a top row of deployments (initial, the snapshots, final) and the
+        trajectories, a bottom row of energy and (when logged) covered area against time;
+        for a corridor (an arena over 3 times longer than wide) one strip per map.
     """
-    start, end = float(states["t"].min()), float(states["t"].max())
-    times = [start, *snapshots, end]
+    all_times = states["t"].unique()
+    start = float(all_times.min()) if graph is None else graph.start(all_times)
+    times = [start, *snapshots, float(all_times.max())]
     names = [
         "initial",
         *(list(labels) + ["deployment"] * len(snapshots))[: len(snapshots)],
         "final",
     ]
-    box = world_box(world)
-    if box is not None and (box[2] - box[0]) > 3 * (box[3] - box[1]):
-        # A corridor: every map panel is a full-width strip, the time series below.
+    box = world_box(world) or extent(states[["x", "y"]].to_numpy(), minimum=20.0)
+    corridor = (box[2] - box[0]) > 3 * (box[3] - box[1])
+    if corridor:
         strip = 12 * (box[3] - box[1]) / (box[2] - box[0]) + 0.9
         heights = [strip] * (len(times) + 1) + [3.2]
-        fig = plt.figure(figsize=(12, sum(heights)), dpi=100)
+        fig = plt.figure(figsize=(12, sum(heights) + 0.4), dpi=100)
         grid = fig.add_gridspec(len(heights), 2, height_ratios=heights)
         maps = [fig.add_subplot(grid[row, :]) for row in range(len(times) + 1)]
-        bottom = [maps[-1], fig.add_subplot(grid[-1, 0]), fig.add_subplot(grid[-1, 1])]
+        series = [fig.add_subplot(grid[-1, 0]), fig.add_subplot(grid[-1, 1])]
     else:
-        columns = max(len(times), 3)
-        fig = plt.figure(figsize=(3.6 * columns, 7.4), dpi=100)
-        grid = fig.add_gridspec(2, columns)
-        maps = [fig.add_subplot(grid[0, i]) for i in range(len(times))]
-        bottom = [fig.add_subplot(grid[1, i]) for i in range(3)]
+        columns = len(times) + 1
+        fig = plt.figure(figsize=(3.6 * max(columns, 3), 7.8), dpi=100)
+        grid = fig.add_gridspec(2, 2 * columns)
+        maps = [fig.add_subplot(grid[0, 2 * i : 2 * i + 2]) for i in range(columns)]
+        series = [fig.add_subplot(grid[1, :columns]), fig.add_subplot(grid[1, columns:])]
     for ax, t, name in zip(maps, times, names, strict=False):
-        frame_t = _frame_at(states, t)["t"].iloc[0]
-        draw_snapshot(ax, states, t, title=f"{name}, t = {frame_t:g} s", world=world)
-    draw_trajectories(bottom[0], states, world=world)
-    draw_energy(bottom[1], metrics)
+        draw_snapshot(ax, states, t, world=world, graph=graph, box=box)
+        ax.set_title(f"{name}, {ax.get_title()}", fontsize=9)
+    draw_trajectories(maps[-1], states, world=world, box=box)
+    draw_energy(series[0], metrics, faults)
     if "coverage_area" in metrics:
-        draw_coverage(bottom[2], metrics)
+        draw_coverage(series[1], metrics, faults)
     else:
-        bottom[2].set_axis_off()
+        series[1].set_axis_off()
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
+    edge_legend(fig, "dt" if graph is None else graph.drawn, loc="upper right", ncol=4)
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.97))
     return fig
 
 
