@@ -252,7 +252,9 @@ class Simulation:
             self.verdict_rule = replace(rule, energy_floor=floor)
 
         nbhd = cfg.neighbourhood
-        self.neighbourhood = make_neighbourhood(nbhd.kind, nbhd.knn, self.kin, nbhd.consistency)
+        self.neighbourhood = make_neighbourhood(
+            nbhd.kind, nbhd.knn, self.kin, nbhd.consistency_in_use
+        )
         settings = RobotSettings(
             period=1.0 / radio.rate,
             jitter=radio.jitter,

@@ -251,14 +251,29 @@ class NeighbourhoodConfig(Strict):
     ``repulsive`` and ``lloyd`` controllers). Default ``pdt``."""
     knn: int = Field(8, ge=1)
     """Number of closest table entries ``pdt_knn`` considers (dimensionless). Default 8."""
-    consistency: Literal["none", "mutual"] = "none"
+    consistency: Literal["none", "mutual"] | None = None
     """``mutual``: keep edge i–j only while j's latest packet lists i among its candidates
-    (beacons then carry the sender's candidate list, ``1 + 4 m`` bytes for m candidates);
-    not available with the ``dt`` oracle. Default ``none``."""
+    (beacons then carry the sender's candidate list, ``1 + 4 m`` bytes for m candidates),
+    the elimination of the paper's Section II-B; ``none``: every robot keeps what it
+    selects, so an edge may be one-sided. Not available with the ``dt`` oracle. Default
+    (unset): ``mutual`` for ``pdt_knn``, ``none`` for the others. ``pdt_knn`` needs it: a
+    robot ranks its neighbour among its ``knn`` closest while the neighbour, in a denser
+    spot, does not rank it back, and such a one-sided spring pushes one end only, breaking
+    action = reaction; the whole network then drifts and never comes to rest (Fig. 11 d:
+    its centroid moves 5.8 m in 120 s). ``pdt`` (range-limited Gabriel) is consistent by
+    geometry and ``local_dt`` nearly so, hence ``none``. The value in use is
+    :attr:`consistency_in_use`."""
+
+    @property
+    def consistency_in_use(self) -> Literal["none", "mutual"]:
+        """``consistency``, or its default for ``kind`` when unset."""
+        if self.consistency is not None:
+            return self.consistency
+        return "mutual" if self.kind == "pdt_knn" else "none"
 
     @model_validator(mode="after")
     def _oracle_needs_no_filter(self):
-        if self.kind == "dt" and self.consistency != "none":
+        if self.kind == "dt" and self.consistency_in_use != "none":
             raise FieldError(("consistency",), "the dt oracle is consistent already; use none")
         return self
 

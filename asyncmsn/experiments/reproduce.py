@@ -1,12 +1,17 @@
 """The paper's experiments as one batch, drawn in the paper's style (``asyncmsn reproduce``).
 
-Every YAML file of a folder (``configs/paper``) is one point of a batch whose one swept key,
-``experiment``, is the file's name. The batch runs into ``OUT/batch`` (resumable: a rerun
-skips finished runs) and each run is drawn into ``OUT/<experiment>.png``: the initial and
-final deployments with the Delaunay triangulation and the Voronoi diagram (for runs with
-crashes also the deployment just before each one), trajectories, energy and covered area
-over time, with the arena and obstacles where there are any. ``OUT/outcomes.csv`` and
-``OUT/outcomes.md`` hold the measured outcomes.
+Every YAML file of a folder (``configs/paper``) is one experiment, named by the file. A
+scenario file is one run; a sweep file (``base`` and ``sweep``, see
+``asyncmsn.experiments.sweepfile``) is a *study* of many runs, e.g. Fig. 9 over 20 seeds
+and two neighbourhood kinds. All runs form one batch whose swept keys are ``experiment``
+and the studies' own keys; it runs into ``OUT/batch`` (resumable: a rerun skips finished
+runs). Each experiment is drawn into ``OUT/<experiment>.png``: for a run, its deployments
+with the graph in use and the Voronoi diagram (for runs with crashes also the deployment
+just before each one), trajectories, energy and covered area over time, with the arena and
+obstacles; for the Fig. 9 study, one start ``dt`` leaves stuck next to the lattice ``pdt``
+reaches from the same start, and the final energy of every start. ``OUT/outcomes.csv``
+holds the measured outcomes, ``OUT/outcomes.md`` those, the study's table and the paper's
+claims with whether each holds (:mod:`asyncmsn.experiments.claims`).
 """
 
 from __future__ import annotations
@@ -16,11 +21,14 @@ import os
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
+import yaml
 
 from asyncmsn.config import ScenarioConfig, load_config
 from asyncmsn.experiments.batch import Batch, load_batch, run_batch
-from asyncmsn.experiments.sweepfile import Point, Sweep, run_id
+from asyncmsn.experiments.claims import ZERO_ENERGY, judge
+from asyncmsn.experiments.sweepfile import Point, Sweep, load_sweep, run_id
 
 COLUMNS = {
     "experiment": "experiment",
@@ -51,22 +59,42 @@ def scaled(cfg: ScenarioConfig, scale: float) -> ScenarioConfig:
     return ScenarioConfig.model_validate(data)
 
 
+def is_study(path: Path) -> bool:
+    """Whether a YAML file is a sweep file (top-level ``base`` and ``sweep``)."""
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError):
+        return False  # load_config reports it
+    return isinstance(data, dict) and "sweep" in data and "base" in data
+
+
 def paper_sweep(configs: Path, scale: float = 1.0) -> Sweep:
-    """One batch point per YAML file of ``configs``, each scaled by ``scale``.
+    """The batch of every YAML file of ``configs``, each run scaled by ``scale``.
+
+    A scenario file is one point; a sweep file adds every point of its sweep, with its own
+    swept keys as columns (empty for the other experiments).
 
     Raises:
-        asyncmsn.config.ConfigError: If a file is not a valid scenario.
+        asyncmsn.config.ConfigError: If a file is not a valid scenario or sweep file.
         FileNotFoundError: If the folder has no YAML file.
     """
     files = sorted(Path(configs).glob("*.yaml"))
     if not files:
         raise FileNotFoundError(f"{configs}: no *.yaml scenario files")
-    points = []
+    points, keys = [], ["experiment"]
     for path in files:
-        cfg = scaled(load_config(path), scale)
-        points.append(Point(run_id(cfg), cfg, {"experiment": path.stem}, 0))
+        if is_study(path):
+            study = load_sweep(path)
+            keys += [key for key in study.keys if key not in keys]
+            for point in study.points:
+                cfg = scaled(point.config, scale)
+                params = {"experiment": path.stem, **point.params}
+                points.append(Point(run_id(cfg), cfg, params, point.replication))
+        else:
+            cfg = scaled(load_config(path), scale)
+            points.append(Point(run_id(cfg), cfg, {"experiment": path.stem}, 0))
     settings = {"configs": [p.name for p in files], "scale": scale}
-    return Sweep(Path(configs), settings, ["experiment"], 1, points)
+    return Sweep(Path(configs), settings, keys, 1, points)
 
 
 def _run_config(batch: Batch, run: str) -> ScenarioConfig:
@@ -74,19 +102,48 @@ def _run_config(batch: Batch, run: str) -> ScenarioConfig:
     return ScenarioConfig.model_validate(manifest["config"])
 
 
-def _run_table(batch: Batch, name: str, run: str) -> pd.DataFrame:
-    import pyarrow.compute as pc
+def _run_table(batch: Batch, name: str, run: str) -> pd.DataFrame | None:
+    path = batch.path / "runs" / run / f"{name}.parquet"
+    return pd.read_parquet(path) if path.is_file() else None
 
-    return batch.table(name, filter=pc.field("run") == run).drop(columns="run")
+
+def _extent(frame: pd.DataFrame) -> float:
+    """The larger side of the bounding box of the running robots of a sample, m."""
+    running = frame.loc[frame["alive"].astype(bool), ["x", "y"]].to_numpy()
+    return float(np.ptp(running, axis=0).max()) if len(running) > 1 else 0.0
 
 
-def _outcomes(cfg: ScenarioConfig, entry: pd.Series, states, metrics) -> dict:
-    import numpy as np
+def _recovery(cfg: ScenarioConfig, metrics: pd.DataFrame, faults: pd.DataFrame | None) -> dict:
+    """Per loss: the coverage lost and regained, reconnection and settling (crash runs)."""
+    from asyncmsn.recovery import recovery_table
 
+    if faults is None or not (faults["event"] == "injected").any():
+        return {}
+    table = recovery_table(metrics, faults, None, cfg.faults)
+    lost, parts = 0, []
+    for row in table.itertuples():
+        lost += len(row.robots)
+        text = f"lost {lost} at {row.t:g} s: reconnected {'yes' if row.reconnected else 'no'}"
+        if "coverage_lost" in table:
+            text += f", coverage -{row.coverage_lost:.0f} m², regained {row.coverage_regained:.0f}"
+        parts.append(text)
+    return dict(
+        recovery="; ".join(parts),
+        all_reconnected=bool(table["reconnected"].all()),
+        all_settled=bool(table["energy_settled"].all()),
+        coverage_regained=table.get("coverage_regained", pd.Series(dtype=float)).tolist(),
+    )
+
+
+def _outcomes(cfg: ScenarioConfig, entry: pd.Series, tables: dict) -> dict:
     from asyncmsn import plots
     from asyncmsn.geometry.coverage import mean_centroid_distance, network_region
 
-    last = states[states["t"] == states["t"].max()]
+    states, metrics = tables["states"], tables["metrics"]
+    graph = plots.UsedGraph.of_run(cfg, tables["topology"])
+    times = states["t"].unique()
+    first = states[states["t"] == graph.start(times)]
+    last = states[states["t"] == times.max()]
     final = last.loc[last["alive"], ["x", "y"]].to_numpy()
     pad = cfg.controller.c / 2
     centroid = mean_centroid_distance(final, network_region(final, pad)) if len(final) else np.nan
@@ -96,19 +153,31 @@ def _outcomes(cfg: ScenarioConfig, entry: pd.Series, states, metrics) -> dict:
         robots=cfg.robots.count,
         neighbourhood=cfg.neighbourhood.kind,
         rate=cfg.radio.rate,
+        c=cfg.controller.c,
         lost=sum(len(f.robots or []) for f in cfg.faults if f.kind == "crash"),
         duration=cfg.duration,
         verdict=entry["verdict"],
-        **plots.run_outcomes(states, metrics),
+        **plots.run_outcomes(states, metrics, graph=graph),
         final_centroid_distance=centroid,
         wall_contacts=int(contacts) if pd.notna(contacts) else 0,
+        initial_extent=_extent(first),
+        final_extent=_extent(last),
+        **_recovery(cfg, metrics, tables["faults"]),
     )
 
 
-def draw_run(cfg: ScenarioConfig, name: str, states: pd.DataFrame, metrics: pd.DataFrame):
-    """The paper-style figure of one run (see :func:`asyncmsn.plots.paper_figure`)."""
+def draw_run(cfg: ScenarioConfig, name: str, tables: dict):
+    """The paper-style figure of one run (see :func:`asyncmsn.plots.paper_figure`).
+
+    Args:
+        cfg: The scenario that ran.
+        name: The experiment's name (the figure's title starts with it).
+        tables: The run's tables by name (``states``, ``metrics``, ``topology``,
+            ``faults``; ``None`` for one not logged).
+    """
     from asyncmsn import plots
 
+    states = tables["states"]
     crashes = sorted({f.at for f in cfg.faults if f.kind == "crash" and f.at is not None})
     snapshots = [float(states.loc[states["t"] < t, "t"].max()) for t in crashes]
     lost = [int(states.loc[states["t"] == t, "alive"].eq(False).sum()) for t in snapshots]
@@ -118,19 +187,164 @@ def draw_run(cfg: ScenarioConfig, name: str, states: pd.DataFrame, metrics: pd.D
     )
     return plots.paper_figure(
         states,
-        metrics,
+        tables["metrics"],
         title=title,
         snapshots=snapshots,
         labels=[f"before crash {i + 1} (lost {n})" for i, n in enumerate(lost)],
         world=cfg.world,
+        graph=plots.UsedGraph.of_run(cfg, tables["topology"]),
+        faults=tables["faults"],
     )
+
+
+# --- studies (Fig. 9) ---------------------------------------------------------------------
+
+
+def study_table(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per neighbourhood kind: starts, how many reach V ≈ 0, and where the others stop.
+
+    Args:
+        runs: One row per run with ``neighbourhood.kind``, ``seed``, ``verdict`` and
+            ``final_potential_energy`` (m²/s²).
+
+    Returns:
+        Columns ``kind, starts, zero`` (final potential below
+        :data:`~asyncmsn.experiments.claims.ZERO_ENERGY`), ``stuck`` (the other final
+        energies, rounded to 0.01 m²/s², with their counts), ``zero_seeds`` and
+        ``verdicts`` (counts).
+    """
+    rows = []
+    for kind, group in runs.groupby("neighbourhood.kind", sort=False):
+        energy = group["final_potential_energy"].to_numpy(float)
+        zero = energy < ZERO_ENERGY
+        stuck = pd.Series(np.round(energy[~zero], 2)).value_counts().sort_index()
+        verdicts = group["verdict"].value_counts()
+        rows.append(
+            dict(
+                kind=kind,
+                starts=len(group),
+                zero=int(zero.sum()),
+                stuck=", ".join(f"{e:g} ({k})" for e, k in stuck.items()) or "none",
+                zero_seeds=" ".join(str(s) for s in group.loc[zero, "seed"].astype(int)),
+                verdicts=", ".join(f"{v} {k}" for k, v in verdicts.items()),
+            )
+        )
+    return pd.DataFrame(rows)
+
+
+def _pick_pair(runs: pd.DataFrame) -> tuple[pd.Series, pd.Series] | None:
+    """A start ``dt`` leaves stuck and ``pdt`` takes to V ≈ 0 (the lowest such seed)."""
+    for seed in sorted(runs["seed"].unique()):
+        start = runs[runs["seed"] == seed]
+        dt = start[start["neighbourhood.kind"] == "dt"]
+        pdt = start[start["neighbourhood.kind"] == "pdt"]
+        if not (len(dt) and len(pdt)):
+            continue
+        dt, pdt = dt.iloc[0], pdt.iloc[0]
+        if (
+            dt["final_potential_energy"] >= ZERO_ENERGY
+            and pdt["final_potential_energy"] < ZERO_ENERGY
+        ):
+            return dt, pdt
+    return None
+
+
+def draw_study(batch: Batch, name: str, runs: pd.DataFrame):
+    """The Fig. 9 study: one stuck ``dt`` start beside ``pdt``'s lattice, and every start.
+
+    Top: the final deployment of one seed with ``dt`` (a frustrated minimum) and with
+    ``pdt`` (energy 0) on one scale, with the graph in use and the paths from the common
+    start. Bottom: the potential energy of both against time, and the final potential
+    energy of every start for each kind.
+    """
+    import matplotlib.pyplot as plt
+
+    from asyncmsn import plots
+
+    fig = plt.figure(figsize=(11, 9.5), dpi=100)
+    grid = fig.add_gridspec(2, 2, height_ratios=[1.25, 1])
+    pair = _pick_pair(runs)
+    energy = fig.add_subplot(grid[1, 0])
+    if pair is not None:
+        loaded = []
+        for entry in pair:
+            run = entry["id"]
+            tables = {k: _run_table(batch, k, run) for k in ("states", "metrics", "topology")}
+            loaded.append((entry, _run_config(batch, run), tables))
+        every = np.concatenate([t["states"][["x", "y"]].to_numpy() for _, _, t in loaded])
+        box = plots.extent(every, minimum=20.0)
+        for column, (entry, cfg, tables) in enumerate(loaded):
+            ax = fig.add_subplot(grid[0, column])
+            states = tables["states"]
+            graph = plots.UsedGraph.of_run(cfg, tables["topology"])
+            plots.draw_trajectories(ax, states, title=None, box=box)
+            plots.draw_snapshot(ax, states, float(states["t"].max()), graph=graph, box=box)
+            v = float(entry["final_potential_energy"])
+            what = "frustrated minimum" if v >= ZERO_ENERGY else "every edge at c"
+            ax.set_title(
+                f"{entry['neighbourhood.kind']}, seed {int(entry['seed'])}: {what}\n"
+                f"V = {v:.3g} m²/s² at t = {states['t'].max():g} s",
+                fontsize=9,
+            )
+            shown = plots.informative(tables["metrics"])
+            energy.semilogy(
+                shown["t"],
+                shown["potential_energy"].clip(lower=plots.ENERGY_FLOOR),
+                label=f"{entry['neighbourhood.kind']}, seed {int(entry['seed'])}",
+            )
+        plots.edge_legend(fig, "used", loc="upper center", bbox_to_anchor=(0.5, 0.965), ncol=4)
+    energy.set(xlabel="t (s)", ylabel="potential energy (m²/s²)")
+    energy.set_title(f"potential energy (0 drawn at {plots.ENERGY_FLOOR:g})", fontsize=9)
+    energy.legend(fontsize=7)
+    energy.grid(True, which="both", alpha=0.3)
+    finals = fig.add_subplot(grid[1, 1])
+    for offset, (kind, group) in zip(
+        (-0.15, 0.15), runs.groupby("neighbourhood.kind"), strict=False
+    ):
+        values = group["final_potential_energy"].clip(lower=plots.ENERGY_FLOOR)
+        zero = int((group["final_potential_energy"] < ZERO_ENERGY).sum())
+        finals.semilogy(
+            group["seed"] + offset, values, "o", label=f"{kind}: V ≈ 0 in {zero}/{len(group)}"
+        )
+    finals.set(xlabel="seed (random start)", ylabel="final potential energy (m²/s²)")
+    finals.set_title("every start", fontsize=9)
+    finals.set_xticks(sorted(runs["seed"].unique()))
+    finals.tick_params(axis="x", labelsize=7)
+    finals.legend(fontsize=7)
+    finals.grid(True, which="both", alpha=0.3)
+    robots = int(runs["robots"].iloc[0]) if "robots" in runs else 7
+    fig.suptitle(f"{name}: {robots} robots, dt against pdt over {runs['seed'].nunique()} starts")
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.94))
+    fig.subplots_adjust(hspace=0.45)
+    return fig
+
+
+def _study_outcomes(name: str, runs: pd.DataFrame, table: pd.DataFrame) -> dict:
+    by_kind = table.set_index("kind")
+    verdicts = runs["verdict"].value_counts()
+    row = dict(
+        experiment=name,
+        robots=int(runs["robots"].iloc[0]),
+        neighbourhood=", ".join(by_kind.index),
+        rate=np.nan,
+        lost=0,
+        duration=float(runs["duration"].iloc[0]),
+        verdict=", ".join(f"{v} {k}" for k, v in verdicts.items()),
+        seeds=int(runs["seed"].nunique()),
+    )
+    for kind, entry in by_kind.iterrows():
+        row[f"zero_{kind}"] = int(entry["zero"])
+        row[f"stuck_{kind}"] = entry["stuck"]
+    return row
 
 
 def markdown(frame: pd.DataFrame) -> str:
     """A Markdown table of ``frame`` (numbers to 4 significant digits)."""
 
     def cell(value) -> str:
-        return f"{value:.4g}" if isinstance(value, float) else str(value)
+        if isinstance(value, float):
+            return "" if np.isnan(value) else f"{value:.4g}"
+        return str(value).replace("|", "/")
 
     lines = ["| " + " | ".join(frame.columns) + " |", "|" + "---|" * len(frame.columns)]
     lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in frame.itertuples(False)]
@@ -149,7 +363,7 @@ def reproduce(
     """Run (or resume) the experiments of ``configs`` and draw every figure into ``out``.
 
     Args:
-        configs: Folder of scenario files, one experiment each (``configs/paper``).
+        configs: Folder of scenario and sweep files, one experiment each (``configs/paper``).
         out: Where the figures and outcome tables go (created).
         scale: Factor on every duration and fault time (1: as in the files). Default 1.
         workers: Processes running experiments at once; ``None`` or 0 runs them one after
@@ -159,7 +373,8 @@ def reproduce(
         progress: As for :func:`asyncmsn.experiments.batch.run_batch`.
 
     Returns:
-        The outcomes, one row per experiment (also in ``outcomes.csv`` and ``outcomes.md``).
+        The outcomes, one row per experiment (also in ``outcomes.csv``; ``outcomes.md``
+        adds the studies' tables and the claims).
     """
     import matplotlib.pyplot as plt
 
@@ -174,18 +389,38 @@ def reproduce(
         if executor is not None:
             executor.shutdown()
     batch = load_batch(batch_dir)
-    rows = []
-    for _, entry in batch.summary[batch.summary["status"] == "done"].iterrows():
-        run, name = entry["id"], entry["experiment"]
-        cfg = _run_config(batch, run)
-        states, metrics = _run_table(batch, "states", run), _run_table(batch, "metrics", run)
-        fig = draw_run(cfg, name, states, metrics)
+    done = batch.summary[batch.summary["status"] == "done"]
+    rows, sections = [], []
+    for name, runs in done.groupby("experiment", sort=True):
+        if len(runs) > 1 or runs.get("neighbourhood.kind", pd.Series()).notna().any():
+            table = study_table(runs)
+            fig = draw_study(batch, name, runs)
+            rows.append(_study_outcomes(name, runs, table))
+            sections.append(
+                f"## {name}: starts reaching V ≈ 0 (final potential energy below "
+                f"{ZERO_ENERGY:g} m²/s²)\n\n{markdown(table)}\n"
+            )
+        else:
+            entry = runs.iloc[0]
+            cfg = _run_config(batch, entry["id"])
+            names = ("states", "metrics", "topology", "faults")
+            tables = {k: _run_table(batch, k, entry["id"]) for k in names}
+            fig = draw_run(cfg, name, tables)
+            rows.append(_outcomes(cfg, entry, tables))
         fig.savefig(out / f"{name}.png", dpi=90)
         plt.close(fig)
-        rows.append(_outcomes(cfg, entry, states, metrics))
     outcomes = pd.DataFrame(rows)
     outcomes["coverage_ratio"] = outcomes["final_coverage"] / outcomes["initial_coverage"]
     outcomes.to_csv(out / "outcomes.csv", index=False)
-    table = markdown(outcomes[list(COLUMNS)].rename(columns=COLUMNS))
-    (out / "outcomes.md").write_text(table + "\n")
+    claims = judge(outcomes)
+    text = [
+        "## Measured outcomes\n",
+        markdown(outcomes.reindex(columns=list(COLUMNS)).rename(columns=COLUMNS)) + "\n",
+        *sections,
+        "## The paper's claims\n",
+        markdown(claims.drop(columns="experiment").assign(experiment=claims["experiment"])[
+            ["figure", "experiment", "claim", "holds", "numbers"]
+        ]) + "\n",
+    ]  # fmt: skip
+    (out / "outcomes.md").write_text("\n".join(text))
     return outcomes

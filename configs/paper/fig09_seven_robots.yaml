@@ -1,40 +1,52 @@
-# Paper Fig. 9: seven robots placed at random in open space deploy themselves with the
-# spring law of eq. (4), k = 0.25, c = 40 m. Expect the Delaunay graph to change shape on the
-# way (some robots gain neighbours, some lose them) and every edge to relax towards c: the
-# final mean edge length close to 40 m, the energy decaying to rest, the covered area larger
-# than at the start.
+# Paper Fig. 9 as a study: seven robots placed at random in open space deploy themselves with
+# the spring law of eq. (4), k = 0.25, c = 40 m, over 20 random starts, once with the global
+# Delaunay graph (dt) and once with the partial Delaunay graph (pdt, the Gabriel test). The
+# paper shows one run: every edge relaxes to c while the graph changes shape on the way.
+# Expect: with dt the long edges of the convex hull often hold the group at rest in a
+# frustrated local minimum (potential energy 12.9 or 86.6 m²/s²); with pdt those edges fail
+# the Gabriel test and about 18 of the 20 starts reach energy 0, every edge at c (the
+# reference implementation quoted in the brief: 17 or 18 of 20). `asyncmsn reproduce` draws
+# one start that dt leaves stuck next to the lattice pdt reaches from the same start, and
+# tabulates the starts reaching V ≈ 0 for each kind.
+description: Fig. 9, seven robots, dt against pdt over seeds 0-19
 
-seed: 9
-duration: 90
+base:
+  seed: 0
+  # Long enough for every start to come to rest (the slowest dt start settles by ~100 s).
+  duration: 150
 
-# Seven robots at random in a 60 m square (closer than c: they spread out).
-robots:
-  count: 7
-  placement:
-    kind: uniform
-    box: [0, 0, 60, 60]
+  # Seven robots at random in a 60 m square (closer than c: they spread out).
+  robots:
+    count: 7
+    placement:
+      kind: uniform
+      box: [0, 0, 60, 60]
 
-controller:
-  k: 0.25
-  c: 40
-  kv: 1.0
+  controller:
+    k: 0.25
+    c: 40
+    kv: 1.0
 
-# The paper's figures assume continuous communication: the global Delaunay graph and a
-# fast, ideal radio stand for it.
-neighbourhood:
-  kind: dt
+  neighbourhood:
+    kind: dt
 
-radio:
-  range: 150
-  rate: 10
-  jitter: 0
-  loss: 0
-  latency: 0
+  # The paper's figures assume continuous communication: a fast, ideal radio stands for it.
+  radio:
+    range: 150
+    rate: 10
+    jitter: 0
+    loss: 0
+    latency: 0
 
-logging:
-  interval: 0.5
-  packets: false
+  logging:
+    interval: 0.5
+    packets: false
 
-# Covered area within a box large enough for the deployed network.
-coverage:
-  region: [-100, -100, 160, 160]
+  # Covered area within a box large enough for the deployed network.
+  coverage:
+    region: [-100, -100, 160, 160]
+
+sweep:
+  grid:
+    neighbourhood.kind: [dt, pdt]
+    seed: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19]

@@ -4,10 +4,11 @@
 # the walls while their own springs (c = 40 m) spread them along the corridor. The walls
 # are physical: nobody leaves the corridor, and every contact is counted (wall_contacts).
 # Expect the robots, starting bunched at the left end, to spread along the corridor, all
-# inside it.
+# inside it, and come to rest there: spreading along a 600 m corridor is slow (the springs
+# weaken as they approach c), at rest from about 480 s, hence 600 s.
 
 seed: 13
-duration: 150
+duration: 600
 
 robots:
   count: 20
