@@ -422,8 +422,9 @@ def _summary_lines(summary: Mapping[str, Any]) -> list[str]:
     """Pick the headline entries of a run summary as ``key: value`` lines.
 
     The whole summary is in the run folder; the terminal gets the verdict, the final energies,
-    a sweeping formation's swept area and largest shape error, and the traffic counts, in that
-    order, or every entry if none of those is present.
+    a sweeping formation's swept area and largest shape error, the covered fraction of the
+    coverage region (saying which region), and the traffic counts, in that order, or every
+    entry if none of those is present.
     """
     headline = [k for k in summary if k == "verdict"]
     headline += [k for k in summary if k in ("final_potential_energy", "final_kinetic_energy")]
@@ -436,7 +437,32 @@ def _summary_lines(summary: Mapping[str, Any]) -> list[str]:
         if key == "verdict" and summary.get("verdict_reason"):
             line += f" ({summary['verdict_reason']})"
         lines.append(line)
+    if headline and "final_coverage_fraction" in summary:
+        lines.insert(
+            len([k for k in headline if k != "broadcasts" and k != "packets"]),
+            _coverage_line(summary),
+        )
     return lines
+
+
+REGION_SOURCES = {
+    "coverage.region": "coverage.region",
+    "world.arena": "the arena",
+    "default": "default region: room for a lattice at spacing c, see coverage.region",
+}
+"""How the headline names where the coverage region came from."""
+
+
+def _coverage_line(summary: Mapping[str, Any]) -> str:
+    """``coverage: 69.1 % of ... m² (source)``: the covered area against its region."""
+    box = summary.get("coverage_region_box")
+    where = f" [{', '.join(f'{v:.4g}' for v in box)}]" if box else ""
+    source = summary.get("coverage_region_source", "default")
+    return (
+        f"coverage: {100 * summary['final_coverage_fraction']:.1f} % of "
+        f"{summary['coverage_region_area']:.6g} m²{where} "
+        f"({summary['final_coverage_area']:.6g} m² covered; {REGION_SOURCES.get(source, source)})"
+    )
 
 
 def _format(value: Any) -> str:

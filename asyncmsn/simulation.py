@@ -106,29 +106,78 @@ def bounding_region(cfg: ScenarioConfig) -> Region | None:
     return None
 
 
+def default_coverage_box(
+    initial: np.ndarray, c: float, sensing_radius: float
+) -> tuple[float, float, float, float]:
+    """The coverage region of a scenario that names none: room for the network to deploy.
+
+    A box centred on the start's bounding box that holds both the start padded by ``c`` on
+    every side and a square of the area ``n`` robots occupy as a triangular lattice of
+    spacing ``c`` (``n (√3/2) c²``) grown by the sensing radius on every side. A dense start
+    that disperses to the spring length then covers a fraction of it that says how far it
+    got (the start box alone would be filled at once and read 100 %); a sparse start that
+    congregates is inside it and shows its coverage shrinking.
+
+    Args:
+        initial: Initial positions (n, 2), metres.
+        c: The spring's natural length, metres.
+        sensing_radius: Radius of the sensing discs, metres.
+
+    Returns:
+        ``(xmin, ymin, xmax, ymax)`` in metres.
+    """
+    lo, hi = initial.min(axis=0), initial.max(axis=0)
+    centre = (lo + hi) / 2
+    lattice = math.sqrt(len(initial) * math.sqrt(3) / 2) * c + 2 * sensing_radius
+    half = np.maximum((hi - lo) / 2 + c, lattice / 2)
+    return (
+        float(centre[0] - half[0]),
+        float(centre[1] - half[1]),
+        float(centre[0] + half[0]),
+        float(centre[1] + half[1]),
+    )
+
+
 def coverage_region(cfg: ScenarioConfig, initial: np.ndarray) -> Region | None:
     """The region coverage is evaluated in, ``None`` when coverage is off.
 
-    The :func:`bounding_region`, else the bounding box of the initial positions padded by
-    the natural length ``c`` on every side (so one robot, or a line of robots, still gets an
-    area).
+    The :func:`bounding_region`, else :func:`default_coverage_box`.
     """
     if not cfg.coverage.enabled:
         return None
     region = bounding_region(cfg)
     if region is not None:
         return region
-    pad = cfg.controller.c
-    lo, hi = initial.min(axis=0) - pad, initial.max(axis=0) + pad
-    return as_region((lo[0], lo[1], hi[0], hi[1]))
+    box = default_coverage_box(initial, cfg.controller.c, cfg.coverage.sensing_radius)
+    return as_region(box)
 
 
-def coverage_summary(last: pd.Series, region: Region | None) -> dict:
-    """The region's area (m²) and the final coverage figures; empty when coverage is off."""
+def coverage_region_source(cfg: ScenarioConfig) -> str:
+    """Where the coverage region comes from: ``coverage.region``, ``world.arena`` or ``default``."""
+    if cfg.coverage.region is not None:
+        return "coverage.region"
+    if cfg.world is not None and cfg.world.arena is not None:
+        return "world.arena"
+    return "default"
+
+
+def coverage_summary(last: pd.Series, region: Region | None, source: str = "default") -> dict:
+    """The region (m², where from), the final coverage figures and the covered fraction.
+
+    Empty when coverage is off. ``final_coverage_fraction`` is the covered area over the
+    region's area (dimensionless), meaningful against the region named by
+    ``coverage_region_source``.
+    """
     if region is None:
         return {}
     final = {f"final_{name}": float(last[name]) for name in COVERAGE_COLUMNS}
-    return dict(coverage_region_area=region.area, **final)
+    return dict(
+        coverage_region_area=region.area,
+        coverage_region_source=source,
+        coverage_region_box=[float(v) for v in (*region.vertices.min(0), *region.vertices.max(0))],
+        **final,
+        final_coverage_fraction=float(last["coverage_area"]) / region.area,
+    )
 
 
 def robot_clocks(cfg: ScenarioConfig, streams: Streams) -> np.ndarray:
@@ -461,7 +510,7 @@ class Simulation:
             **fault_summary(self.recorder.faults_table()),
             muted_beacons=int(self.fleet.muted_beacons),
             **self.world_summary(),
-            **coverage_summary(last, self.coverage_region),
+            **coverage_summary(last, self.coverage_region, coverage_region_source(self.cfg)),
             **self.sweep_summary(metrics),
             **recovery_summary(
                 metrics, self.recorder.faults_table(), self.recorder.packets_table, self.cfg.faults

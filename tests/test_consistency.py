@@ -86,3 +86,21 @@ def test_mutual_deployment_still_converges():
     result = Simulation(cfg).run()
     assert result.summary["verdict"] == "converged"
     assert np.isfinite(result.summary["final_total_energy"])
+
+
+def test_pdt_knn_defaults_to_the_mutual_elimination_and_a_sweep_keeps_it():
+    from asyncmsn.experiments import expand
+
+    assert scenario(neighbourhood={"kind": "pdt_knn"}).neighbourhood.consistency_in_use == "mutual"
+    for kind in ("pdt", "local_dt", "dt", "all_in_range"):
+        assert scenario(neighbourhood={"kind": kind}).neighbourhood.consistency_in_use == "none"
+    explicit = scenario(neighbourhood={"kind": "pdt_knn", "consistency": "none"})
+    assert explicit.neighbourhood.consistency_in_use == "none"
+    # A base of another kind swept to pdt_knn gets pdt_knn's default, not the base's.
+    (swept,) = expand(scenario(neighbourhood={"kind": "pdt"}), {"neighbourhood.kind": ["pdt_knn"]})
+    assert swept.neighbourhood.consistency_in_use == "mutual"
+    # And every edge the default pdt_knn keeps is used by both its ends.
+    sim = Simulation(nearly_static(None, "pdt_knn"))
+    sim.run()
+    edges = directed_edges(sim)
+    assert edges and all((j, i) in edges for i, j in edges)

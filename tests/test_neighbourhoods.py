@@ -14,10 +14,12 @@ from tests.helpers import scenario
 
 
 def neighbours_after_first_round(kind, seed=3, n=25, radio_range=1000.0, knn=6):
+    # Each robot's own selection, before any consistency filter (pdt_knn's default).
+    consistency = None if kind == "dt" else "none"
     cfg = scenario(
         seed=seed,
         robots={"count": n, "placement": {"kind": "uniform", "box": [0, 0, 120, 120]}},
-        neighbourhood={"kind": kind, "knn": knn},
+        neighbourhood={"kind": kind, "knn": knn, "consistency": consistency},
         radio={"rate": 1.0, "jitter": 0.0, "latency": 0.0, "loss": 0.0, "range": radio_range},
         duration=0.5,
     )

@@ -23,6 +23,14 @@ def _paper(name: str, **overrides):
     return cfg.model_copy(update=overrides) if overrides else cfg
 
 
+def _fig09_starts():
+    """The Fig. 9 study's runs (a sweep file): ``{(kind, seed): config}``."""
+    from asyncmsn.experiments.sweepfile import load_sweep
+
+    study = load_sweep(PAPER / "fig09_seven_robots.yaml")
+    return {(p.config.neighbourhood.kind, p.config.seed): p.config for p in study.points}
+
+
 def _connected(n_alive_ids, edges) -> bool:
     import networkx as nx
 
@@ -46,13 +54,43 @@ def test_corridor_robots_stay_inside_pass_no_wall_and_spread_along_it():
 
 
 @pytest.mark.slow
-def test_corridor_full_run_spreads_along_the_corridor():
+def test_corridor_full_run_spreads_along_the_corridor_and_comes_to_rest():
     cfg = _paper("fig13_corridor")
     result = Simulation(cfg).run()
     states = result.tables["states"]
     assert World.from_config(cfg.world).free(states[["x", "y"]].to_numpy()).all()
     last = states[states.t == states.t.max()]
     assert np.ptp(last.x) > 2.5 * np.ptp(states[states.t == 0].x)
+    # At 150 s (the old duration) the robots were still spreading; the run lasts until
+    # they are at rest, with time to spare.
+    at_rest = result.summary["time_to_converge"]
+    assert at_rest is not None and at_rest < 0.9 * cfg.duration
+    assert result.summary["final_kinetic_energy"] < 1e-3
+
+
+def _centroid_path(cfg):
+    states = Simulation(cfg).run().tables["states"]
+    return states.groupby("t")[["x", "y"]].mean()
+
+
+@pytest.mark.slow
+def test_pdt_knn_one_sided_springs_drift_and_the_default_comes_to_rest():
+    # Fig. 11 (d): a one-sided spring pushes one end only, so the springs' forces no longer
+    # sum to zero and the centroid, which damping alone would hold still, wanders. The
+    # mutual elimination (pdt_knn's default) keeps only edges both ends use.
+    cfg = _paper("fig11_disperse_pdt_knn", duration=120.0)
+    assert cfg.neighbourhood.consistency_in_use == "mutual"
+    one_sided = cfg.neighbourhood.model_copy(update={"consistency": "none"})
+    drifting = _centroid_path(cfg.model_copy(update={"neighbourhood": one_sided}))
+    default = _centroid_path(cfg)
+
+    def moved(path, t0, t1):
+        return float(np.linalg.norm(path.loc[t1] - path.loc[t0]))
+
+    # Measured: 0.80, 0.39, 1.77 m over 30-60, 60-90, 90-120 s one-sided; 0.01 m and then
+    # 1e-14 m with the default (at rest from 101 s).
+    assert min(moved(drifting, 30, 60), moved(drifting, 90, 120)) > 0.3
+    assert moved(default, 30, 60) < 0.05 and moved(default, 90, 120) < 1e-6
 
 
 def test_relaxed_dispersal_is_nearly_centroidal():
@@ -101,11 +139,12 @@ def test_after_crashes_nobody_keeps_a_crashed_neighbour_and_the_survivors_reconn
 def test_seven_robots_relax_their_springs_towards_c():
     # Fig. 9: from a random start closer than c, every Delaunay edge relaxes towards c and
     # the group comes to rest covering more than at the start.
-    from asyncmsn.plots import run_outcomes
+    from asyncmsn.plots import UsedGraph, run_outcomes
 
-    cfg = _paper("fig09_seven_robots")
+    cfg = _fig09_starts()[("dt", 9)]
     result = Simulation(cfg).run()
-    outcomes = run_outcomes(result.tables["states"], result.tables["metrics"])
+    graph = UsedGraph.of_run(cfg, result.tables["topology"])
+    outcomes = run_outcomes(result.tables["states"], result.tables["metrics"], graph=graph)
     c = cfg.controller.c
     assert result.summary["verdict"] == "converged"
     assert abs(outcomes["final_mean_edge"] - c) < 0.05 * c
@@ -118,16 +157,14 @@ def test_gabriel_edges_free_random_starts_from_the_frustrated_minima_of_dt():
     # The reference implementation's figures (k = 0.25, c = 40, seven robots): with dt the
     # long convex-hull edges often leave the group in a frustrated local minimum at rest
     # (energy 12.9 or 86.6); with pdt 17 of 20 random starts reach energy 0, every edge at c.
-    from asyncmsn.experiments import expand
-
-    base = _paper("fig09_seven_robots")
-    c = base.controller.c
+    starts = _fig09_starts()
+    assert sorted(starts) == [(kind, seed) for kind in ("dt", "pdt") for seed in range(20)]
+    c = starts[("dt", 0)].controller.c
     zero, frustrated = {}, {}
     for kind in ("dt", "pdt"):
         energies = []
         for seed in range(20):
-            cfg = expand(base, {"seed": [seed], "neighbourhood.kind": [kind], "duration": [150.0]})
-            result = Simulation(cfg[0]).run()
+            result = Simulation(starts[(kind, seed)]).run()
             assert result.summary["verdict"] == "converged"  # at rest, minimum or not
             energy = result.summary["final_potential_energy"]
             if energy < 1e-3:

@@ -463,8 +463,12 @@ class CoverageConfig(Strict):
     region: tuple[float, float, float, float] | list[tuple[float, float]] | None = None
     """Region the cells and the covered area are bounded by, in metres: a box
     ``[xmin, ymin, xmax, ymax]`` or the vertices ``[[x, y], ...]`` of a convex polygon.
-    Default none: the bounding box of the initial positions padded by ``controller.c`` on
-    every side."""
+    Default none: the world's arena if there is one, else a box centred on the start that
+    holds the start padded by ``controller.c`` and a square of the area the robots occupy as
+    a triangular lattice at spacing ``c``, ``n (√3/2) c²``, grown by ``sensing_radius``
+    (``asyncmsn.simulation.default_coverage_box``), so that a dispersal does not fill it at
+    once. The summary's ``final_coverage_fraction`` is stated against this region and
+    ``coverage_region_source`` says which it was."""
     sensing_radius: float = Field(30.0, gt=0)
     """Radius of each robot's sensing disc in metres. Default 30."""
     swept_cell: float = Field(0.5, gt=0)

@@ -41,15 +41,26 @@ def _c(row: pd.Series) -> float:
     return float(row.get("c", 40.0))
 
 
+def _at_rest(row: pd.Series) -> str:
+    """``at rest from T s`` or ``still moving``: the start of the final rest (time_to_converge)."""
+    t = row.get("time_to_converge")
+    return "still moving at the end" if t is None or pd.isna(t) else f"at rest from {t:g} s"
+
+
+def _rests(row: pd.Series) -> bool:
+    t = row.get("time_to_converge")
+    return t is not None and not pd.isna(t)
+
+
 def _disperses(row: pd.Series, outcomes: pd.DataFrame) -> tuple[bool, str]:
     # "greatly enlarged": at least 3 times the area; "centroidal": robots within 10 % of c
     # of their cells' centroids; Fig. 11 shows final deployments, so the network must rest.
     ratio = row["final_coverage"] / row["initial_coverage"]
     c = _c(row)
-    holds = ratio > 3 and row["final_centroid_distance"] < 0.1 * c and row["verdict"] == "converged"
+    holds = ratio > 3 and row["final_centroid_distance"] < 0.1 * c and _rests(row)
     return bool(holds), (
         f"covered area x{ratio:.2f}; centroid distance {row['final_centroid_distance']:.2f} m; "
-        f"mean edge {row['final_mean_edge']:.1f} m; {row['verdict']}"
+        f"mean edge {row['final_mean_edge']:.1f} m; {_at_rest(row)}"
     )
 
 
@@ -61,7 +72,7 @@ def _congregates(row: pd.Series, outcomes: pd.DataFrame) -> tuple[bool, str]:
     similar = abs(row["final_mean_edge"] - c) < 0.1 * c
     return bool(ratio < 1 and similar), (
         f"covered area x{ratio:.2f}; mean edge {row['final_mean_edge']:.1f} m (c = {c:g}); "
-        f"{row['verdict']}"
+        f"{_at_rest(row)}"
     )
 
 
@@ -77,7 +88,7 @@ def _like(reference: str) -> Callable[[pd.Series, pd.DataFrame], tuple[bool, str
         holds = abs(edge - 1) < 0.1 and abs(area - 1) < 0.1 and row["verdict"] != "unstable"
         return bool(holds), (
             f"mean edge {row['final_mean_edge']:.1f} m against {other['final_mean_edge']:.1f} m, "
-            f"covered area x{area:.3f} of {reference}; {row['verdict']}"
+            f"covered area x{area:.3f} of {reference}; verdict {row['verdict']}"
         )
 
     return check
@@ -103,10 +114,10 @@ def _corridor(row: pd.Series, outcomes: pd.DataFrame) -> tuple[bool, str]:
     # leaves; counted as contacts), spread along it (at least 2.5 times the start's length)
     # and at rest.
     spread = row["final_extent"] / row["initial_extent"]
-    holds = spread > 2.5 and row["verdict"] == "converged"
+    holds = spread > 2.5 and _rests(row)
     return bool(holds), (
         f"spread from {row['initial_extent']:.0f} m to {row['final_extent']:.0f} m "
-        f"(x{spread:.2f}); {int(row['wall_contacts'])} wall contacts; {row['verdict']}"
+        f"(x{spread:.2f}); {int(row['wall_contacts'])} wall contacts; {_at_rest(row)}"
     )
 
 
@@ -114,7 +125,7 @@ def _failures(row: pd.Series, outcomes: pd.DataFrame) -> tuple[bool, str]:
     # "the system can reorganize itself if some nodes fail": after every loss the survivors
     # are connected again and the energy settles; the coverage regained is reported.
     holds = bool(row.get("all_reconnected")) and bool(row.get("all_settled"))
-    return holds, f"{row.get('recovery', '')}; {row['verdict']}"
+    return holds, f"{row.get('recovery', '')}; {_at_rest(row)}"
 
 
 CLAIMS: dict[str, Claim] = {

@@ -295,7 +295,11 @@ def draw_study(batch: Batch, name: str, runs: pd.DataFrame):
         plots.edge_legend(fig, "used", loc="upper center", bbox_to_anchor=(0.5, 0.965), ncol=4)
     energy.set(xlabel="t (s)", ylabel="potential energy (m²/s²)")
     energy.set_title(f"potential energy (0 drawn at {plots.ENERGY_FLOOR:g})", fontsize=9)
-    energy.legend(fontsize=7)
+    if pair is not None:
+        energy.legend(fontsize=7)
+    else:
+        energy.text(0.5, 0.5, "no start stuck with dt and at V ≈ 0 with pdt", ha="center",
+                    transform=energy.transAxes)  # fmt: skip
     energy.grid(True, which="both", alpha=0.3)
     finals = fig.add_subplot(grid[1, 1])
     for offset, (kind, group) in zip(
