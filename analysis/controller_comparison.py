@@ -418,7 +418,8 @@ fig.savefig(out / "verdicts.png", dpi=90)
 # %% [markdown]
 # ## Final deployments at the highest rate, without loss
 #
-# With the Delaunay triangulation and the Voronoi diagram; dotted: the common region of the
+# With the graph each robot used at the end (mutual edges solid, one-sided dashed) and the
+# Voronoi diagram; dotted: the common region of the
 # open-space scenarios; crosses: crashed robots.
 
 # %%
@@ -429,8 +430,11 @@ runs = {(row.scenario, row.controller): row.id for row in reference.itertuples()
 def draw_final(ax, scenario, controller):
     run = runs[(scenario, controller)]
     states = batch.table("states", filter=pc.field("run") == run)
+    topology = batch.table("topology", filter=pc.field("run") == run).drop(columns="run")
+    graph = plots.UsedGraph.of_run(CONFIGS[run], topology)
     title = f"{scenario}: {controller}"
-    plots.draw_snapshot(ax, states, float(states["t"].max()), title=title, world=CONFIGS[run].world)
+    end = float(states["t"].max())
+    plots.draw_snapshot(ax, states, end, title=title, world=CONFIGS[run].world, graph=graph)
     if scenario != "corridor":
         (x0, y0), (x1, y1) = REGION[:2], REGION[2:]
         ax.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, ls=":", color="0.4"))

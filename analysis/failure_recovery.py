@@ -153,14 +153,17 @@ print(means.round(3).to_string())
 # %% [markdown]
 # ## The run that lost the most robots
 #
-# Its deployment before the crash and at the end, with DT and Voronoi, trajectories, energy
-# and covered area over time.
+# Its deployment before the crash and at the end, with the graph in use (mutual edges solid,
+# one-sided dashed) and Voronoi, trajectories, energy and covered area over time, the crash
+# marked.
 
 # %%
 worst = recovery.sort_values(["lost", "run"]).iloc[-1]
 where = pc.field("run") == worst["run"]
 states = batch.table("states", filter=where)
 metrics = batch.table("metrics", filter=where)
+topology = batch.table("topology", filter=where).drop(columns="run")
+faults = batch.table("faults", filter=where).drop(columns="run")
 before = float(states.loc[states["t"] < worst["t"], "t"].max())
 fig = plots.paper_figure(
     states,
@@ -168,6 +171,8 @@ fig = plots.paper_figure(
     title=f"{int(worst['lost'])} of {ROBOTS} robots lost at {worst['t']:g} s",
     snapshots=[before],
     labels=["before the crash"],
+    graph=plots.UsedGraph.of_run(plots.run_config(batch.path / "runs" / worst["run"]), topology),
+    faults=faults,
 )
 fig.savefig(out / "worst_run.png", dpi=90)
 print("figures in", out, sorted(path.name for path in out.glob("*.png")))

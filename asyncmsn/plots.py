@@ -304,7 +304,7 @@ def save_final_deployment(result: Result, path: Path) -> None:
     )
     ax.set_title(f"final deployment, {ax.get_title()}")
     edge_legend(fig, graph.drawn)
-    fig.tight_layout(rect=(0.0, 0.04, 1.0, 1.0))
+    fig.tight_layout(rect=(0.0, 0.04, 1.0, 0.96))
     fig.savefig(path, format="png")
     plt.close(fig)
 
@@ -426,7 +426,7 @@ def plot_run(run_dir: str | Path) -> list[Path]:
         draw_snapshot(ax, states, t, world=world, graph=graph, box=box)
         ax.set_title(f"{label} deployment, {ax.get_title()}")
     edge_legend(fig, graph.drawn)
-    fig.tight_layout(rect=(0.0, 0.04, 1.0, 1.0))
+    fig.tight_layout(rect=(0.0, 0.04, 1.0, 0.96))
     written = [run_dir / "deployment.png"]
     fig.savefig(written[-1])
     plt.close(fig)

@@ -141,7 +141,8 @@ def test_reproduce_paper_notebook_runs_every_paper_config(tmp_path):
     assert names and sorted(p.stem for p in tmp_path.glob("*.png")) == names
     outcomes = pd.read_csv(tmp_path / "outcomes.csv").set_index("experiment")
     assert sorted(outcomes.index) == names
-    table = (tmp_path / "outcomes.md").read_text().splitlines()
+    measured = (tmp_path / "outcomes.md").read_text().split("## ")[1].splitlines()
+    table = [line for line in measured if line.startswith("|")]
     assert "| final mean edge (m) |" in table[0] and len(table) == 2 + len(names)
     # Even shortened: the dense starts spread out, the sparse ones draw together.
     dispersal = outcomes.filter(like="fig11", axis=0)
