@@ -67,7 +67,8 @@ print("figures in", out, sorted(path.name for path in out.glob("*.png")))
 # `final mean edge`: mean length of the edges the running robots use at the end (the
 # springs' natural length is c = 40 m); `final energy`: total energy (eq. 6) at the end;
 # `coverage`: the area covered by the 30 m sensing discs at the start and at the end (m²);
-# `time to converge`: the start of the final rest (every robot slower than 0.05 m/s from then on; NaN if never);
+# `time to converge`: the start of the final rest (every robot slower than 0.05 m/s from
+# then on; NaN if never);
 # `centroid distance`: mean distance from a robot to its Voronoi cell's centroid, the cells
 # bounded by the network's hull grown by c/2 (0 for a centroidal Voronoi configuration);
 # `wall contacts`: touches of the corridor's walls. The paper's qualitative claims:
