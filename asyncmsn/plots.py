@@ -781,7 +781,7 @@ def paper_figure(
         series = [fig.add_subplot(grid[1, :columns]), fig.add_subplot(grid[1, columns:])]
     for ax, t, name in zip(maps, times, names, strict=False):
         draw_snapshot(ax, states, t, world=world, graph=graph, box=box)
-        ax.set_title(f"{name}, {ax.get_title()}", fontsize=9)
+        ax.set_title(f"{name}{', ' if corridor else chr(10)}{ax.get_title()}", fontsize=9)
     draw_trajectories(maps[-1], states, world=world, box=box)
     draw_energy(series[0], metrics, faults)
     if "coverage_area" in metrics:
@@ -790,8 +790,15 @@ def paper_figure(
         series[1].set_axis_off()
     if title:
         fig.suptitle(title)
-    edge_legend(fig, "dt" if graph is None else graph.drawn, loc="upper right", ncol=4)
-    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.97))
+    # The legend sits under the title, above the panels.
+    top = 1.0 - 0.75 / fig.get_figheight()
+    edge_legend(
+        fig,
+        "dt" if graph is None else graph.drawn,
+        loc="upper center",
+        bbox_to_anchor=(0.5, 1.0 - 0.4 / fig.get_figheight()),
+    )
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, top))
     return fig
 
 

@@ -55,7 +55,7 @@ def test_reproduce_draws_each_experiment_and_resumes(tmp_path, capsys):
     assert len(study) == 2 and all("| 3 |" in line for line in study)
     claims = [line for line in sections[2].splitlines() if line.startswith("| Fig")]
     assert [line.split(" | ")[1] for line in claims] == list(outcomes.index)
-    assert all(line.split(" | ")[3] in ("yes", "no") for line in claims)
+    assert all(line.split(" | ")[3] in ("yes", "partly", "no") for line in claims)
     # Fig. 14 reports the coverage lost and regained after each of its three losses.
     recovery = outcomes.loc["fig14_failures", "recovery"]
     assert [part.split(" at ")[0] for part in recovery.split("; ")] == [

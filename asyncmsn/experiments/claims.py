@@ -29,12 +29,14 @@ class Claim:
         figure: The paper's figure, e.g. ``Fig. 11 (b)``.
         text: The claim, in the paper's words where it has them.
         check: ``(row, outcomes) -> (holds, numbers)``: ``row`` is the experiment's outcomes
-            row, ``outcomes`` every row indexed by experiment (for claims comparing two).
+            row, ``outcomes`` every row indexed by experiment (for claims comparing two);
+            ``holds`` is true, false or ``"partly"`` (part of the claim holds, the numbers
+            say which).
     """
 
     figure: str
     text: str
-    check: Callable[[pd.Series, pd.DataFrame], tuple[bool, str]]
+    check: Callable[[pd.Series, pd.DataFrame], tuple[bool | str, str]]
 
 
 def _c(row: pd.Series) -> float:
@@ -72,7 +74,7 @@ def _congregates(row: pd.Series, outcomes: pd.DataFrame) -> tuple[bool, str]:
     similar = abs(row["final_mean_edge"] - c) < 0.1 * c
     return bool(ratio < 1 and similar), (
         f"covered area x{ratio:.2f}; mean edge {row['final_mean_edge']:.1f} m (c = {c:g}); "
-        f"{_at_rest(row)}"
+        f"centroid distance {row['final_centroid_distance']:.2f} m; {_at_rest(row)}"
     )
 
 
@@ -121,10 +123,16 @@ def _corridor(row: pd.Series, outcomes: pd.DataFrame) -> tuple[bool, str]:
     )
 
 
-def _failures(row: pd.Series, outcomes: pd.DataFrame) -> tuple[bool, str]:
+def _failures(row: pd.Series, outcomes: pd.DataFrame) -> tuple[bool | str, str]:
     # "the system can reorganize itself if some nodes fail": after every loss the survivors
-    # are connected again and the energy settles; the coverage regained is reported.
-    holds = bool(row.get("all_reconnected")) and bool(row.get("all_settled"))
+    # are connected again and the energy settles. "Redeploy ... according to the requirement
+    # of the task": coverage; it holds in full if at least half the coverage each loss took
+    # comes back, partly if the network reorganises but does not regain it.
+    reorganised = bool(row.get("all_reconnected")) and bool(row.get("all_settled"))
+    lost = row.get("coverage_lost_each") or []
+    regained = row.get("coverage_regained_each") or []
+    back = all(r >= 0.5 * loss for r, loss in zip(regained, lost, strict=True) if loss > 0)
+    holds = (True if back else "partly") if reorganised else False
     return holds, f"{row.get('recovery', '')}; {_at_rest(row)}"
 
 
@@ -191,8 +199,8 @@ def judge(outcomes: pd.DataFrame) -> pd.DataFrame:
     """The claims table: one row per experiment of ``outcomes`` (indexed by ``experiment``).
 
     Returns:
-        Columns ``experiment, figure, claim, holds`` (``yes``/``no``/``no claim``) and
-        ``numbers`` (what it was judged on).
+        Columns ``experiment, figure, claim, holds`` (``yes``, ``partly``, ``no`` or
+        ``no claim``) and ``numbers`` (what it was judged on).
     """
     indexed = outcomes.set_index("experiment", drop=False)
     rows = []
@@ -212,7 +220,7 @@ def judge(outcomes: pd.DataFrame) -> pd.DataFrame:
                 experiment=name,
                 figure=claim.figure,
                 claim=claim.text,
-                holds="yes" if holds else "no",
+                holds=holds if isinstance(holds, str) else ("yes" if holds else "no"),
                 numbers=numbers,
             )
         )

@@ -125,13 +125,17 @@ def _recovery(cfg: ScenarioConfig, metrics: pd.DataFrame, faults: pd.DataFrame |
         lost += len(row.robots)
         text = f"lost {lost} at {row.t:g} s: reconnected {'yes' if row.reconnected else 'no'}"
         if "coverage_lost" in table:
-            text += f", coverage -{row.coverage_lost:.0f} m², regained {row.coverage_regained:.0f}"
+            text += (
+                f", coverage lost {row.coverage_lost:.0f} m², "
+                f"regained {row.coverage_regained:.0f} m²"
+            )
         parts.append(text)
     return dict(
         recovery="; ".join(parts),
         all_reconnected=bool(table["reconnected"].all()),
         all_settled=bool(table["energy_settled"].all()),
-        coverage_regained=table.get("coverage_regained", pd.Series(dtype=float)).tolist(),
+        coverage_lost_each=table.get("coverage_lost", pd.Series(dtype=float)).tolist(),
+        coverage_regained_each=table.get("coverage_regained", pd.Series(dtype=float)).tolist(),
     )
 
 
@@ -178,23 +182,53 @@ def draw_run(cfg: ScenarioConfig, name: str, tables: dict):
     from asyncmsn import plots
 
     states = tables["states"]
-    crashes = sorted({f.at for f in cfg.faults if f.kind == "crash" and f.at is not None})
-    snapshots = [float(states.loc[states["t"] < t, "t"].max()) for t in crashes]
-    lost = [int(states.loc[states["t"] == t, "alive"].eq(False).sum()) for t in snapshots]
+    crashes: dict[float, list[int]] = {}
+    for fault in cfg.faults:
+        if fault.kind == "crash" and fault.at is not None:
+            crashes.setdefault(fault.at, []).extend(fault.robots or [])
+    snapshots = [float(states.loc[states["t"] < t, "t"].max()) for t in sorted(crashes)]
+    down = [int(states.loc[states["t"] == t, "alive"].eq(False).sum()) for t in snapshots]
+    labels = []
+    for (_, robots), n in zip(sorted(crashes.items()), down, strict=True):
+        who = f"robot{'s' if len(robots) > 1 else ''} {', '.join(map(str, sorted(robots)))}"
+        labels.append(f"before losing {who} ({n} down)")
     title = (
         f"{name}: {cfg.robots.count} robots, {cfg.neighbourhood.kind}, "
         f"{cfg.radio.rate:g} Hz beacons"
     )
-    return plots.paper_figure(
+    fig = plots.paper_figure(
         states,
         tables["metrics"],
         title=title,
         snapshots=snapshots,
-        labels=[f"before crash {i + 1} (lost {n})" for i, n in enumerate(lost)],
+        labels=labels,
         world=cfg.world,
         graph=plots.UsedGraph.of_run(cfg, tables["topology"]),
         faults=tables["faults"],
     )
+    _annotate_recovery(fig.axes[-1], cfg, tables)
+    return fig
+
+
+def _annotate_recovery(ax, cfg: ScenarioConfig, tables: dict) -> None:
+    """Write the coverage each fault took and how much came back next to its mark."""
+    from asyncmsn.recovery import recovery_table
+
+    faults, metrics = tables["faults"], tables["metrics"]
+    if faults is None or "coverage_area" not in metrics or not ax.has_data():
+        return
+    if not (faults["event"] == "injected").any():
+        return
+    for row in recovery_table(metrics, faults, None, cfg.faults).itertuples():
+        ax.annotate(
+            f"lost {row.coverage_lost:.0f} m²\nregained {row.coverage_regained:.0f} m²",
+            (row.t, 0.02),
+            xycoords=("data", "axes fraction"),
+            xytext=(3, 0),
+            textcoords="offset points",
+            fontsize=6,
+            color="tab:red",
+        )
 
 
 # --- studies (Fig. 9) ---------------------------------------------------------------------
@@ -319,7 +353,7 @@ def draw_study(batch: Batch, name: str, runs: pd.DataFrame):
     robots = int(runs["robots"].iloc[0]) if "robots" in runs else 7
     fig.suptitle(f"{name}: {robots} robots, dt against pdt over {runs['seed'].nunique()} starts")
     fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.94))
-    fig.subplots_adjust(hspace=0.45)
+    fig.subplots_adjust(hspace=0.3)
     return fig
 
 

@@ -3,7 +3,9 @@
 # robot 11 at 100 s (2 lost), robots 17 and 24 at 140 s (4 lost). Expect each crash to be
 # detected by the neighbour timeout (1.5 s), the crashed robots to leave every neighbour
 # table, the survivors' graph to be connected again and the energy to settle after each
-# loss, the covered area dipping and partly regained (the run summary's recovery section).
+# loss. The covered area dips at each loss and hardly comes back: the survivors close the
+# hole by drawing together, so the hole's area is lost at the rim instead (measured: 0,
+# 177 and 0 m² regained of 1087, 1523 and 2618 m² lost; `asyncmsn reproduce` reports it).
 
 seed: 14
 duration: 200
