@@ -244,14 +244,16 @@ def study_table(runs: pd.DataFrame) -> pd.DataFrame:
     Returns:
         Columns ``kind, starts, zero`` (final potential below
         :data:`~asyncmsn.experiments.claims.ZERO_ENERGY`), ``stuck`` (the other final
-        energies, rounded to 0.01 m²/s², with their counts), ``zero_seeds`` and
+        energies to 4 significant digits, m²/s², with their counts), ``zero_seeds`` and
         ``verdicts`` (counts).
     """
     rows = []
     for kind, group in runs.groupby("neighbourhood.kind", sort=False):
         energy = group["final_potential_energy"].to_numpy(float)
         zero = energy < ZERO_ENERGY
-        stuck = pd.Series(np.round(energy[~zero], 2)).value_counts().sort_index()
+        # To 4 significant digits: the same minimum reached from two starts is one entry.
+        rounded = [float(f"{e:.4g}") for e in energy[~zero]]
+        stuck = pd.Series(rounded, dtype=float).value_counts().sort_index()
         verdicts = group["verdict"].value_counts()
         rows.append(
             dict(
