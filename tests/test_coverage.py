@@ -26,7 +26,7 @@ from asyncmsn.geometry.coverage import (
     polygon_second_moment,
 )
 from asyncmsn.metrics import COVERAGE_COLUMNS, coverage_metrics
-from asyncmsn.simulation import run
+from asyncmsn.simulation import default_coverage_box, run
 from tests.helpers import explicit, scenario
 
 FAST = settings(max_examples=int(os.environ.get("COVERAGE_EXAMPLES", 60)), deadline=None)
@@ -394,9 +394,12 @@ def test_metrics_columns_equal_direct_computation():
     result = run(small_dispersal(coverage={"sensing_radius": 20.0}))
     metrics, states = result.tables["metrics"], result.tables["states"]
     init = result.initial_positions
-    lo, hi = init.min(axis=0) - 40.0, init.max(axis=0) + 40.0
-    region = (lo[0], lo[1], hi[0], hi[1])
-    assert result.summary["coverage_region_area"] == pytest.approx(np.prod(hi - lo))
+    # No region given: room for the 12 robots as a lattice at c = 40 m, grown by 20 m.
+    region = default_coverage_box(init, 40.0, 20.0)
+    side = math.sqrt(12 * math.sqrt(3) / 2) * 40.0 + 2 * 20.0
+    assert region[2] - region[0] == pytest.approx(side)
+    assert result.summary["coverage_region_area"] == pytest.approx(side**2)
+    assert result.summary["coverage_region_source"] == "default"
     for t in metrics["t"].iloc[[0, len(metrics) // 2, -1]]:
         rows = states[(states["t"] == t) & states["alive"]].sort_values("robot")
         direct = coverage(rows[["x", "y"]].to_numpy(), region, 20.0)
