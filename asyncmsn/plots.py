@@ -418,7 +418,9 @@ def plot_run(run_dir: str | Path) -> list[Path]:
     graph = UsedGraph.of_run(cfg, topology) if cfg is not None else UsedGraph(topology)
     times = states["t"].unique()
     box = world_box(world) or extent(states[["x", "y"]].to_numpy(), minimum=20.0)
-    fig, axes = plt.subplots(1, 2, figsize=(11, 5.9), dpi=110)
+    # Two panels of that box side by side: the figure's height follows its aspect.
+    aspect = (box[3] - box[1]) / (box[2] - box[0])
+    fig, axes = plt.subplots(1, 2, figsize=(11, min(max(5.2 * aspect + 1.4, 3.0), 7.0)), dpi=110)
     for ax, t, label in (
         (axes[0], graph.start(times), "initial"),
         (axes[1], float(times.max()), "final"),
@@ -524,7 +526,7 @@ def formation_figure(
     draw_reference(ax, cfg.controller.reference)
     ordered = states.sort_values(["robot", "t"])
     paths = [group[["x", "y"]].to_numpy() for _, group in ordered.groupby("robot", sort=True)]
-    ax.add_collection(LineCollection(paths, colors="0.45", linewidths=0.6))
+    ax.add_collection(LineCollection(paths, colors="0.45", linewidths=0.6, label="trajectories"))
     times = states["t"].unique()
     for t in (graph.start(times), float(times.max())):
         frame = _frame_at(states, t)
@@ -537,7 +539,11 @@ def formation_figure(
     map_axes(
         ax, f"swept area {raster.area:.0f} m² (sensing radius {cfg.coverage.sensing_radius:g} m)"
     )
-    ax.legend(fontsize=7, loc="best")
+    from matplotlib.patches import Patch
+
+    swept = Patch(color="tab:green", alpha=0.35, label="swept area")
+    handles = [swept, *ax.get_legend_handles_labels()[0]]
+    ax.legend(handles=handles, fontsize=7, loc="best")
     area = fig.add_subplot(grid[0, 2])
     area.plot(metrics["t"], metrics["swept_area"], color="tab:green")
     area.set(ylabel="swept area (m²)")
