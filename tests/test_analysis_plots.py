@@ -73,7 +73,7 @@ def crashed_run():
 def test_paper_figure_draws_every_panel(crashed_run, tmp_path):
     states, metrics = crashed_run.tables["states"], crashed_run.tables["metrics"]
     fig = plots.paper_figure(states, metrics, title="crash", snapshots=[4.0], labels=["lost 0"])
-    assert fig.axes[1].get_title().startswith("lost 0, t = 4")
+    assert fig.axes[1].get_title().startswith("lost 0\nt = 4")
     # Initial, one snapshot, final on top; trajectories, energy, coverage below.
     assert len(fig.axes) == 6
     trajectories = fig.axes[3]

@@ -22,7 +22,14 @@ SWEEPS = ROOT / "configs" / "sweeps"
     ids=str,
 )
 def test_example_configs_validate(path):
-    load_config(path)
+    from asyncmsn.experiments.reproduce import is_study
+    from asyncmsn.experiments.sweepfile import load_sweep
+
+    # A paper study (configs/paper/fig09_seven_robots.yaml) is a sweep file.
+    if is_study(path):
+        assert load_sweep(path).points
+    else:
+        load_config(path)
 
 
 @pytest.mark.parametrize("path", sorted(SWEEPS.glob("*.yaml")), ids=str)
