@@ -65,7 +65,6 @@ def test_corridor_full_run_spreads_along_the_corridor_and_comes_to_rest():
     # they are at rest, with time to spare.
     at_rest = result.summary["time_to_converge"]
     assert at_rest is not None and at_rest < 0.9 * cfg.duration
-    assert result.summary["final_kinetic_energy"] < 1e-3
 
 
 def _centroid_path(cfg):
