@@ -1,4 +1,4 @@
-"""Network-level metrics and the stability verdict.
+"""Network-level metrics.
 
 Energy is the paper's eq. 6 with each edge counted once, on the graph the robots are actually
 using (the union of every running robot's current neighbour set):
@@ -8,13 +8,13 @@ using (the union of every running robot's current neighbour set):
 so that, with continuous communication and a fixed graph, ``dV/dt = -k_v Σ |v_i|² ≤ 0``.
 Under another ``controller.kind`` the potential term is that law's ``potential_energy`` on the
 same graph (the repulsive pair potential; 0 for ``lloyd``, whose objective is the coverage
-column ``cvt_energy``).
+column ``cvt_energy``). Connectivity (``n_components``) is judged on the mutual graph, the
+edges both ends are using: a one-sided edge carries information one way only.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -23,6 +23,26 @@ from scipy.sparse.csgraph import connected_components
 
 from asyncmsn.control.spring import edge_lengths
 from asyncmsn.geometry.coverage import Region, coverage
+
+
+def _listed_keys(neighbour_sets: list[np.ndarray], alive: np.ndarray) -> np.ndarray:
+    """Every listing of a neighbour as the key ``min id * n + max id``, once per end listing it.
+
+    One integer per pair, so that sorting and counting them is a 1-D ``np.unique`` (many
+    times faster than ``np.unique(pairs, axis=0)``) in the same lexicographic order.
+    """
+    sizes = np.array([len(ids) for ids in neighbour_sets], dtype=np.intp)
+    if sizes.sum() == 0:
+        return np.zeros(0, dtype=np.int64)
+    src = np.repeat(np.arange(len(neighbour_sets), dtype=np.int64), sizes)
+    dst = np.concatenate(neighbour_sets).astype(np.int64)
+    keep = alive[src] & alive[dst] & (src != dst)
+    src, dst = src[keep], dst[keep]
+    return np.minimum(src, dst) * len(neighbour_sets) + np.maximum(src, dst)
+
+
+def _pairs(keys: np.ndarray, n: int) -> np.ndarray:
+    return np.column_stack([keys // n, keys % n]).astype(np.int64).reshape(-1, 2)
 
 
 def used_edges(neighbour_sets: list[np.ndarray], alive: np.ndarray) -> np.ndarray:
@@ -35,14 +55,24 @@ def used_edges(neighbour_sets: list[np.ndarray], alive: np.ndarray) -> np.ndarra
     Returns:
         Unique sorted rows, shape (m, 2), int64.
     """
-    sizes = np.array([len(ids) for ids in neighbour_sets], dtype=np.intp)
-    if sizes.sum() == 0:
-        return np.zeros((0, 2), dtype=np.int64)
-    src = np.repeat(np.arange(len(neighbour_sets)), sizes)
-    dst = np.concatenate(neighbour_sets).astype(np.int64)
-    keep = alive[src] & alive[dst] & (src != dst)
-    pairs = np.column_stack([np.minimum(src, dst), np.maximum(src, dst)])[keep]
-    return np.unique(pairs, axis=0).astype(np.int64)
+    return _pairs(np.unique(_listed_keys(neighbour_sets, alive)), len(neighbour_sets))
+
+
+def mutual_edges(neighbour_sets: list[np.ndarray], alive: np.ndarray) -> np.ndarray:
+    """Undirected edges ``(i, j)``, ``i < j``, that both running ends are using.
+
+    The graph connectivity is judged on: a one-sided edge (``j`` in ``i``'s set but not ``i``
+    in ``j``'s, as after one end timed the other out) carries information one way only.
+
+    Args:
+        neighbour_sets: Each robot's current neighbour ids (each id at most once per set).
+        alive: Running robots; edges touching a stopped robot are left out.
+
+    Returns:
+        Unique sorted rows, shape (m, 2), int64.
+    """
+    keys, counts = np.unique(_listed_keys(neighbour_sets, alive), return_counts=True)
+    return _pairs(keys[counts == 2], len(neighbour_sets))
 
 
 def components(alive: np.ndarray, edges: np.ndarray) -> int:
@@ -77,6 +107,7 @@ def network_metrics(
     k: float,
     c: float,
     potential: float | None = None,
+    mutual: np.ndarray | None = None,
 ) -> dict[str, float]:
     """One row of ``metrics.parquet``.
 
@@ -92,10 +123,13 @@ def network_metrics(
         c: Natural length, metres.
         potential: The control law's potential energy of ``edges``, m²/s²; ``None`` (the
             default) for the spring law's ``½ Σ_edges k (d - c)²``.
+        mutual: The edges both ends use (``mutual_edges``), which ``n_components`` counts
+            on; ``None`` (the default) for ``edges``.
 
     Returns:
         ``t, potential_energy, kinetic_energy, total_energy, mean_abs_distance_error,
-        n_components, mean_degree, mean_age_of_information, n_edges, n_alive``.
+        n_components, mean_degree, mean_age_of_information, n_edges, n_mutual_edges,
+        n_alive, max_speed``.
     """
     lengths = edge_lengths(positions, edges) if len(edges) else np.zeros(0)
     if potential is None:
@@ -109,10 +143,11 @@ def network_metrics(
         kinetic_energy=kinetic,
         total_energy=potential + kinetic,
         mean_abs_distance_error=float(np.mean(np.abs(lengths - c))) if len(lengths) else math.nan,
-        n_components=components(alive, edges),
+        n_components=components(alive, edges if mutual is None else mutual),
         mean_degree=float(np.mean(degrees[alive])) if n_alive else math.nan,
         mean_age_of_information=float(np.mean(ages)) if len(ages) else math.nan,
         n_edges=len(edges),
+        n_mutual_edges=len(edges if mutual is None else mutual),
         n_alive=n_alive,
         max_speed=float(np.sqrt(speeds2.max())) if len(speeds2) else 0.0,
     )
@@ -145,101 +180,6 @@ def coverage_metrics(
     return coverage(running, region, sensing_radius)._asdict()
 
 
-@dataclass(frozen=True)
-class VerdictRule:
-    """The rule that turns an energy trace into ``converged``, ``unstable`` or ``undecided``.
-
-    Applied in this order:
-
-    1. ``unstable`` if any sample is not finite, or the total energy ever exceeds
-       ``divergence_factor`` times the reference energy (and ``energy_floor``). The reference
-       is the largest energy during the warm-up, the time robots need to hear their
-       neighbours (at t = 0 nobody has heard anyone, so the graph and its energy are empty).
-       The simulation applies the same test to every sample as it is taken
-       (``divergence``) and, with ``stop_on_divergence``, ends the run there.
-    2. ``converged`` if, over the final ``window`` fraction of the samples (at least 3), every
-       robot is slower than ``speed_tol`` and the total energy did not grow by more than a
-       relative ``growth_tol`` from the window's first sample to its last. A frustrated local
-       minimum (energy > 0 but at rest) is converged: the verdict is about settling.
-    3. ``undecided`` otherwise (still moving at the end: run longer).
-
-    The decay rate reported with it is ``-slope`` of a least-squares line through
-    ``log(total_energy)`` over the window, in 1/s (positive: decaying).
-
-    Attributes:
-        window: Fraction of the samples at the end that is judged. Default 0.2.
-        speed_tol: Speed in m/s below which a robot counts as at rest. Default 0.05.
-        growth_tol: Relative energy growth tolerated over the window. Default 1e-3.
-        divergence_factor: Energy growth factor that means divergence. Default 100.
-        energy_floor: Absolute energy in m²/s² below which nothing counts as divergence.
-            Default 1e-9.
-        stop_on_divergence: Whether a simulation ends at the first divergent sample.
-            Default true.
-    """
-
-    window: float = 0.2
-    speed_tol: float = 0.05
-    growth_tol: float = 1e-3
-    divergence_factor: float = 100.0
-    energy_floor: float = 1e-9
-    stop_on_divergence: bool = True
-
-    @classmethod
-    def from_config(cls, cfg) -> VerdictRule:
-        """The rule a scenario's ``verdict`` section describes (a ``VerdictConfig``)."""
-        return cls(**cfg.model_dump())
-
-    def divergence(self, energy: float, reference: float) -> str | None:
-        """Why one total-energy sample shows divergence, or ``None`` if it does not.
-
-        Args:
-            energy: Total energy of the sample, m²/s².
-            reference: Largest total energy during the warm-up, m²/s².
-        """
-        if not math.isfinite(energy):
-            return "non-finite energy"
-        if energy > max(self.divergence_factor * reference, self.energy_floor):
-            return f"energy exceeded {self.divergence_factor:g}x its value after warm-up"
-        return None
-
-    def judge(self, metrics: pd.DataFrame, warmup: float = 0.0) -> tuple[str, str, float]:
-        """Judge a metrics table.
-
-        Args:
-            metrics: The run's ``metrics`` table.
-            warmup: Seconds from the start over which the reference energy is taken.
-
-        Returns:
-            The verdict, the reason in words, and the decay rate in 1/s.
-        """
-        if len(metrics) == 0:
-            return "undecided", "no samples", math.nan
-        energy = metrics["total_energy"].to_numpy()
-        times = metrics["t"].to_numpy()
-        size = max(3, math.ceil(self.window * len(metrics)))
-        tail = slice(max(0, len(metrics) - size), None)
-        decay = decay_rate(times[tail], energy[tail])
-        reference = warmup_reference(times, energy, warmup)
-        if not np.all(np.isfinite(energy)):
-            return "unstable", "non-finite energy", decay
-        reason = self.divergence(float(energy.max()), reference)
-        if reason is not None:
-            return "unstable", reason, decay
-        speeds = metrics["max_speed"].to_numpy()[tail]
-        window_energy = energy[tail]
-        growth_limit = window_energy[0] * (1 + self.growth_tol) + self.energy_floor
-        if speeds.max() <= self.speed_tol and window_energy[-1] <= growth_limit:
-            return "converged", f"at rest (< {self.speed_tol:g} m/s) over the final window", decay
-        return "undecided", "still moving at the end of the run", decay
-
-
-def warmup_reference(times: np.ndarray, energy: np.ndarray, warmup: float) -> float:
-    """Largest finite total energy among the samples up to ``warmup`` (at least the first)."""
-    head = energy[: max(1, int(np.searchsorted(times, warmup, side="right")))]
-    head = head[np.isfinite(head)]
-    return float(head.max()) if len(head) else math.inf
-
-
 def time_to_converge(metrics: pd.DataFrame, speed_tol: float = 0.05) -> float:
     """Earliest sample time from which every robot stays slower than ``speed_tol`` (m/s).
 
@@ -258,12 +198,3 @@ def time_to_converge(metrics: pd.DataFrame, speed_tol: float = 0.05) -> float:
     last_moving = np.flatnonzero(moving)
     start = last_moving[-1] + 1 if len(last_moving) else 0
     return float(metrics["t"].iloc[start])
-
-
-def decay_rate(times: np.ndarray, energy: np.ndarray) -> float:
-    """``-d log(E)/dt`` in 1/s by least squares; NaN when fewer than 2 positive samples."""
-    positive = energy > 0
-    if positive.sum() < 2 or np.ptp(times[positive]) == 0:
-        return math.nan
-    slope = np.polyfit(times[positive], np.log(energy[positive]), 1)[0]
-    return float(-slope)

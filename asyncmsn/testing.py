@@ -29,6 +29,7 @@ import numpy as np
 import pandas as pd
 from scipy.spatial import cKDTree
 
+from asyncmsn.config.loader import validate_data
 from asyncmsn.config.models import ScenarioConfig
 from asyncmsn.experiments.sweep import _set_dotted
 from asyncmsn.recovery import (
@@ -202,9 +203,14 @@ def msn_scenario(
             (``**{"radio.latency": 0.1}``).
 
     Returns:
-        The validated ``ScenarioConfig``; invalid settings raise pydantic's
-        ``ValidationError`` naming the field.
+        The validated ``ScenarioConfig``.
+
+    Raises:
+        asyncmsn.config.ConfigError: On invalid settings, one line per problem as the CLI
+            gives them, ``msn_scenario: dotted.key: message`` (with a did-you-mean for a
+            misspelt key or kind).
     """
+    __tracebackhide__ = True
     section = dict(robots) if isinstance(robots, Mapping) else {"count": int(robots)}
     data = _merge(default_sections(int(section.get("count", 50))), {"robots": section})
     data.update(seed=seed, duration=duration, faults=[dict(f) for f in faults])
@@ -213,7 +219,7 @@ def msn_scenario(
             _set_dotted(data, key, value)
         else:
             data = _merge(data, {key: value})
-    return ScenarioConfig.model_validate(data)
+    return validate_data(data, "msn_scenario")
 
 
 # --- describing what happened -------------------------------------------------------------
@@ -341,7 +347,7 @@ def assert_converges(
 ) -> None:
     """Assert the run settles: by the verdict, or at rest ``within`` s after the last fault.
 
-    Without ``within`` the run's verdict (``asyncmsn.metrics.VerdictRule``) must be
+    Without ``within`` the run's verdict (``asyncmsn.verdict.VerdictRule``) must be
     ``converged``. With it, every running robot must be slower than ``speed_tol`` in every
     sample from ``within`` s after the reference time to the end, and the run must not have
     diverged. The reference is ``after`` if given, else the latest of the fault injections
@@ -372,11 +378,11 @@ def assert_converges(
         if summary.get("verdict") == "converged":
             return
         _fail(
-            "the verdict 'converged' (at rest over the final window)",
+            "the verdict 'converged' (at rest over the rest window at the end)",
             f"it is '{summary.get('verdict')}' ({summary.get('verdict_reason')}); at the end "
             f"{fastest}, decay rate {summary.get('decay_rate', math.nan):.3g} 1/s",
-            "metrics max_speed and total_energy over the last "
-            f"{result.config.verdict.window:.0%} of the run (or run longer)",
+            "metrics max_speed and total_energy towards the end of the run (or run longer); "
+            "the rule is in docs/verdict.md",
         )
     found = _episodes(result)
     if after is not None or not found:

@@ -11,6 +11,7 @@ import pytest
 from pydantic import ValidationError
 
 from asyncmsn import testing
+from asyncmsn.config import ConfigError
 from asyncmsn.testing import (
     assert_converges,
     assert_detected,
@@ -102,10 +103,35 @@ def test_msn_scenario_merges_sections_replaces_variants_and_takes_dotted_keys():
 
 
 def test_msn_scenario_reports_bad_faults_as_config_errors():
-    with pytest.raises(ValidationError, match=r"robot ids \[9\] do not exist"):
+    with pytest.raises(ConfigError) as caught:
         msn_scenario(robots=5, faults=[crash(robots=[9], at=1)])
-    with pytest.raises(ValidationError, match="crsh"):
+    assert caught.value.lines == [
+        "msn_scenario: faults.0.robots: robot ids [9] do not exist (robots.count is 5)"
+    ]
+    with pytest.raises(ConfigError, match=r"unknown kind 'crsh'.*; did you mean 'crash'[?]$"):
         msn_scenario(robots=5, faults=[fault("crsh", robots=[1], at=1)])
+
+
+@pytest.mark.parametrize(
+    "settings",
+    [{"radio": {"rat": 2}}, {"radio.rat": 2}],
+    ids=["section", "dotted"],
+)
+def test_msn_scenario_gives_the_cli_one_line_error_for_a_misspelt_key(settings):
+    with pytest.raises(ConfigError) as caught:
+        msn_scenario(robots=5, **settings)
+    # As the CLI words it, with the source in place of FILE:LINE; no pydantic dump.
+    expected = "msn_scenario: radio.rat: unknown key 'rat'; did you mean 'rate'?"
+    assert caught.value.lines == [expected]
+    assert not isinstance(caught.value, ValidationError)
+
+
+def test_the_msn_run_fixture_gives_the_same_one_line_error(msn_run):
+    with pytest.raises(ConfigError) as caught:
+        msn_run(robots=4, controler={"k": 1.0})
+    assert str(caught.value) == (
+        "msn_scenario: controler: unknown key 'controler'; did you mean 'controller'?"
+    )
 
 
 # --- assert_reconnects --------------------------------------------------------------------
@@ -121,7 +147,10 @@ def test_assert_reconnects_says_how_long_it_took(chain):
         message
     )
     assert "robot 2 at t = 10 s" in message
-    assert "but it took 1 s (split into up to 2 components, in one piece from t = 11 s)" in message
+    # Robot 3 lists robot 1 at 10.998 s, robot 1 lists 3 at 11.011 s: mutual at the next sample.
+    assert "but it took 1.5 s (split into up to 2 components, in one piece from t = 11.5 s)" in (
+        message
+    )
     assert "Look at: metrics n_components from t = 10 s" in message
 
 
@@ -150,7 +179,9 @@ def test_assert_converges_by_the_verdict_and_after_the_fault():
 def test_assert_converges_reports_the_verdict_and_the_fastest_robot(chain):
     message = failure(assert_converges, chain)
     assert "expected the verdict 'converged'" in message
-    assert "but it is 'undecided' (still moving at the end of the run); at the end robot" in message
+    assert "but it is 'undecided' (still moving at the end: " in message
+    assert "running robots at or above 0.05 m/s, the fastest at" in message
+    assert "); at the end robot" in message
 
 
 def test_assert_converges_within_names_the_first_robot_still_moving(chain):
