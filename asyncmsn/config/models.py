@@ -251,14 +251,29 @@ class NeighbourhoodConfig(Strict):
     ``repulsive`` and ``lloyd`` controllers). Default ``pdt``."""
     knn: int = Field(8, ge=1)
     """Number of closest table entries ``pdt_knn`` considers (dimensionless). Default 8."""
-    consistency: Literal["none", "mutual"] = "none"
+    consistency: Literal["none", "mutual"] | None = None
     """``mutual``: keep edge i–j only while j's latest packet lists i among its candidates
-    (beacons then carry the sender's candidate list, ``1 + 4 m`` bytes for m candidates);
-    not available with the ``dt`` oracle. Default ``none``."""
+    (beacons then carry the sender's candidate list, ``1 + 4 m`` bytes for m candidates),
+    the elimination of the paper's Section II-B; ``none``: every robot keeps what it
+    selects, so an edge may be one-sided. Not available with the ``dt`` oracle. Default
+    (unset): ``mutual`` for ``pdt_knn``, ``none`` for the others. ``pdt_knn`` needs it: a
+    robot ranks its neighbour among its ``knn`` closest while the neighbour, in a denser
+    spot, does not rank it back, and such a one-sided spring pushes one end only, breaking
+    action = reaction; the whole network then drifts and never comes to rest (Fig. 11 d:
+    its centroid moves 5.8 m in 120 s). ``pdt`` (range-limited Gabriel) is consistent by
+    geometry and ``local_dt`` nearly so, hence ``none``. The value in use is
+    :attr:`consistency_in_use`."""
+
+    @property
+    def consistency_in_use(self) -> Literal["none", "mutual"]:
+        """``consistency``, or its default for ``kind`` when unset."""
+        if self.consistency is not None:
+            return self.consistency
+        return "mutual" if self.kind == "pdt_knn" else "none"
 
     @model_validator(mode="after")
     def _oracle_needs_no_filter(self):
-        if self.kind == "dt" and self.consistency != "none":
+        if self.kind == "dt" and self.consistency_in_use != "none":
             raise FieldError(("consistency",), "the dt oracle is consistent already; use none")
         return self
 
@@ -456,8 +471,12 @@ class CoverageConfig(Strict):
     region: tuple[float, float, float, float] | list[tuple[float, float]] | None = None
     """Region the cells and the covered area are bounded by, in metres: a box
     ``[xmin, ymin, xmax, ymax]`` or the vertices ``[[x, y], ...]`` of a convex polygon.
-    Default none: the bounding box of the initial positions padded by ``controller.c`` on
-    every side."""
+    Default none: the world's arena if there is one, else a box centred on the start that
+    holds the start padded by ``controller.c`` and a square of the area the robots occupy as
+    a triangular lattice at spacing ``c``, ``n (√3/2) c²``, grown by ``sensing_radius``
+    (``asyncmsn.simulation.default_coverage_box``), so that a dispersal does not fill it at
+    once. The summary's ``final_coverage_fraction`` is stated against this region and
+    ``coverage_region_source`` says which it was."""
     sensing_radius: float = Field(30.0, gt=0)
     """Radius of each robot's sensing disc in metres. Default 30."""
     swept_cell: float = Field(0.5, gt=0)
