@@ -151,10 +151,26 @@ def _parser() -> argparse.ArgumentParser:
     reproduce.set_defaults(handler=_reproduce)
 
     stability = commands.add_parser(
-        "stability", help="linear stability of a scenario's initial configuration (ZOH)"
+        "stability",
+        help="linear stability of the configured system about the nearby equilibrium",
     )
     stability.add_argument("config", metavar="FILE", help="scenario YAML file")
     _add_config_options(stability)
+    stability.add_argument("--json", action="store_true", help="print one JSON object")
+    stability.add_argument(
+        "--replications",
+        metavar="R",
+        type=_positive_int,
+        default=8,
+        help="Monte Carlo replications, for jitter or random latency (default: 8)",
+    )
+    stability.add_argument(
+        "--periods",
+        metavar="N",
+        type=_positive_int,
+        default=200,
+        help="Monte Carlo beacon periods per replication (default: 200)",
+    )
     stability.set_defaults(handler=_stability)
     return parser
 
@@ -328,94 +344,94 @@ def _size(text: str) -> tuple[float, float]:
     return width, height
 
 
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
 def _stability(args: argparse.Namespace) -> int:
     cfg = load_config(args.config, args.overrides, args.seed)
     if cfg.controller.kind != "spring":
         raise UserError(
             f"the stability theory is for the spring law; controller.kind is {cfg.controller.kind}"
         )
+    if not cfg.controller.enabled:
+        raise UserError("controller.enabled is false: the robots do not move, nothing to judge")
 
     # Imported here so that 'validate' works without scipy.linalg and the simulation stack.
-    from asyncmsn.theory import damping, scenario_prediction
+    from asyncmsn.theory.scenario import analyse
 
-    pred = scenario_prediction(cfg)
-    rate = cfg.radio.rate
-    where = {
-        "the configuration": "the initial configuration",
-        "the nearby equilibrium": "the equilibrium next to the initial configuration",
-    }[pred.about]
-    hold = cfg.controller.hold
-    print(f"{args.config}: linearised about {where}, synchronous beacons, {hold} hold")
-    if cfg.controller.reference is not None:
-        print(f"  damping: {damping(cfg):.6g} 1/s (kv + reference gain, in the reference's frame)")
-    print(f"  lambda_max: {pred.lambda_max:.6g} 1/s^2")
-    print(f"  critical_period: {pred.critical_period:.6g} s (ZOH, no latency)")
-    print(f"  critical_rate: {pred.critical_rate:.6g} Hz (ZOH, no latency)")
-    print(f"  rate: {rate:.6g} Hz (period {1.0 / rate:.6g} s)")
-    print(f"  contraction: {pred.contraction:.6g} per period (ZOH, no latency)")
-    print(f"  zero_modes: {pred.n_zero}")
-    print(f"  negative_modes: {pred.n_negative}")
-    print(f"  max_length_error: {pred.max_length_error:.6g} m")
-    others = dict(_other_holds(cfg, pred))
-    for label, period in others.items():
-        print(f"  critical_rate_{label}: {_rate(period)}")
-    # The verdict is about the configured hold and latency; the lost-round line is a bound.
-    governing, label = pred.critical_period, "ZOH"
-    for key, name in (("neighbours_hold", "neighbours hold"), ("with_latency", "latency")):
-        if key in others:
-            governing, label = others[key], name
-            break
-    if pred.n_negative:
-        verdict = (
-            "no rate is stable: negative tangent stiffness (compressed springs), "
-            "unstable in continuous time too"
-        )
-    elif 1.0 / rate < governing:
-        verdict = f"stable (rate above the {label} critical rate)"
-    else:
-        verdict = f"unstable (rate at or below the {label} critical rate)"
-    if pred.about == "the configuration" and pred.max_length_error > 1e-6 * cfg.controller.c:
-        verdict += "; the start is not an equilibrium, so this is its tangent dynamics only"
-    print(f"  verdict: {verdict}")
+    analysis = analyse(cfg, replications=args.replications, periods=args.periods)
+    if args.json:
+        import json
+
+        print(json.dumps(analysis.as_dict(), indent=2))
+        return 0
+    for line in stability_lines(args.config, analysis.as_dict()):
+        print(line)
     return 0
 
 
-def _other_holds(cfg, pred) -> list[tuple[str, float]]:
-    """Critical periods (s) of the configured hold, latency and loss, where theory has them.
+def stability_lines(name: str, report: Mapping[str, Any]) -> list[str]:
+    """The text of ``asyncmsn stability``: verdict first, then the caveats, then the figures."""
+    lines = [f"verdict: {report['verdict']} ({report['reason']})"]
+    caveats = [f"warning: {w}" for w in report["warnings"]]
+    caveats += [f"not modelled: {i['feature']}: {i['reason']}" for i in report["ignored"]]
+    lines.append("caveats: none" if not caveats else "caveats:")
+    lines += [f"  - {c}" for c in caveats]
+    model, eq = report["model"], report["equilibrium"]
+    lines.append(f"{name}: {_describe_model(model)}")
 
-    ``with_latency``: ``zoh`` with the configured constant latency; ``one_lost_round``: the
-    worst case of one whole round lost between two that arrive (only with loss);
-    ``neighbours_hold``: the ``neighbours`` hold (only when configured).
-    """
-    from asyncmsn import theory
-    from asyncmsn.config.models import ConstantLatency
+    def number(value: Any, unit: str = "") -> str:
+        if value is None:
+            return "none"
+        return f"{value:.6g}{unit}"
 
-    kv, stiffness, rows = theory.damping(cfg), pred.stiffness, []
-    if stiffness is None or pred.n_negative or kv <= 0:
-        return rows
-    latency = cfg.radio.latency
-    tau = latency.value if isinstance(latency, ConstantLatency) else 0.0
-    if tau > 0 and cfg.controller.hold == "zoh":
-        rows.append(("with_latency", theory.latency_critical_period(stiffness, kv, tau)))
-    if cfg.radio.loss:
-        rows.append(("one_lost_round", theory.latency_critical_period(stiffness, kv, tau, 1)))
-    if cfg.controller.hold == "neighbours":
-        h_star = pred.critical_period
-        period = theory.critical_period(
-            lambda h: theory.neighbours_hold_spectral_radius(stiffness, kv, h),
-            h_min=h_star / 2.0,
-            h_max=20.0 * h_star,
-        )
-        rows.append(("neighbours_hold", period))
-    return rows
+    lines.append(f"  rate: {report['rate']:.6g} Hz (period {report['period']:.6g} s)")
+    if report["critical_rate"] is not None or report["critical_period"] is not None:
+        lines.append(f"  critical_rate: {number(report['critical_rate'], ' Hz')}")
+        lines.append(f"  critical_period: {number(report['critical_period'], ' s')}")
+    factor = number(report["factor_per_period"])
+    if report.get("factor_stderr") is not None:
+        factor += f" +- {report['factor_stderr']:.2g} (Monte Carlo, 1 s.e.)"
+    lines.append(f"  factor_per_period: {factor}")
+    for key in ("worst_case_one_lost_round_rate", "lossless_critical_rate"):
+        if key in report:
+            lines.append(f"  {key}: {number(report[key], ' Hz')}")
+    lines.append(
+        f"  equilibrium: relaxed by {eq['moved']:.3g} m, stored energy {eq['energy']:.6g} m^2/s^2,"
+        f" largest force {eq['max_force']:.3g} m/s^2 (at the start {eq['start_max_force']:.3g})"
+    )
+    lines.append(f"  lambda_max: {eq['lambda_max']:.6g} 1/s^2")
+    lines.append(f"  damping: {eq['damping']:.6g} 1/s")
+    lines.append(
+        f"  zero_modes: {eq['rigid_modes'] + eq['mechanisms']} "
+        f"({eq['rigid_modes']} rigid, {eq['mechanisms']} mechanisms)"
+    )
+    lines.append(f"  negative_modes: {eq['negative_modes']}")
+    return lines
 
 
-def _rate(period: float) -> str:
-    if period == 0.0:
-        return "none (no rate is stable)"
-    if math.isinf(period):
-        return "0 Hz (every rate scanned is stable)"
-    return f"{1.0 / period:.6g} Hz"
+def _describe_model(model: Mapping[str, Any]) -> str:
+    kind = {
+        "lifted": "exact lifted map",
+        "mean_square": "mean-square (second moment) under i.i.d. per-copy loss",
+        "monte_carlo": "Lyapunov exponent by Monte Carlo",
+    }[model["kind"]]
+    latency = model["latency"]
+    delay = ", ".join(f"{k} {v:g} s" for k, v in latency.items() if k != "kind")
+    parts = [
+        f"{model['hold']} hold",
+        f"inner loop {model['inner_loop_rate']:g} Hz" if model["inner_loop_rate"] else None,
+        f"neighbours: {model['neighbour_positions']}",
+        f"{model['synchrony']} beacons",
+        f"{latency['kind']} latency ({delay})",
+        "no loss" if model["loss"] == "none" else
+        f"loss per copy (mean delivery {model['loss']['mean_delivery']:.3g})",
+    ]  # fmt: skip
+    return f"{kind}; " + ", ".join(p for p in parts if p)
 
 
 def _summary_lines(summary: Mapping[str, Any]) -> list[str]:
