@@ -37,13 +37,15 @@ run can converge although the second moment grows. The almost-sure rate is estim
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import scipy.linalg
 import scipy.sparse.linalg
 
 from asyncmsn.theory.lifted import SynchronousModel
 
-__all__ = ["arrival_terms", "mean_square_contraction"]
+__all__ = ["arrival_terms", "mean_square_contraction", "second_moment_operator"]
 
 
 def arrival_terms(model: SynchronousModel) -> tuple[list[np.ndarray], list[np.ndarray]]:
@@ -79,25 +81,26 @@ def _rows(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return rows, matrix[rows]
 
 
-def mean_square_contraction(model: SynchronousModel, keep: np.ndarray, tol: float = 1e-9) -> float:
-    """RMS contraction per period, ``sqrt(ρ)``, under i.i.d. per-copy loss (module docstring).
+def second_moment_operator(
+    model: SynchronousModel, keep: np.ndarray, project: bool = True
+) -> Callable[[np.ndarray], np.ndarray]:
+    """The map ``M_k ↦ M_{k+1} = E[Φ M_k Φᵀ]`` of the module docstring.
 
     Args:
         model: Synchronous beacons, hold, latency, inner loop (phase of period 0 when the
             ticks drift against the beacons).
         keep: Delivery probability ``κ_q`` of each in-range copy, rows of
             ``model.net.hears`` (dimensionless).
-        tol: ARPACK's relative tolerance. Default 1e-9.
+        project: Apply the rigid projection ``P`` after each period. Default true.
 
     Returns:
-        ``sqrt`` of the spectral radius of the projected second-moment operator
-        (dimensionless, per period).
+        A function of a (size, size) second moment (``model.layout``) returning the next.
     """
     keep = np.asarray(keep, float)
     net = model.net
     before, after = model.before(), model.after()
-    projection = model.layout.projection()
-    after = projection @ after
+    if project:
+        after = model.layout.projection() @ after
     g, h = arrival_terms(model)
     hears = net.hears
     copy_of = {(int(i), int(j)): q for q, (i, j) in enumerate(hears.tolist())}
@@ -129,15 +132,36 @@ def mean_square_contraction(model: SynchronousModel, keep: np.ndarray, tol: floa
     selector = np.zeros((model.mid.size, len(rows)))
     selector[rows, np.arange(len(rows))] = 1.0
     weight = scipy.linalg.block_diag(*weights) if weights else np.zeros((0, 0))
-    size = model.layout.size
 
-    def apply(flat: np.ndarray) -> np.ndarray:
-        second = flat.reshape(size, size)
+    def apply(second: np.ndarray) -> np.ndarray:
         inner = before @ second @ before.T
         out = mean @ inner @ mean.T
         if len(rows):
             out += selector @ (weight * (stacked @ inner @ stacked.T)) @ selector.T
-        return (after @ out @ after.T).ravel()
+        return after @ out @ after.T
+
+    return apply
+
+
+def mean_square_contraction(model: SynchronousModel, keep: np.ndarray, tol: float = 1e-9) -> float:
+    """RMS contraction per period, ``sqrt(ρ)``, under i.i.d. per-copy loss (module docstring).
+
+    Args:
+        model: Synchronous beacons, hold, latency, inner loop (phase of period 0 when the
+            ticks drift against the beacons).
+        keep: Delivery probability ``κ_q`` of each in-range copy, rows of
+            ``model.net.hears`` (dimensionless).
+        tol: ARPACK's relative tolerance. Default 1e-9.
+
+    Returns:
+        ``sqrt`` of the spectral radius of the projected second-moment operator
+        (dimensionless, per period).
+    """
+    step = second_moment_operator(model, keep)
+    size = model.layout.size
+
+    def apply(flat: np.ndarray) -> np.ndarray:
+        return step(flat.reshape(size, size)).ravel()
 
     operator = scipy.sparse.linalg.LinearOperator((size * size, size * size), matvec=apply)
     start = np.eye(size).ravel()
