@@ -244,47 +244,52 @@ def test_latency_is_the_latency_hold_map(tau_over_h):
 # --- the command line ----------------------------------------------------------------------
 
 
-def test_stability_command_prints_the_theorys_critical_rate():
+def stability_json(path, *overrides: str) -> dict:
     out = io.StringIO()
-    with redirect_stdout(out):
-        assert main(["stability", str(HEX_PATH)]) == 0
-    printed = dict(re.findall(r"^\s+(\w+): (\S+)", out.getvalue(), flags=re.M))
-    assert float(printed["critical_rate"]) == pytest.approx(1 / H_STAR, rel=1e-5)
-    assert float(printed["critical_period"]) == pytest.approx(H_STAR, rel=1e-5)
-    assert float(printed["lambda_max"]) == pytest.approx(PRED.lambda_max, rel=1e-5)
-    contraction = theory.predict(LATTICE, EDGES, CTL.k, CTL.c, CTL.kv, h=1 / HEX.radio.rate)
-    assert float(printed["contraction"]) == pytest.approx(contraction.contraction, rel=1e-5)
-    assert int(printed["zero_modes"]) == 3 and int(printed["negative_modes"]) == 0
-    assert "stable (rate above the ZOH critical rate)" in out.getvalue()
-
-
-@pytest.mark.parametrize(
-    "overrides, label",
-    [
-        (["radio.latency=0.2", "radio.rate=0.7"], "with_latency"),  # ZOH alone: stable
-        # Below the ZOH critical rate, above the neighbours hold's.
-        (["controller.hold=neighbours", "radio.rate=0.3"], "neighbours_hold"),
-    ],
-)
-def test_stability_command_reports_the_configured_hold_and_latency(overrides, label):
-    out = io.StringIO()
-    args = ["stability", str(HEX_PATH)] + [f"--set={o}" for o in overrides]
+    args = ["stability", str(path), "--json"] + [f"--set={o}" for o in overrides]
     with redirect_stdout(out):
         assert main(args) == 0
-    printed = dict(re.findall(r"^\s+(\w+): (\S+)", out.getvalue(), flags=re.M))
-    stiffness = theory.equilibrium_stiffness(LATTICE, EDGES, CTL.k)
-    if label == "with_latency":
-        period = theory.latency_critical_period(stiffness, CTL.kv, 0.2)
-        verdict = "unstable (rate at or below the latency critical rate)"
-    else:
-        period = theory.critical_period(
-            lambda h: theory.neighbours_hold_spectral_radius(stiffness, CTL.kv, h),
-            h_min=H_STAR / 2.0,
-            h_max=20.0 * H_STAR,
-        )
-        verdict = "stable (rate above the neighbours hold critical rate)"
-    assert float(printed[f"critical_rate_{label}"]) == pytest.approx(1 / period, rel=1e-5)
-    assert verdict in out.getvalue()
+    return json.loads(out.getvalue())
+
+
+def test_stability_command_prints_the_theorys_critical_rate():
+    report = stability_json(HEX_PATH)
+    assert report["critical_rate"] == pytest.approx(1 / H_STAR, rel=1e-5)
+    assert report["critical_period"] == pytest.approx(H_STAR, rel=1e-5)
+    assert report["equilibrium"]["lambda_max"] == pytest.approx(PRED.lambda_max, rel=1e-9)
+    contraction = theory.predict(LATTICE, EDGES, CTL.k, CTL.c, CTL.kv, h=1 / HEX.radio.rate)
+    assert report["factor_per_period"] == pytest.approx(contraction.contraction, rel=1e-9)
+    eq = report["equilibrium"]
+    assert (eq["rigid_modes"], eq["mechanisms"], eq["negative_modes"]) == (3, 0, 0)
+    assert report["verdict"] == "stable" and report["model"]["kind"] == "lifted"
+    assert report["ignored"] == [] and report["warnings"] == []
+
+
+def test_stability_command_reports_the_configured_latency():
+    report = stability_json(HEX_PATH, "radio.latency=0.2", "radio.rate=0.7")  # ZOH alone: stable
+    period = theory.latency_critical_period(STIFFNESS, CTL.kv, 0.2)
+    assert report["critical_period"] == pytest.approx(period, rel=1e-5)
+    assert report["verdict"] == "unstable"
+    assert report["model"]["latency"] == {"kind": "constant", "value": 0.2}
+
+
+def test_stability_command_models_the_inner_loop_of_the_neighbours_hold():
+    continuous = theory.critical_period(
+        lambda h: theory.neighbours_hold_spectral_radius(STIFFNESS, CTL.kv, h),
+        h_min=H_STAR / 2.0,
+        h_max=20.0 * H_STAR,
+    )
+    # Below the ZOH critical rate, above the neighbours hold's.
+    report = stability_json(HEX_PATH, "controller.hold=neighbours", "radio.rate=0.3")
+    assert report["verdict"] == "stable" and report["model"]["inner_loop_rate"] == 50
+    # The inner loop at 50 Hz is not the continuous one: the critical rates differ, and
+    # converge as the inner loop speeds up.
+    at_50 = report["critical_period"]
+    at_1000 = stability_json(
+        HEX_PATH, "controller.hold=neighbours", "controller.control_rate=1000"
+    )["critical_period"]
+    assert abs(at_50 / continuous - 1) > 5e-3
+    assert abs(at_1000 / continuous - 1) < abs(at_50 / continuous - 1) / 10
 
 
 if __name__ == "__main__":

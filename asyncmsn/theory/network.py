@@ -156,7 +156,8 @@ class Engine:
         self.pair_of = {(int(i), int(j)): p for p, (i, j) in enumerate(network.pairs.tolist())}
         receivers = network.pairs[:, 0] if pairs else np.zeros(0, np.int64)
         self.pairs_of = [np.flatnonzero(receivers == i) for i in range(n)]
-        self._receivers = receivers
+        # Pairs are sorted by receiver: each receiver's pulls are one contiguous segment.
+        self._hearing, self._starts = np.unique(receivers, return_index=True)
 
     # --- motion -------------------------------------------------------------------------
 
@@ -205,7 +206,7 @@ class Engine:
             pulls = np.einsum(
                 "pab,pbk->pak", net.coupling, self._held(np.arange(len(net.pairs)), t)
             )
-            np.add.at(u, self._receivers, -pulls)
+            u[self._hearing] -= np.add.reduceat(pulls, self._starts, axis=0)
         self.u[:] = u
 
     # --- radio --------------------------------------------------------------------------

@@ -38,6 +38,9 @@ if TYPE_CHECKING:
 
 __all__ = ["Analysis", "analyse"]
 
+NEAR = 0.05
+"""Relaxation moves beyond ``NEAR · c`` (dimensionless) mean the start is far from equilibrium."""
+
 NEGATIVE_RTOL = 1e-9
 """Eigenvalues of the rigid-free stiffness below ``-NEGATIVE_RTOL · max|λ|`` are negative."""
 
@@ -193,8 +196,14 @@ def _features(cfg: ScenarioConfig, ignored: list, warnings: list) -> None:
         note("radio.neighbour_timeout", "expiring neighbours are not modelled")
 
 
-def _scan(contraction: Callable[[float], float], h_low: float, h_high: float, rtol: float) -> float:
-    return linear.critical_period(contraction, h_low, h_high, points=10, rtol=rtol)
+def _scan(
+    contraction: Callable[[float], float],
+    h_low: float,
+    h_high: float,
+    rtol: float,
+    points: int = 10,
+) -> float:
+    return linear.critical_period(contraction, h_low, h_high, points=points, rtol=rtol)
 
 
 def analyse(
@@ -260,6 +269,12 @@ def analyse(
         "lambda_max": lambda_max,
         "damping": kv,
     }
+    if relaxed.moved > NEAR * c:
+        warnings.append(
+            f"the start is not near an equilibrium: relaxing with its graph held moved a robot "
+            f"{relaxed.moved:.3g} m; the prediction is for that equilibrium, which need not be "
+            "the one a run settles at"
+        )
     if not graph_kept:
         warnings.append(
             "the graph the neighbourhood builds at the equilibrium differs from the start's: "
@@ -340,12 +355,14 @@ def analyse(
 
         def mean_square(period: float) -> float:
             return mean_square_contraction(
-                SynchronousModel(network, hold, period, tau, inner, oracle), keep, tol=1e-7
+                SynchronousModel(network, hold, period, tau, inner, oracle), keep, tol=1e-6
             )
 
         factor = mean_square(h)
-        critical_period = _scan(mean_square, h_low, h_high, 2e-3) if critical else None
         lossless = _scan(deterministic, h_low, h_high, 1e-6)
+        critical_period = None
+        if critical:  # loss moves the boundary little: bracket it around the lossless one
+            critical_period = _scan(mean_square, lossless / 3, 3 * lossless, 5e-3, points=6)
         # Worst case: every copy of one round in two lost, the hold stretched to 2h.
         extra["worst_case_one_lost_round_rate"] = 2.0 / lossless if lossless > 0 else None
         extra["lossless_critical_rate"] = 1.0 / lossless if lossless > 0 else None
@@ -363,12 +380,18 @@ def analyse(
         if critical:
             # Common random numbers (the same seed at every period) keep the scan monotone
             # enough to bisect; a coarse tolerance, the estimate being noisy.
+            synchronous = _scan(deterministic, h_low, h_high, 1e-4)
             critical_period = _scan(
-                lambda p: lyapunov(p, max(2, replications // 2), max(50, periods // 2)).factor,
-                h_low,
-                h_high,
-                1e-2,
+                lambda p: lyapunov(p, 2, min(periods, 60)).factor,
+                synchronous / 3,
+                4 * synchronous,
+                2e-2,
+                points=6,
             )
+        extra["critical_rate_precision"] = (
+            "Monte Carlo scan (2 replications of 60 periods, common random numbers), "
+            "relative tolerance 2 %"
+        )
         extra["lyapunov_exponent"] = estimate.exponent
         extra["lyapunov_stderr"] = estimate.stderr
         extra["replications"] = replications
@@ -380,13 +403,17 @@ def analyse(
             "errors of 1: the verdict is uncertain"
         )
     crit_rate = None
+    if critical_period is not None and math.isinf(critical_period):
+        warnings.append("stable at every period scanned: no critical rate found")
+        critical_period = None
+    elif critical_period == 0:
+        warnings.append("unstable at every period scanned: no critical rate found")
+        critical_period = None
     if critical_period is not None:
-        crit_rate = math.inf if critical_period == 0 else (
-            0.0 if math.isinf(critical_period) else 1.0 / critical_period
-        )  # fmt: skip
+        crit_rate = 1.0 / critical_period
     side = "above" if verdict == "stable" else "at or below"
     reason = f"contraction {factor:.6g} per period at {radio.rate:g} Hz"
-    if crit_rate is not None and math.isfinite(crit_rate):
+    if crit_rate is not None:
         reason += f", rate {side} the critical rate {crit_rate:.6g} Hz"
     return Analysis(model, radio.rate, crit_rate, critical_period, factor, verdict, reason,
                     ignored, warnings, equilibrium, stderr, extra)  # fmt: skip
