@@ -36,7 +36,7 @@ from asyncmsn.theory.network import LinearNetwork
 if TYPE_CHECKING:
     from asyncmsn.config.models import ScenarioConfig
 
-__all__ = ["Analysis", "analyse"]
+__all__ = ["Analysis", "Linearisation", "analyse", "linearise"]
 
 NEAR = 0.05
 """Relaxation moves beyond ``NEAR · c`` (dimensionless) mean the start is far from equilibrium."""
@@ -206,36 +206,44 @@ def _scan(
     return linear.critical_period(contraction, h_low, h_high, points=points, rtol=rtol)
 
 
-def analyse(
-    cfg: ScenarioConfig,
-    replications: int = 8,
-    periods: int = 200,
-    burn_in: int = 40,
-    critical: bool = True,
-) -> Analysis:
-    """Predict the configured system (module docstring).
+@dataclass(frozen=True)
+class Linearisation:
+    """A scenario linearised about the equilibrium next to its start.
+
+    Attributes:
+        network: The linearised network (graph held, rigid motions and mechanisms as kernel).
+        keep: Delivery probability of each in-range copy (rows of ``network.hears``).
+        equilibrium: The figures reported under ``equilibrium`` in the JSON.
+        modes: Eigenvalues of ``K`` without the rigid motions, ascending, 1/s².
+        mechanisms: Which of ``modes`` are zero modes (mechanisms).
+    """
+
+    network: LinearNetwork
+    keep: np.ndarray
+    equilibrium: dict[str, Any]
+    modes: np.ndarray
+    mechanisms: np.ndarray
+
+
+def linearise(
+    cfg: ScenarioConfig, ignored: list | None = None, warnings: list | None = None
+) -> Linearisation:
+    """Relax the scenario's start to its equilibrium and linearise there (module docstring).
 
     Args:
-        cfg: A validated scenario with ``controller.kind: spring``.
-        replications: Monte Carlo replications (random models). Default 8.
-        periods: Monte Carlo periods per replication. Default 200.
-        burn_in: Monte Carlo periods discarded first. Default 40.
-        critical: Also find the critical rate (a scan of the model over the period).
-            Default true.
+        cfg: The scenario.
+        ignored: Where to record features left out (default: discarded).
+        warnings: Where to record warnings (default: discarded).
 
     Returns:
-        The :class:`Analysis`.
+        The :class:`Linearisation`.
     """
     from asyncmsn.simulation import initial_positions
     from asyncmsn.streams import Streams
 
-    ctl, radio = cfg.controller, cfg.radio
-    k, c, kv = ctl.k, ctl.c, linear.damping(cfg)
-    h = 1.0 / radio.rate
-    ignored: list[dict[str, str]] = []
-    warnings: list[str] = []
-    _features(cfg, ignored, warnings)
-
+    ignored = [] if ignored is None else ignored
+    warnings = [] if warnings is None else warnings
+    k, c, kv = cfg.controller.k, cfg.controller.c, linear.damping(cfg)
     start = initial_positions(cfg, Streams(cfg.seed))
     edges = linear.scenario_edges(cfg, start)
     relaxed = eq.relax(start, edges, k, c)
@@ -286,10 +294,44 @@ def analyse(
             "rigid): those motions are marginal and are left out of the verdict"
         )
 
-    hears = _in_range_pairs(positions, radio.range)
+    hears = _in_range_pairs(positions, cfg.radio.range)
     network = LinearNetwork.build(stiffness, edges, kv, hears=hears, kernel=kernel)
-    delay = _delay(cfg)
     keep = _keep(cfg, positions, network.hears, ignored)
+    return Linearisation(network, keep, equilibrium, values, mechanisms)
+
+
+def analyse(
+    cfg: ScenarioConfig,
+    replications: int = 8,
+    periods: int = 200,
+    burn_in: int = 40,
+    critical: bool = True,
+) -> Analysis:
+    """Predict the configured system (module docstring).
+
+    Args:
+        cfg: A validated scenario with ``controller.kind: spring``.
+        replications: Monte Carlo replications (random models). Default 8.
+        periods: Monte Carlo periods per replication. Default 200.
+        burn_in: Monte Carlo periods discarded first. Default 40.
+        critical: Also find the critical rate (a scan of the model over the period).
+            Default true.
+
+    Returns:
+        The :class:`Analysis`.
+    """
+    ctl, radio = cfg.controller, cfg.radio
+    kv = linear.damping(cfg)
+    h = 1.0 / radio.rate
+    ignored: list[dict[str, str]] = []
+    warnings: list[str] = []
+    _features(cfg, ignored, warnings)
+
+    lin = linearise(cfg, ignored, warnings)
+    network, keep, equilibrium = lin.network, lin.keep, lin.equilibrium
+    values, mechanisms = lin.modes, lin.mechanisms
+    negative = equilibrium["negative_modes"]
+    delay = _delay(cfg)
     lossy = bool(np.any(keep < 1.0))
     hold = ctl.hold
     inner = None if hold == "zoh" else ctl.control_rate
