@@ -12,7 +12,7 @@ from asyncmsn import theory
 from asyncmsn.cli import main
 from asyncmsn.config import load_config
 from asyncmsn.geometry import gabriel_edges
-from asyncmsn.theory.equilibrium import relax, spring_forces
+from asyncmsn.theory.equilibrium import gabriel_equilibrium, spring_forces
 from asyncmsn.theory.scenario import analyse
 
 HEX_PATH = Path(__file__).resolve().parents[1] / "configs" / "stability" / "hex_patch.yaml"
@@ -70,20 +70,8 @@ def test_a_timeout_shorter_than_the_period_is_a_warning():
     assert report(HEX_PATH, "radio.neighbour_timeout={periods: 2}")["warnings"] == []
 
 
-def stressed_equilibrium(n: int = 9, seed: int = 2) -> tuple[np.ndarray, np.ndarray, float]:
-    """A crowd of n random robots relaxed with its Gabriel graph until the graph is its own."""
-    positions = np.random.default_rng(seed).uniform(0, 0.5 * CTL.c * np.sqrt(n), size=(n, 2))
-    for _ in range(15):
-        edges = gabriel_edges(positions)
-        relaxed = relax(positions, edges, CTL.k, CTL.c)
-        positions = relaxed.positions
-        if np.array_equal(gabriel_edges(positions), edges):
-            return positions, edges, relaxed.energy
-    raise AssertionError("the graph kept changing")
-
-
 def test_a_perturbed_stressed_equilibrium_is_relaxed_first(tmp_path):
-    positions, edges, energy = stressed_equilibrium()
+    positions, edges, energy = gabriel_equilibrium(9, CTL.k, CTL.c, seed=2)
     assert energy > 5.0  # stressed: the springs cannot all be at rest
     perturbed = positions + np.random.default_rng(0).normal(scale=0.05, size=positions.shape)
     assert np.array_equal(gabriel_edges(perturbed), edges)

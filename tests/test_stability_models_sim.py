@@ -25,7 +25,7 @@ from asyncmsn import theory
 from asyncmsn.config import ScenarioConfig, load_config
 from asyncmsn.geometry import gabriel_edges
 from asyncmsn.simulation import run
-from asyncmsn.theory.equilibrium import relax
+from asyncmsn.theory.equilibrium import gabriel_equilibrium, shape_distance
 from asyncmsn.theory.montecarlo import replicate
 from asyncmsn.theory.scenario import analyse
 
@@ -34,26 +34,7 @@ HEX = load_config(HEX_PATH)
 CTL = HEX.controller
 
 
-def stressed_equilibrium(n: int = 12, seed: int = 2) -> np.ndarray:
-    """A crowd of n random robots relaxed with its Gabriel graph until the graph is its own."""
-    for attempt in range(seed, seed + 50):
-        positions = np.random.default_rng(attempt).uniform(0, 0.5 * CTL.c * math.sqrt(n), (n, 2))
-        try:
-            with np.errstate(divide="ignore", invalid="ignore"):
-                for _ in range(15):
-                    edges = gabriel_edges(positions)
-                    relaxed = relax(positions, edges, CTL.k, CTL.c)
-                    positions = relaxed.positions
-                    if np.array_equal(gabriel_edges(positions), edges):
-                        if relaxed.energy > 1.0:
-                            return positions - positions.mean(axis=0)
-                        break
-        except ValueError:
-            continue
-    raise AssertionError("no stressed equilibrium found")
-
-
-RANDOM = stressed_equilibrium()
+RANDOM = gabriel_equilibrium(12, CTL.k, CTL.c, seed=2)[0]
 
 
 def base(kind: str) -> tuple[dict, np.ndarray]:
@@ -95,28 +76,11 @@ def simulate(cfg: ScenarioConfig, equilibrium: np.ndarray, periods: int, amplitu
     states = result.tables["states"]
     n = len(equilibrium)
     samples = states[["x", "y"]].to_numpy().reshape(-1, n, 2)
-    amplitude = np.array([shape_error(sample, equilibrium) for sample in samples])
+    amplitude = np.array([shape_distance(sample, equilibrium) for sample in samples])
     index = np.arange(len(amplitude))
     window = slice(len(amplitude) // 2, None)
     slope = np.polyfit(index[window], np.log(amplitude[window]), 1)[0]
     return math.exp(slope), amplitude[-1] / amplitude[0]
-
-
-def shape_error(positions: np.ndarray, reference: np.ndarray) -> float:
-    """Distance from ``positions`` to the reference moved rigidly onto them (Kabsch), metres.
-
-    Removing the rigid motions exactly, not to first order: a patch that has turned by θ
-    keeps a second-order residual θ² |p| in a linear projection, a floor that would hide
-    the decay of the shape.
-    """
-    a = positions - positions.mean(axis=0)
-    b = reference - reference.mean(axis=0)
-    u, _, vt = np.linalg.svd(b.T @ a)
-    rotation = u @ vt
-    if np.linalg.det(rotation) < 0:
-        u[:, -1] *= -1
-        rotation = u @ vt
-    return float(np.linalg.norm(a - b @ rotation))
 
 
 CASES = {

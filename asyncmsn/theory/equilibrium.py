@@ -25,7 +25,15 @@ import scipy.optimize
 
 from asyncmsn.theory.linear import tangent_stiffness
 
-__all__ = ["Equilibrium", "potential", "relax", "rigid_basis", "spring_forces"]
+__all__ = [
+    "Equilibrium",
+    "gabriel_equilibrium",
+    "potential",
+    "relax",
+    "rigid_basis",
+    "shape_distance",
+    "spring_forces",
+]
 
 
 def _lengths(positions: np.ndarray, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -161,3 +169,68 @@ def relax(
         start_force=start_force,
         converged=converged,
     )
+
+
+def shape_distance(positions: np.ndarray, reference: np.ndarray) -> float:
+    """Distance from ``positions`` to ``reference`` moved rigidly onto them (Kabsch), metres.
+
+    The rigid motions are removed exactly, by the least-squares rotation and translation
+    (Kabsch 1976, via the SVD of the cross-covariance), not to first order: a patch turned by
+    θ keeps a second-order residual ``θ² |p|`` in a linear projection, a floor that hides the
+    decay of its shape.
+
+    Args:
+        positions: Positions (n, 2), metres.
+        reference: The shape to compare with (n, 2), metres.
+
+    Returns:
+        ``min over rotations R and translations b of |positions - (reference R + b)|``.
+    """
+    a = positions - positions.mean(axis=0)
+    b = reference - reference.mean(axis=0)
+    u, _, vt = np.linalg.svd(b.T @ a)
+    if np.linalg.det(u @ vt) < 0:  # a reflection is not a rigid motion
+        u[:, -1] *= -1
+    return float(np.linalg.norm(a - b @ (u @ vt)))
+
+
+def gabriel_equilibrium(
+    n: int, k: float, c: float, seed: int = 0, spread: float = 0.5, min_energy: float = 1.0
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """A stressed equilibrium whose Gabriel graph is its own, from a random crowd.
+
+    ``n`` robots uniform in a square of side ``spread · c · sqrt(n)`` are relaxed with their
+    Gabriel graph held, the graph is rebuilt, and so on until it no longer changes; seeds
+    ``seed, seed + 1, ...`` are tried until the result stores at least ``min_energy``.
+
+    Args:
+        n: Robots.
+        k: Spring gain, 1/s².
+        c: Natural length, metres.
+        seed: First seed tried. Default 0.
+        spread: Side of the square per ``c sqrt(n)`` (dimensionless); a crowd (< 1) is
+            stressed once relaxed. Default 0.5.
+        min_energy: Least stored energy accepted, m²/s². Default 1.
+
+    Returns:
+        ``(positions centred on the origin, edges, energy)``.
+    """
+    from asyncmsn.geometry import gabriel_edges
+
+    for attempt in range(seed, seed + 200):
+        positions = np.random.default_rng(attempt).uniform(0, spread * c * np.sqrt(n), (n, 2))
+        try:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                for _ in range(15):
+                    edges = gabriel_edges(positions)
+                    relaxed = relax(positions, edges, k, c)
+                    positions = relaxed.positions
+                    if np.array_equal(gabriel_edges(positions), edges):
+                        break
+                else:
+                    continue
+        except ValueError:  # two robots met: an edge of zero length
+            continue
+        if relaxed.energy >= min_energy and relaxed.converged:
+            return positions - positions.mean(axis=0), edges, relaxed.energy
+    raise ValueError("no self-consistent stressed equilibrium in 200 seeds")
