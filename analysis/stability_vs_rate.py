@@ -83,6 +83,8 @@ from asyncmsn import theory
 from asyncmsn.config import ScenarioConfig, load_config
 from asyncmsn.config.models import ControllerConfig, RadioConfig
 from asyncmsn.experiments import expand, perturbed, run_sweep
+from asyncmsn.theory.equilibrium import shape_distance
+from asyncmsn.theory.scenario import analyse
 
 # The repository: above this file, or (in a notebook kernel) the working folder or above it.
 HERE = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd()
@@ -128,18 +130,54 @@ print("critical rate by latency:", {tau: round(rate, 4) for tau, rate in boundar
 def hex_configs(rate: float, grid: dict) -> list[ScenarioConfig]:
     data = hex_base.model_dump()
     data["radio"]["rate"] = rate
+    # In periods: a timeout fixed in seconds is shorter than the period at low rates, and
+    # robots would then forget their neighbours between beacons (springs off, fake decay).
+    data["radio"]["neighbour_timeout"] = {"periods": 10}
     data["logging"]["interval"] = 1.0 / rate
     data["duration"] = max(PERIODS / rate, MIN_DURATION)
     data["verdict"]["window"] = 0.5  # the decay rate over the second half: transients gone
-    base = perturbed(ScenarioConfig.model_validate(data), AMPLITUDE)
-    return expand(base, grid, REPLICATIONS)
+    # Replicate first, then perturb: each replication has its own seed, hence its own start.
+    return [
+        perturbed(cfg, AMPLITUDE)
+        for cfg in expand(ScenarioConfig.model_validate(data), grid, REPLICATIONS)
+    ]
+
+
+def shape_decay(result, cfg: ScenarioConfig) -> dict:
+    """Per-period factor of the shape error, fitted over the second half of the run.
+
+    The shape error is the Kabsch distance to the lattice (rigid motions removed exactly);
+    over the second half the slowest mode dominates, so the fit is its factor, not a mix of
+    modes as the energy's decay over a fixed window would be.
+    """
+    n = len(lattice)
+    samples = result.tables["states"][["x", "y"]].to_numpy().reshape(-1, n, 2)
+    error = np.array([shape_distance(s, lattice) for s in samples])
+    half = slice(len(error) // 2, None)
+    slope = np.polyfit(np.arange(len(error))[half], np.log(np.maximum(error[half], 1e-300)), 1)[0]
+    return {"measured_contraction": math.exp(slope)}
+
+
+def model_columns(sweep: pd.DataFrame, configs: list[ScenarioConfig]) -> None:
+    """The configured model's factor per period (``asyncmsn.theory.scenario``), per run."""
+    cache: dict[str, tuple] = {}
+    factors, kinds = [], []
+    for cfg in configs:
+        key = json.dumps(cfg.model_dump(mode="json", exclude={"seed", "robots"}), sort_keys=True)
+        if key not in cache:
+            out = analyse(cfg, replications=4, periods=100, critical=False)
+            cache[key] = (out.factor_per_period, out.model["kind"])
+        factors.append(cache[key][0])
+        kinds.append(cache[key][1])
+    sweep["model_factor"] = factors
+    sweep["model_kind"] = kinds
 
 
 rates = [factor * critical_rate for factor in RATE_FACTORS]
 grid = {"radio.latency.value": LATENCIES, "radio.loss": LOSSES}
-hex_sweep = run_sweep([cfg for rate in rates for cfg in hex_configs(rate, grid)], executor)
-# Energy decays as rho^(2 t / h): the measured per-period factor from the summary's rate.
-hex_sweep["measured_contraction"] = np.exp(-hex_sweep["decay_rate"] / (2 * hex_sweep["radio.rate"]))
+hex_runs = [cfg for rate in rates for cfg in hex_configs(rate, grid)]
+hex_sweep = run_sweep(hex_runs, executor, measure=shape_decay)
+model_columns(hex_sweep, hex_runs)
 hex_sweep.to_csv(out / "hex_sweep.csv", index=False)
 columns = [
     "radio.rate",
@@ -148,6 +186,8 @@ columns = [
     "verdict",
     "measured_contraction",
     "theory_contraction",
+    "model_kind",
+    "model_factor",
     "theory_critical_rate",
 ]
 print(hex_sweep[columns].to_string(max_rows=24))
@@ -207,8 +247,10 @@ for ax, tau in zip(axes[0], LATENCIES, strict=True):
     part = hex_sweep[hex_sweep["radio.latency.value"] == tau]
     for loss, rows in part.groupby("radio.loss"):
         ax.scatter(rows["radio.rate"], rows["measured_contraction"], s=18, label=f"loss {loss:g}")
-    lossless = part[part["radio.loss"] == 0].groupby("radio.rate")["theory_contraction"].mean()
-    ax.plot(lossless.index, lossless.to_numpy(), "k-", lw=1, label="theory (no loss)")
+    for loss, rows in part.groupby("radio.loss"):
+        model = rows.groupby("radio.rate")["model_factor"].mean()
+        label = "model (lifted)" if loss == 0 else f"model, loss {loss:g} (mean square)"
+        ax.plot(model.index, model.to_numpy(), "k-" if loss == 0 else "k:", lw=1, label=label)
     ax.axhline(1.0, color="grey", lw=0.8)
     ax.axvline(boundary[tau], color="k", lw=1, ls="--")
     rate_axis(ax)
@@ -219,12 +261,17 @@ fig.tight_layout()
 fig.savefig(out / "hex_contraction.png", dpi=120)
 
 # %% [markdown]
-# How far the measured factor is from the theory where the theory is exact (no loss):
+# How far the measured factor (shape error, second half) is from the model's: exact maps
+# without loss, the mean-square (RMS) factor with loss, an upper bound of what a run shows.
 
 # %%
 exact = hex_sweep[hex_sweep["theory_exact"]]
 error = (exact["measured_contraction"] / exact["theory_contraction"] - 1).abs()
 print(f"exact cases: {len(exact)}, median |measured/theory - 1| = {error.median():.3g}")
+for kind, rows in hex_sweep.groupby("model_kind"):
+    gap = rows["measured_contraction"] - rows["model_factor"]
+    print(f"{kind}: {len(rows)} runs, measured - model: median {gap.median():+.4f}, "
+          f"largest {gap.abs().max():.4f} per period")  # fmt: skip
 
 # %% [markdown]
 # The critical rate against latency (latency map) and worst-case loss, as a curve.
@@ -264,11 +311,14 @@ dispersal = expand(
 from asyncmsn.simulation import run
 
 reference = run(dispersal)
-settled = theory.predict(reference.final_positions, reference.final_edges, ctl.k, ctl.c, ctl.kv)
-settled_stiffness = theory.equilibrium_stiffness(
-    reference.final_positions, reference.final_edges, ctl.k
+dctl = dispersal.controller  # the dispersal's own gains, not the hex patch's
+settled = theory.predict(
+    reference.final_positions, reference.final_edges, dctl.k, dctl.c, theory.damping(dispersal)
 )
-settled_rate = 1.0 / theory.latency_critical_period(settled_stiffness, ctl.kv)
+settled_stiffness = theory.equilibrium_stiffness(
+    reference.final_positions, reference.final_edges, dctl.k
+)
+settled_rate = 1.0 / theory.latency_critical_period(settled_stiffness, theory.damping(dispersal))
 print(
     f"settled deployment: max |d - c| = {settled.max_length_error:.3g} m, "
     f"critical rate = {settled_rate:.4g} Hz"
@@ -344,22 +394,26 @@ fig.savefig(out / "timeout.png", dpi=120)
 # %% [markdown]
 # ## Hold policy (if the models offer it)
 #
-# `neighbours` holds only the neighbours' positions (own state continuous), `predict`
-# extrapolates them from the packet's velocity and age. Included only if
-# `controller.hold` accepts them; the theory of the `neighbours` hold is
-# `theory.neighbours_hold_spectral_radius`.
+# `neighbours` holds only the neighbours' positions (own state through the inner loop at
+# `control_rate`), `predict` extrapolates them from the packet's velocity and age. The model
+# of each is its exact lifted map (`asyncmsn.theory.lifted`, inner loop included). The
+# timeout is in periods (`hex_configs`): at the low rates of the sweep a fixed 2 s would be
+# shorter than the period, and the robots would forget their neighbours between beacons.
 
 # %%
 holds = typing.get_args(ControllerConfig.model_fields["hold"].annotation)
 other_holds = [hold for hold in ("neighbours", "predict") if hold in holds]
 if other_holds:
     hold_grid = {"controller.hold": ["zoh", *other_holds]}
-    hold_sweep = run_sweep(
-        [cfg for rate in rates for cfg in hex_configs(rate, hold_grid)], executor
+    hold_runs = [cfg for rate in rates for cfg in hex_configs(rate, hold_grid)]
+    hold_sweep = run_sweep(hold_runs, executor, measure=shape_decay)
+    model_columns(hold_sweep, hold_runs)
+    # Per second, so that rates compare: -2 rate log(factor) is the energy's decay rate.
+    hold_sweep["decay_rate"] = (
+        -2 * hold_sweep["radio.rate"] * np.log(hold_sweep["measured_contraction"])
     )
-    # Per second, so that rates compare: theory's -2 rate log(contraction) is the energy's.
     hold_sweep["theory_decay_rate"] = (
-        -2 * hold_sweep["radio.rate"] * np.log(hold_sweep["theory_contraction"])
+        -2 * hold_sweep["radio.rate"] * np.log(hold_sweep["model_factor"])
     )
     hold_sweep.to_csv(out / "hold_sweep.csv", index=False)
     fig, ax = plt.subplots(figsize=(5.5, 4))
@@ -390,10 +444,12 @@ else:
 # A higher rate shortens the hold but loads the medium: with pure ALOHA every overlap at a
 # receiver loses both copies, so past some rate collisions stretch the effective hold again.
 # Beacons are jittered here (synchronous beacons would all collide) and packets are long so
-# that the medium saturates at the rates of the patch. Note that jittered beacons with
-# `on_receive` updates are not the synchronous system of the theory: each robot updates at
-# every arrival, spread over the period, so it is stable even somewhat below the synchronous
-# critical rate; the synchronous patch is the worst case.
+# that the medium saturates at the rates of the patch. Jittered beacons with `on_receive`
+# updates are their own system (`asyncmsn.theory.montecarlo`): each robot updates at every
+# arrival, spread over the period, and the hex patch at jitter 0.5 stays stable down to
+# about 0.53 of the synchronous critical rate (`analysis/stability_map.py`). That is a
+# measurement on two networks, not a theorem: nothing here shows that synchronous beacons
+# are the worst case in general, and the collisions are not in any model.
 
 # %%
 mac_field = RadioConfig.model_fields.get("mac")

@@ -14,7 +14,7 @@ import copy
 import functools
 import itertools
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import Executor
 from typing import Any
 
@@ -251,22 +251,27 @@ def theory_columns(cfg: ScenarioConfig) -> dict[str, Any]:
     return row
 
 
-def run_point(cfg: ScenarioConfig) -> dict[str, Any]:
+def run_point(
+    cfg: ScenarioConfig, measure: Callable[[Any, ScenarioConfig], dict] | None = None
+) -> dict[str, Any]:
     """Run one scenario and return its flat row (summary and theory, no swept columns).
 
     Module level, so that process pools can pickle it.
 
     Args:
         cfg: The scenario.
+        measure: Extra columns from the run: ``measure(result, cfg)`` returns a dict of them
+            (a module-level function, for process pools). Default none.
 
     Returns:
         The summary flattened (mappings become ``key_subkey`` columns, e.g.
-        ``packets_delivered``) followed by :func:`theory_columns`.
+        ``packets_delivered``) followed by :func:`theory_columns` and ``measure``'s columns.
     """
     from asyncmsn.simulation import run
 
     result = run(cfg)
-    return {**_flatten(result.summary), **theory_columns(cfg)}
+    extra = measure(result, cfg) if measure is not None else {}
+    return {**_flatten(result.summary), **theory_columns(cfg), **extra}
 
 
 # --- the sweep ---------------------------------------------------------------------------
@@ -303,13 +308,18 @@ def swept_columns(configs: Sequence[ScenarioConfig]) -> pd.DataFrame:
     return pd.DataFrame([{name: row.get(name) for name in varying} for row in leaves])
 
 
-def run_sweep(configs: Iterable[ScenarioConfig], executor: Executor | None = None) -> pd.DataFrame:
+def run_sweep(
+    configs: Iterable[ScenarioConfig],
+    executor: Executor | None = None,
+    measure: Callable[[Any, ScenarioConfig], dict] | None = None,
+) -> pd.DataFrame:
     """Run every scenario and return one flat row per run, in the order given.
 
     Args:
         configs: The scenarios, e.g. from :func:`expand`.
         executor: Where the runs go (``executor.map``); ``None`` runs them one after the
             other in this process. Results are the same either way.
+        measure: Extra columns per run, as :func:`run_point` takes it. Default none.
 
     Returns:
         ``run`` (the index in ``configs``), the swept settings (:func:`swept_columns`), then
@@ -318,10 +328,9 @@ def run_sweep(configs: Iterable[ScenarioConfig], executor: Executor | None = Non
         ``theory_*`` columns.
     """
     configs = list(configs)
+    point = functools.partial(run_point, measure=measure)
     rows = (
-        [run_point(cfg) for cfg in configs]
-        if executor is None
-        else list(executor.map(run_point, configs))
+        [point(cfg) for cfg in configs] if executor is None else list(executor.map(point, configs))
     )
     swept = swept_columns(configs)
     results = pd.DataFrame(rows)
