@@ -404,7 +404,8 @@ def analyse(
         lossless = _scan(deterministic, h_low, h_high, 1e-6)
         critical_period = None
         if critical:  # loss moves the boundary little: bracket it around the lossless one
-            critical_period = _scan(mean_square, lossless / 3, 3 * lossless, 5e-3, points=6)
+            low, high = (lossless / 3, 3 * lossless) if 0 < lossless < math.inf else (h_low, h_high)
+            critical_period = _scan(mean_square, low, high, 5e-3, points=6)
         # Worst case: every copy of one round in two lost, the hold stretched to 2h.
         extra["worst_case_one_lost_round_rate"] = 2.0 / lossless if lossless > 0 else None
         extra["lossless_critical_rate"] = 1.0 / lossless if lossless > 0 else None
@@ -423,6 +424,8 @@ def analyse(
             # Common random numbers (the same seed at every period) keep the scan monotone
             # enough to bisect; a coarse tolerance, the estimate being noisy.
             synchronous = _scan(deterministic, h_low, h_high, 1e-4)
+            if not 0 < synchronous < math.inf:
+                synchronous = zoh_period
             critical_period = _scan(
                 lambda p: lyapunov(p, 2, min(periods, 60)).factor,
                 synchronous / 3,
