@@ -16,13 +16,15 @@
 # lifted map without jitter or loss, the top Lyapunov exponent by Monte Carlo otherwise (the
 # almost-sure rate, which is what one run shows; with loss and no jitter the mean-square
 # boundary of the second-moment recursion is drawn too). Every grid point is then simulated:
-# the robots start displaced by 1 cm (seeded), run 60 beacon periods, and their shape error
-# (Kabsch distance to the equilibrium) is fitted over the second half; a per-period factor
-# below 1 is "stable". The figure shows the simulated verdict as the marker's face and the
-# predicted one as its edge; the table counts the points where they disagree outside a band
-# of ±5 % around the predicted boundary.
+# the robots start displaced by 1 cm (seeded) and run 60 beacon periods; the per-period
+# factor of their RMS speed, fitted over the second half, below 1 is "stable". (The factor
+# of the shape error against the equilibrium, `shape_factor`, is kept too; it misjudges a
+# run that starts with empty tables, loses copies, uses another graph for a moment and
+# settles, converging, at another equilibrium.) The figure shows the simulated verdict as
+# the marker's face and the predicted one as its edge; the table counts the points where
+# they disagree outside a band of ±5 % around the predicted boundary.
 #
-# `python analysis/stability_map.py` (about 10 minutes on 2 cores) writes
+# `python analysis/stability_map.py` (about 20 minutes on 2 busy cores) writes
 # `docs/stability/stability_map.png` and `docs/stability/stability_map.csv`;
 # `ASYNCMSN_NOTEBOOK_SMALL=1` runs a tiny grid.
 
@@ -118,8 +120,14 @@ def critical_periods(name: str, jitter: float, loss: float) -> dict:
     return out
 
 
-def simulated_factor(name: str, rate: float, jitter: float, loss: float) -> float:
-    """Per-period factor of the shape error over the second half of a run."""
+def simulated_factor(name: str, rate: float, jitter: float, loss: float) -> tuple[float, float]:
+    """Per-period factors of the RMS speed and of the shape error over the second half.
+
+    The speed needs no reference: a run whose robots, starting with empty tables and losing
+    copies, pick another graph for a moment and settle at another equilibrium converges all
+    the same, while its shape error against the first equilibrium stops decaying. The speed
+    is the verdict; the shape error is kept for comparison.
+    """
     data, equilibrium = network_data(name)
     h = 1.0 / rate
     rng = np.random.default_rng([3, round(1000 * rate), round(100 * jitter), round(100 * loss)])
@@ -131,11 +139,18 @@ def simulated_factor(name: str, rate: float, jitter: float, loss: float) -> floa
     # Every run its own seed: loss and jitter draws independent across grid points.
     data["seed"] = int(rng.integers(2**31))
     result = run(config(data, rate, jitter, loss))
-    samples = result.tables["states"][["x", "y"]].to_numpy().reshape(-1, len(equilibrium), 2)
+    states = result.tables["states"]
+    n = len(equilibrium)
+    samples = states[["x", "y"]].to_numpy().reshape(-1, n, 2)
+    speed = np.sqrt((states[["vx", "vy"]].to_numpy().reshape(-1, 2 * n) ** 2).mean(axis=1))
     error = np.array([shape_distance(s, equilibrium) for s in samples])
     half = slice(len(error) // 2, None)
     index = np.arange(len(error))
-    return math.exp(np.polyfit(index[half], np.log(error[half]), 1)[0])
+
+    def factor(values):
+        return math.exp(np.polyfit(index[half], np.log(np.maximum(values[half], 1e-300)), 1)[0])
+
+    return factor(speed), factor(error)
 
 
 class _Serial:
@@ -165,9 +180,11 @@ for name, jitter, loss in pairs:
                      "rate": factor / reference, "rate_factor": factor})  # fmt: skip
 grid = pd.DataFrame(rows)
 with ProcessPoolExecutor(WORKERS) if WORKERS else _Serial() as pool:
-    grid["simulated_factor"] = list(
+    factors = list(
         pool.map(simulated_factor, grid["network"], grid["rate"], grid["jitter"], grid["loss"])
     )
+grid["simulated_factor"] = [speed for speed, _ in factors]
+grid["shape_factor"] = [shape for _, shape in factors]
 grid["critical_rate"] = [
     1.0 / bounds[(r.network, r.jitter, r.loss)]["almost_sure"] for r in grid.itertuples()
 ]
