@@ -150,7 +150,9 @@ def test_assert_converges_by_the_verdict_and_after_the_fault():
 def test_assert_converges_reports_the_verdict_and_the_fastest_robot(chain):
     message = failure(assert_converges, chain)
     assert "expected the verdict 'converged'" in message
-    assert "but it is 'undecided' (still moving at the end of the run); at the end robot" in message
+    assert "but it is 'undecided' (still moving at the end: " in message
+    assert "running robots at or above 0.05 m/s, the fastest at" in message
+    assert "); at the end robot" in message
 
 
 def test_assert_converges_within_names_the_first_robot_still_moving(chain):
@@ -342,9 +344,9 @@ def test_detections_fall_back_on_the_packets_for_the_age(chain):
         assert_detected(none, 2, within=2, since="last_heard")
 
 
-def test_the_readme_example_passes(pytester):
-    readme = (Path(__file__).parents[1] / "README.md").read_text()
-    section = readme.split("## Failure-injection tests", 1)[1]
+def test_the_documented_example_passes(pytester):
+    page = (Path(__file__).parents[1] / "docs" / "faults.md").read_text()
+    section = page.split("## Failure-injection tests", 1)[1]
     code = re.search(r"```python\n(.*?)```", section, re.DOTALL).group(1)
     pytester.makepyfile(code)
     pytester.runpytest().assert_outcomes(passed=1)
