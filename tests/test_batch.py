@@ -483,7 +483,8 @@ def test_cli_dask_local_cluster(tmp_path):
     pytest.importorskip("dask.distributed")
     path = write_sweep(tmp_path, SMALL)
     args = ["batch", str(path), "--out", "out", "--dask", "local", "--workers", "2"]
-    proc = asyncmsn_cli(*args, cwd=tmp_path)
+    # Starting a LocalCluster of two worker processes took over 60 s on the busy 2 cores.
+    proc = asyncmsn_cli(*args, cwd=tmp_path, timeout=240)
     assert proc.returncode == 0, proc.stderr
     assert "4 done now" in proc.stdout
     assert (load_batch(tmp_path / "out").summary["status"] == "done").all()

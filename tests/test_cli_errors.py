@@ -14,13 +14,13 @@ from asyncmsn import cli
 ERROR_LINE = re.compile(r"^[^:\n]+:\d+: [^:\s]+: \S.*$")
 
 
-def asyncmsn(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+def asyncmsn(*args: str, cwd: Path, timeout: float = 60) -> subprocess.CompletedProcess:
     return subprocess.run(
         [sys.executable, "-m", "asyncmsn", *args],
         cwd=cwd,
         capture_output=True,
         text=True,
-        timeout=60,
+        timeout=timeout,
     )
 
 
