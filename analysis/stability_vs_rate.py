@@ -136,6 +136,10 @@ def hex_configs(rate: float, grid: dict) -> list[ScenarioConfig]:
     data["logging"]["interval"] = 1.0 / rate
     data["duration"] = max(PERIODS / rate, MIN_DURATION)
     data["verdict"]["window"] = 0.5  # the decay rate over the second half: transients gone
+    # Every robot beacons throughout, so rest is confirmed within a few periods; the default
+    # rest window (twice timeout + period, for silent neighbours to expire) is 22 periods here,
+    # longer than a short run.
+    data["verdict"]["rest_window"] = 5.0 / rate
     # Replicate first, then perturb: each replication has its own seed, hence its own start.
     return [
         perturbed(cfg, AMPLITUDE)
