@@ -107,7 +107,7 @@ def _demo_block(text: str) -> list[str]:
 def test_readme_and_getting_started_show_the_same_demo_output():
     readme = _demo_block((ROOT / "README.md").read_text())
     page = _demo_block((ROOT / "docs" / "getting-started.md").read_text())
-    assert readme == page and len(readme) == 8
+    assert readme == page and readme[-1].startswith("results in ")
 
 
 @pytest.mark.slow

@@ -284,11 +284,22 @@ def test_stability_command_models_the_inner_loop_of_the_neighbours_hold():
     assert report["verdict"] == "stable" and report["model"]["inner_loop_rate"] == 50
     # The inner loop at 50 Hz is not the continuous one: the critical rates differ, and
     # converge as the inner loop speeds up.
-    at_50 = report["critical_period"]
-    at_1000 = stability_json(
-        HEX_PATH, "controller.hold=neighbours", "controller.control_rate=1000"
-    )["critical_period"]
-    assert abs(at_50 / continuous - 1) > 5e-3
+    assert abs(report["critical_period"] / continuous - 1) > 5e-3
+
+
+@pytest.mark.slow
+def test_the_inner_loop_model_tends_to_the_continuous_one_as_it_speeds_up():
+    continuous = theory.critical_period(
+        lambda h: theory.neighbours_hold_spectral_radius(STIFFNESS, CTL.kv, h),
+        h_min=H_STAR / 2.0,
+        h_max=20.0 * H_STAR,
+    )
+    at_50, at_1000 = (
+        stability_json(HEX_PATH, "controller.hold=neighbours", f"controller.control_rate={rate}")[
+            "critical_period"
+        ]
+        for rate in (50, 1000)
+    )
     assert abs(at_1000 / continuous - 1) < abs(at_50 / continuous - 1) / 10
 
 
