@@ -342,8 +342,12 @@ class Simulation:
         # The sampler is created first so that at any instant it observes the state before
         # the robots act (t = 0 is the initial configuration).
         self.env.process(self._sampler(cfg.logging.interval))
-        watch_interval = self.verdict_rule.watch_interval or 1.0 / radio.rate
-        self.env.process(self._watcher(watch_interval))
+        if cfg.controller.enabled:
+            # Robots without a controller never move: the samples see all there is to judge,
+            # and probing every beacon period would cost a static radio study a third of its
+            # run time (it splits the channel's deferred batches).
+            watch_interval = self.verdict_rule.watch_interval or 1.0 / radio.rate
+            self.env.process(self._watcher(watch_interval))
         self.sensing = None
         if cfg.world is not None:
             self.sensing = ObstacleSensing(
