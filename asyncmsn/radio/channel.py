@@ -266,12 +266,17 @@ class Channel:
             arrival, _, packet, receivers, copies = heapq.heappop(pending)
             self._deliver(arrival, packet, receivers, copies)
 
+    def _pop_due(self, t: float, inclusive: bool) -> list:
+        """The pending arrivals due by ``t`` (at ``t`` too if ``inclusive``), in order."""
+        pending, pop = self._pending, heapq.heappop
+        due = []
+        while pending and (pending[0][0] <= t if inclusive else pending[0][0] < t):
+            due.append(pop(pending))
+        return due
+
     def _flush_batch(self, t: float, inclusive: bool) -> None:
         # Every due arrival in one call of the sink, in the order _deliver would take them.
-        pending, pop = self._pending, heapq.heappop
-        batch = []
-        while pending and (pending[0][0] <= t if inclusive else pending[0][0] < t):
-            batch.append(pop(pending))
+        batch = self._pop_due(t, inclusive)
         if not batch:
             return
         fields = np.array([entry[2][:STORED] for entry in batch], dtype=float)
@@ -289,10 +294,7 @@ class Channel:
         The medium settles and draws copy by copy in the order given, so one call over the
         groups in delivery order is the per-group calls' result, draw for draw.
         """
-        pending, pop = self._pending, heapq.heappop
-        batch = []
-        while pending and (pending[0][0] <= t if inclusive else pending[0][0] < t):
-            batch.append(pop(pending))
+        batch = self._pop_due(t, inclusive)
         if not batch:
             return
         sizes = np.array([len(entry[3]) for entry in batch], dtype=np.int64)

@@ -22,6 +22,8 @@ from typing import Protocol
 import numpy as np
 from scipy.special import ndtr, ndtri
 
+from asyncmsn.radio.propagation import LogDistance
+
 
 class LossModel(Protocol):
     """Interface of every loss model."""
@@ -163,12 +165,11 @@ class LogDistanceShadowing(StatelessLoss):
         self.exponent = float(exponent)
         self.sigma_db = float(sigma_db)
         self.sensitivity_dbm = float(sensitivity_dbm)
+        self._mean = LogDistance(tx_power_dbm, reference_loss_db, reference_distance, exponent)
 
     def mean_rx_power_dbm(self, d: np.ndarray | float) -> np.ndarray:
         """Mean received power P̄(d) in dBm at distances ``d`` in metres (vectorised)."""
-        d0 = self.reference_distance
-        ratio = np.maximum(np.asarray(d, dtype=float), d0) / d0
-        return self.tx_power_dbm - self.reference_loss_db - 10.0 * self.exponent * np.log10(ratio)
+        return self._mean.rx_power_dbm(d)
 
     def prr(self, d: np.ndarray | float) -> np.ndarray:
         """Packet reception ratio at distances ``d`` in metres (vectorised), in [0, 1]."""
