@@ -55,6 +55,18 @@ def network_of(positions, edges, radio_range):
 # --- the brute force -----------------------------------------------------------------------
 
 
+def held_input(blocks, x, v, table, neighbours, hold, i, t):
+    """Robot i's input at t: its own state now, its neighbours' held (or dead-reckoned) packets."""
+    total = -blocks[i, :, i, :] @ x[i] - KV * v[i]
+    for j in range(len(x)):
+        if (i, j) in neighbours:
+            pos, vel, stamp = table[(i, j)]
+            if hold == "predict":
+                pos = pos + (t - stamp) * vel
+            total = total - blocks[i, :, j, :] @ pos
+    return total
+
+
 def brute_force(stiffness, neighbours, events, hold, x0, v0, u0, held, record):
     """Run the linearised fleet through ``events``; return (x, v) at the ``record`` times.
 
@@ -84,14 +96,7 @@ def brute_force(stiffness, neighbours, events, hold, x0, v0, u0, held, record):
         now = t
 
     def control(i, t):
-        total = -blocks[i, :, i, :] @ x[i] - KV * v[i]
-        for j in range(n):
-            if (i, j) in neighbours:
-                pos, vel, stamp = table[(i, j)]
-                if hold == "predict":
-                    pos = pos + (t - stamp) * vel
-                total = total - blocks[i, :, j, :] @ pos
-        return total
+        return held_input(blocks, x, v, table, neighbours, hold, i, t)
 
     for t, _, kind, data in sorted(events, key=lambda e: (e[0], e[1])):
         while pending and pending[0] <= t:
@@ -346,14 +351,7 @@ def brute_lyapunov(net, stiffness, hold, h, jitter, delay, keep, rate, periods, 
     now, logs = 0.0, []
 
     def control(i, t):
-        total = -blocks[i, :, i, :] @ x[i] - KV * v[i]
-        for j in range(n):
-            if (i, j) in neighbours:
-                pos, vel, stamp = table[(i, j)]
-                if hold == "predict":
-                    pos = pos + (t - stamp) * vel
-                total = total - blocks[i, :, j, :] @ pos
-        return total
+        return held_input(blocks, x, v, table, neighbours, hold, i, t)
 
     for t, _, kind, data in sorted(events, key=lambda e: (e[0], e[1])):
         dt = t - now
