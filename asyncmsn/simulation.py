@@ -40,6 +40,7 @@ from asyncmsn.radio.build import loss_model, mac_model
 from asyncmsn.radio.channel import Channel
 from asyncmsn.radio.delay import ConstantDelay, DelayModel, ExponentialDelay, UniformDelay
 from asyncmsn.radio.index import RangeIndex
+from asyncmsn.radio.ns3.sync import Ns3Environment
 from asyncmsn.recording.recorder import Recorder
 from asyncmsn.recovery import recovery_summary
 from asyncmsn.robot.beacons import beacon_calendar
@@ -254,7 +255,8 @@ class Simulation:
         """Seconds from the start over which the divergence reference energy is taken."""
         self.stopped: tuple[float, str] | None = None
         """``(time, reason)`` when the run ended early on divergence, else ``None``."""
-        self.env = simpy.Environment()
+        # The ns-3 backend steps ns-3 to each engine event (radio.ns3.sync).
+        self.env = simpy.Environment() if cfg.radio.backend == "native" else Ns3Environment()
         streams = Streams(cfg.seed)
         self.world = None if cfg.world is None else World.from_config(cfg.world)
         """The arena and obstacles, ``None`` in open space."""
@@ -265,20 +267,24 @@ class Simulation:
         radio = cfg.radio
         self.index = RangeIndex(self.kin, radio.range)
         loss = loss_model(radio.loss, self.world)
-        self.channel = Channel(
-            self.env,
-            self.index,
-            loss,
-            delay_model(radio.latency),
-            loss_rng=streams.generator(Component.CHANNEL_LOSS),
-            delay_rng=streams.generator(Component.CHANNEL_DELAY),
-            log=self.recorder.packets,
-            mac=mac_model(
-                radio.mac,
+        self.channel = (
+            self._ns3_channel(streams)
+            if radio.backend == "ns3"
+            else Channel(
+                self.env,
+                self.index,
                 loss,
-                streams.generator(Component.CHANNEL_MAC),
-                streams.generator(Component.RECEPTION),
-            ),
+                delay_model(radio.latency),
+                loss_rng=streams.generator(Component.CHANNEL_LOSS),
+                delay_rng=streams.generator(Component.CHANNEL_DELAY),
+                log=self.recorder.packets,
+                mac=mac_model(
+                    radio.mac,
+                    loss,
+                    streams.generator(Component.CHANNEL_MAC),
+                    streams.generator(Component.RECEPTION),
+                ),
+            )
         )
         ctl = cfg.controller
         self.law = make_law(ctl, bounding_region(cfg), radio.range)
@@ -395,6 +401,18 @@ class Simulation:
         self.control_loop = None
         if ctl.enabled and ctl.hold != "zoh":
             self.control_loop = ControlLoop(self.env, self.fleet, self.channel, ctl.control_rate)
+
+    def _ns3_channel(self, streams: Streams):
+        """The ns-3 backend's channel (``radio.backend: ns3``), ns-3 loaded on first use."""
+        from asyncmsn.radio.ns3.channel import Ns3Channel
+
+        return Ns3Channel(
+            self.env,
+            self.kin,
+            self.cfg.radio.ns3,
+            streams.generator(Component.NS3),
+            log=self.recorder.packets,
+        )
 
     # --- observation ----------------------------------------------------------------------
 

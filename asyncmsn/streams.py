@@ -24,6 +24,7 @@ class Component(IntEnum):
     CHANNEL_MAC = 6
     HEADING = 7
     RECEPTION = 8
+    NS3 = 9
 
 
 class Streams:

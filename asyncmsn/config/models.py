@@ -21,6 +21,7 @@ from pydantic import (
 
 from asyncmsn.config.base import FieldError, Strict, kind_or
 from asyncmsn.config.fault_models import ROBOT_FAULTS, Fault, PartitionFault, RobustConfig
+from asyncmsn.config.ns3_models import Ns3Config
 from asyncmsn.config.radio_models import LossSetting, MacSetting, NoMacConfig, WallLossConfig
 from asyncmsn.config.reference_models import ReferenceConfig
 from asyncmsn.config.unicycle_models import UnicycleConfig
@@ -386,6 +387,31 @@ class RadioConfig(Strict):
     """Event-triggered beaconing: at each beacon instant (``rate``) transmit only if moved more
     than ``trigger.distance`` or silent for ``trigger.max_interval``. Default none (always
     transmit)."""
+    backend: Literal["native", "ns3"] = "native"
+    """Who carries the frames: ``native`` (this package's models above) or ``ns3`` (every
+    robot an ns-3 node, every beacon a frame through ns-3's stack, set by ``ns3``; needs
+    ``pip install -e '.[ns3]'``). Under ``ns3`` the PHY decides who hears a frame (``range``
+    still bounds the neighbours the controller uses) and ``loss``, ``mac`` and ``latency``
+    must keep their defaults. Default ``native``."""
+    ns3: Ns3Config = Field(default_factory=Ns3Config)
+    """The ns-3 backend's device, MAC and channel (read under ``backend: ns3``). Default:
+    ``Ns3Config()`` (LR-WPAN, ALOHA, log-distance)."""
+
+    @model_validator(mode="after")
+    def _ns3_carries_its_own_models(self):
+        if self.backend != "ns3":
+            return self
+        from asyncmsn.radio.ns3.loader import MISSING, available
+
+        if not available():
+            raise FieldError(("backend",), MISSING)
+        if self.loss != 0.0:
+            raise FieldError(("loss",), "must be 0 under backend ns3 (ns-3's PHY decides losses)")
+        if not isinstance(self.mac, NoMacConfig):
+            raise FieldError(("mac",), "must be none under backend ns3 (set radio.ns3.mac)")
+        if not isinstance(self.latency, ConstantLatency) or self.latency.value != 0.0:
+            raise FieldError(("latency",), "must be 0 under backend ns3 (ns-3 times the frames)")
+        return self
 
     @property
     def neighbour_timeout_seconds(self) -> float:
@@ -616,7 +642,19 @@ class ScenarioConfig(Strict):
                     f"{at:g} s is not before the end of the run (duration {self.duration:g} s)",
                 )
         self._faults_do_not_contradict()
+        self._faults_fit_the_backend()
         return self
+
+    def _faults_fit_the_backend(self) -> None:
+        """Under ``radio.backend: ns3`` only the link faults ns-3 models (partitions)."""
+        if self.radio.backend != "ns3":
+            return
+        for row, fault in enumerate(self.faults):
+            if fault.kind in ("blackout", "loss_burst", "latency_spike"):
+                raise FieldError(
+                    ("faults", row, "kind"),
+                    f"{fault.kind} is not modelled under radio.backend ns3 (partition is)",
+                )
 
     @model_validator(mode="after")
     def _walls_stop_radio_only_in_a_world(self):

@@ -1,0 +1,395 @@
+"""The C++ side of the ns-3 backend: one LR-WPAN node per robot, driven step by step.
+
+Compiled once per process through ``cppyy.cppdef`` (``loader.compiled``). ns-3's simulator is
+a process-wide singleton, so one ns-3-backed simulation runs at a time per process; ``Setup``
+destroys the previous one.
+
+What it knows of ns-3.44 (shared with ``validation/ns3``):
+
+* ``aloha``: the MAC is bypassed on transmit (forcing the CCA idle crashes 3.44): the PHY is
+  forced off (a reception in progress is cancelled) and on to TX_ON at once, the PSDU handed
+  to ``PdDataRequest`` and the PHY switched back to RX_ON after it.
+* ``csma``: ``McpsDataRequest`` to the broadcast address without acknowledgement; busy
+  assessments counted by a wrapper around the PHY's CCA confirm that forwards to the CSMA-CA.
+
+The fate of every copy (frame × other node) is decided from the PHY's trace sources, in this
+order of precedence (``docs/radio.md``, "ns-3 backend"):
+
+* dropped at its first bit (``PhyRxDrop`` inside ``StartRx``): ``blocked`` if a partition cuts
+  the link; ``receiver_down`` if the receiver is not listening (crashed or deaf); ``collided``
+  if the receiver was transmitting or turning round to transmit, locked on another frame, or
+  hearing other signals (the SINR fell below ns-3's −5 dB lock threshold because of them);
+  otherwise ``out_of_range`` (too weak on its own);
+* locked and then dropped at its end (``PhyRxEnd`` then ``PhyRxDrop``): ``receiver_down`` if
+  not listening, ``collided`` if another signal overlapped it or the receiver cancelled it to
+  transmit, otherwise ``lost`` (the error model's draw, noise alone);
+* passed up (ALOHA: the PHY's data indication; CSMA: the MAC's MCPS-DATA.indication):
+  ``delivered`` (``receiver_down`` if the receiver stopped listening meanwhile); a frame the
+  MAC silently discards is ``lost``.
+"""
+
+from __future__ import annotations
+
+SOURCE = r"""
+#include "ns3/core-module.h"
+#include "ns3/lr-wpan-module.h"
+#include "ns3/mobility-module.h"
+#include "ns3/propagation-module.h"
+#include "ns3/spectrum-module.h"
+#include "ns3/packet.h"
+#include <deque>
+#include <unordered_map>
+#include <vector>
+
+namespace asyncmsn_ns3 {
+using namespace ns3;
+using namespace ns3::lrwpan;
+
+// Mirrors asyncmsn.radio.channel.CopyStatus (checked from Python).
+enum Status { DELIVERED = 0, LOST = 1, OUT_OF_RANGE = 2, RECEIVER_DOWN = 3, IN_FLIGHT = 4,
+              COLLIDED = 5, BLOCKED = 6, N_STATUS = 7 };
+static const int64_t kByteNs = 32000;  // 8 bits at 250 kbit/s
+static const uint32_t kPpduHeader = 6;  // SHR (5 bytes) and PHR (1 byte)
+static const uint32_t kMacOverhead = 11;  // 9-byte MAC header and 2-byte FCS
+
+struct Device {
+    Ptr<LrWpanNetDevice> dev;
+    Ptr<ConstantAccelerationMobilityModel> mob;
+    Ptr<Packet> pending;               // ALOHA: the PSDU waiting for TX_ON
+    std::deque<uint64_t> queued;       // CSMA: uids handed to the MAC, in order
+    uint64_t rxUid = 0;                // the frame the PHY is locked on
+    uint64_t endUid = 0;               // the frame whose reception just ended
+    bool interfered = false, cancelled = false, txing = false, switching = false;
+    bool listening = true;
+    int air = 0;                       // LR-WPAN signals on the air here now
+};
+struct Frame { int id; int src; int remaining; };
+
+static std::vector<Device> g_dev;
+static std::unordered_map<uint64_t, Frame> g_frames;
+static std::vector<int> g_blocked;
+static Ptr<MatrixPropagationLossModel> g_matrix;
+static bool g_aloha = true, g_keepAll = false, g_stopOnDelivery = false;
+static uint32_t g_payload = 15;
+static double g_counts[N_STATUS];
+static double g_offered = 0, g_transmitted = 0, g_busy = 0, g_failures = 0;
+static EventId g_untilStop, g_earlyStop;
+std::vector<int64_t> outTime;
+std::vector<int> outFrame, outReceiver, outStatus;
+
+void StopNow() { Simulator::Stop(); }
+// Packet uids start at 0; 0 here means "none".
+uint64_t Key(Ptr<const Packet> p) { return p->GetUid() + 1; }
+
+void Resolve(uint32_t i, uint64_t uid, int status) {
+    auto it = g_frames.find(uid);
+    if (it == g_frames.end()) return;
+    g_counts[status] += 1;
+    if (status == DELIVERED || g_keepAll) {
+        outTime.push_back(Simulator::Now().GetNanoSeconds());
+        outFrame.push_back(it->second.id);
+        outReceiver.push_back(int(i));
+        outStatus.push_back(status);
+    }
+    if (--it->second.remaining == 0) g_frames.erase(it);
+    if (status == DELIVERED && g_stopOnDelivery && !g_earlyStop.IsPending()) {
+        // After the events already due now: every copy of this instant comes out together.
+        g_earlyStop = Simulator::ScheduleNow(&StopNow);
+    }
+}
+
+bool Blocked(uint64_t uid, uint32_t i) {
+    auto it = g_frames.find(uid);
+    return it != g_frames.end() && g_blocked[size_t(it->second.src) * g_dev.size() + i] > 0;
+}
+
+void AirDone(uint32_t i) { g_dev[i].air -= 1; }
+void OnAir(uint32_t i, Ptr<const Packet> p) {
+    g_dev[i].air += 1;
+    Simulator::Schedule(NanoSeconds(kByteNs * (kPpduHeader + p->GetSize())), &AirDone, i);
+}
+
+void TxBegin(uint32_t i, Ptr<const Packet> p) {
+    g_dev[i].txing = true;
+    g_dev[i].switching = false;
+    g_transmitted += 1;
+}
+void TxEnd(uint32_t i, Ptr<const Packet>) { g_dev[i].txing = false; }
+
+void RxBegin(uint32_t i, Ptr<const Packet> p) {
+    Device& d = g_dev[i];
+    d.rxUid = Key(p);
+    d.interfered = d.air > 0;
+    d.cancelled = false;
+    OnAir(i, p);
+}
+
+void Finalize(uint32_t i, uint64_t uid) {
+    if (g_dev[i].endUid == uid) {  // neither passed up nor dropped: the MAC discarded it
+        g_dev[i].endUid = 0;
+        Resolve(i, uid, LOST);
+    }
+}
+
+void RxEnd(uint32_t i, Ptr<const Packet> p, double) {
+    Device& d = g_dev[i];
+    d.endUid = Key(p);
+    d.rxUid = 0;
+    Simulator::ScheduleNow(&Finalize, i, d.endUid);
+}
+
+void RxDrop(uint32_t i, Ptr<const Packet> p) {
+    Device& d = g_dev[i];
+    uint64_t uid = Key(p);
+    if (uid == d.endUid) {  // locked, and spoiled by the end
+        d.endUid = 0;
+        int status = !d.listening ? RECEIVER_DOWN
+                     : (d.cancelled || d.interfered) ? COLLIDED : LOST;
+        Resolve(i, uid, status);
+        return;
+    }
+    int status;
+    if (Blocked(uid, i)) {
+        Resolve(i, uid, BLOCKED);  // no power worth counting on the air
+        return;
+    }
+    if (!d.listening) status = RECEIVER_DOWN;
+    else if (d.txing || d.switching || d.rxUid != 0 || d.air > 0) status = COLLIDED;
+    else status = OUT_OF_RANGE;
+    if (d.rxUid != 0) d.interfered = true;
+    OnAir(i, p);
+    Resolve(i, uid, status);
+}
+
+void PassedUp(uint32_t i) {
+    Device& d = g_dev[i];
+    uint64_t uid = d.endUid;
+    if (uid == 0) return;
+    d.endUid = 0;
+    Resolve(i, uid, d.listening ? DELIVERED : RECEIVER_DOWN);
+}
+void AlohaRx(uint32_t i, uint32_t, Ptr<Packet>, uint8_t) { PassedUp(i); }
+void Indication(uint32_t i, McpsDataIndicationParams, Ptr<Packet>) { PassedUp(i); }
+
+void Confirm(uint32_t i, McpsDataConfirmParams params) {
+    Device& d = g_dev[i];
+    if (d.queued.empty()) return;
+    uint64_t uid = d.queued.front();
+    d.queued.pop_front();
+    if (params.m_status != MacStatus::SUCCESS) {
+        if (params.m_status == MacStatus::CHANNEL_ACCESS_FAILURE) g_failures += 1;
+        g_frames.erase(uid);
+    }
+}
+void CcaWrap(uint32_t i, Ptr<LrWpanCsmaCa> csma, PhyEnumeration status) {
+    if (status == IEEE_802_15_4_PHY_BUSY) g_busy += 1;
+    else g_dev[i].switching = true;
+    csma->PlmeCcaConfirm(status);
+}
+
+void AlohaTrx(uint32_t i, PhyEnumeration state) {
+    Device& d = g_dev[i];
+    if (state == IEEE_802_15_4_PHY_TX_ON && d.pending) {
+        Ptr<Packet> p = d.pending;
+        d.pending = nullptr;
+        d.dev->GetPhy()->PdDataRequest(p->GetSize(), p);
+    }
+}
+void AlohaTxDone(uint32_t i, PhyEnumeration) {
+    Device& d = g_dev[i];
+    d.dev->GetPhy()->PlmeSetTRXStateRequest(d.listening ? IEEE_802_15_4_PHY_RX_ON
+                                                        : IEEE_802_15_4_PHY_TRX_OFF);
+}
+
+void Beacon(uint32_t i, int frame, uint32_t extra) {
+    Device& d = g_dev[i];
+    g_offered += 1;
+    uint32_t payload = g_payload + extra;
+    Ptr<Packet> p = Create<Packet>(g_aloha ? payload + kMacOverhead : payload);
+    g_frames[Key(p)] = Frame{frame, int(i), int(g_dev.size()) - 1};
+    if (g_aloha) {
+        if (d.rxUid != 0) d.cancelled = true;
+        d.pending = p;
+        // TX_ON forced during a reception leaves 3.44's PHY in BUSY_RX without a packet if
+        // the frame ends within the turnaround (a crash at the next arrival): switch off
+        // first, which cancels the reception at once, then on to TX (immediate from off).
+        d.dev->GetPhy()->PlmeSetTRXStateRequest(IEEE_802_15_4_PHY_FORCE_TRX_OFF);
+        d.dev->GetPhy()->PlmeSetTRXStateRequest(IEEE_802_15_4_PHY_TX_ON);
+        return;
+    }
+    d.queued.push_back(Key(p));
+    McpsDataRequestParams params;
+    params.m_srcAddrMode = SHORT_ADDR;
+    params.m_dstAddrMode = SHORT_ADDR;
+    params.m_dstPanId = 0;
+    params.m_dstAddr = Mac16Address("ff:ff");
+    params.m_msduHandle = 0;
+    params.m_txOptions = 0;
+    d.dev->GetMac()->McpsDataRequest(params, p);
+}
+
+// --- called from Python ---------------------------------------------------------------
+
+void Setup(int n, bool aloha, bool fixedRss, double a, double b, double c, int payload,
+           int minBe, int maxBe, int maxBackoffs, uint32_t seed, uint64_t run,
+           int64_t streamBase, bool keepAll) {
+    Simulator::Destroy();
+    RngSeedManager::SetSeed(seed);
+    RngSeedManager::SetRun(run);
+    g_dev.assign(size_t(n), Device());
+    g_frames.clear();
+    g_blocked.assign(size_t(n) * size_t(n), 0);
+    g_aloha = aloha;
+    g_keepAll = keepAll;
+    g_stopOnDelivery = false;
+    g_payload = uint32_t(payload);
+    for (int s = 0; s < N_STATUS; ++s) g_counts[s] = 0;
+    g_offered = g_transmitted = g_busy = g_failures = 0;
+    outTime.clear(); outFrame.clear(); outReceiver.clear(); outStatus.clear();
+    Ptr<SingleModelSpectrumChannel> channel = CreateObject<SingleModelSpectrumChannel>();
+    Ptr<PropagationLossModel> loss;
+    if (fixedRss) {
+        Ptr<FixedRssLossModel> fixed = CreateObject<FixedRssLossModel>();
+        fixed->SetRss(a);
+        loss = fixed;
+    } else {
+        Ptr<LogDistancePropagationLossModel> logd =
+            CreateObject<LogDistancePropagationLossModel>();
+        logd->SetPathLossExponent(a);
+        logd->SetReference(b, c);
+        loss = logd;
+    }
+    // Partitions: a per-link loss after the path loss (0 dB unless a link is cut).
+    g_matrix = CreateObject<MatrixPropagationLossModel>();
+    g_matrix->SetDefaultLoss(0.0);
+    loss->SetNext(g_matrix);
+    channel->AddPropagationLossModel(loss);
+    channel->SetPropagationDelayModel(CreateObject<ConstantSpeedPropagationDelayModel>());
+    NodeContainer nodes;
+    nodes.Create(n);
+    for (int i = 0; i < n; ++i) {
+        Device& d = g_dev[i];
+        d.dev = CreateObject<LrWpanNetDevice>();
+        char address[6];
+        std::snprintf(address, sizeof(address), "%02x:%02x", unsigned((i + 1) >> 8),
+                      unsigned((i + 1) & 0xff));
+        d.dev->SetAddress(Mac16Address(address));
+        d.dev->SetChannel(channel);
+        d.mob = CreateObject<ConstantAccelerationMobilityModel>();
+        d.dev->GetPhy()->SetMobility(d.mob);
+        nodes.Get(i)->AddDevice(d.dev);
+        nodes.Get(i)->AggregateObject(d.mob);
+        // Explicit streams: the automatic ones continue across runs in one process.
+        d.dev->AssignStreams(streamBase + 16 * int64_t(i));
+        Ptr<LrWpanMac> mac = d.dev->GetMac();
+        mac->SetPanId(0);
+        mac->SetMcpsDataConfirmCallback(MakeBoundCallback(&Confirm, uint32_t(i)));
+        mac->SetMcpsDataIndicationCallback(MakeBoundCallback(&Indication, uint32_t(i)));
+        Ptr<LrWpanPhy> phy = d.dev->GetPhy();
+        phy->TraceConnectWithoutContext("PhyTxBegin", MakeBoundCallback(&TxBegin, uint32_t(i)));
+        phy->TraceConnectWithoutContext("PhyTxEnd", MakeBoundCallback(&TxEnd, uint32_t(i)));
+        phy->TraceConnectWithoutContext("PhyRxBegin", MakeBoundCallback(&RxBegin, uint32_t(i)));
+        phy->TraceConnectWithoutContext("PhyRxEnd", MakeBoundCallback(&RxEnd, uint32_t(i)));
+        phy->TraceConnectWithoutContext("PhyRxDrop", MakeBoundCallback(&RxDrop, uint32_t(i)));
+    }
+    for (int i = 0; i < n; ++i) {
+        Ptr<LrWpanNetDevice> dev = g_dev[i].dev;
+        Ptr<LrWpanCsmaCa> csma = dev->GetCsmaCa();
+        csma->SetMacMinBE(uint8_t(minBe));
+        csma->SetMacMaxBE(uint8_t(maxBe));
+        csma->SetMacMaxCSMABackoffs(uint8_t(maxBackoffs));
+        Ptr<LrWpanPhy> phy = dev->GetPhy();
+        phy->SetPlmeCcaConfirmCallback(MakeBoundCallback(&CcaWrap, uint32_t(i), csma));
+        if (aloha) {
+            phy->SetPdDataIndicationCallback(MakeBoundCallback(&AlohaRx, uint32_t(i)));
+            phy->SetPlmeSetTRXStateConfirmCallback(MakeBoundCallback(&AlohaTrx, uint32_t(i)));
+            phy->SetPdDataConfirmCallback(MakeBoundCallback(&AlohaTxDone, uint32_t(i)));
+            Simulator::Schedule(Seconds(0), &LrWpanPhy::PlmeSetTRXStateRequest, phy,
+                                IEEE_802_15_4_PHY_RX_ON);
+        }
+    }
+}
+
+// rows: m rows of (node, x, y, vx, vy, ax, ay) at ns-3's now, SI units.
+void SetMotion(const double* rows, int m) {
+    for (int k = 0; k < m; ++k) {
+        const double* r = rows + 7 * k;
+        Ptr<ConstantAccelerationMobilityModel> mob = g_dev[size_t(r[0])].mob;
+        mob->SetPosition(Vector(r[1], r[2], 0.0));
+        mob->SetVelocityAndAcceleration(Vector(r[3], r[4], 0.0), Vector(r[5], r[6], 0.0));
+    }
+}
+
+void Send(int i, int frame, int64_t atNs, int extraBytes) {
+    int64_t delay = atNs - Simulator::Now().GetNanoSeconds();
+    Simulator::Schedule(NanoSeconds(delay > 0 ? delay : 0), &Beacon, uint32_t(i), frame,
+                        uint32_t(extraBytes));
+}
+
+// Run every ns-3 event before untilNs (and those at untilNs already scheduled); with
+// stopOnDelivery, stop after the instant of the first delivery instead. Returns ns-3's now.
+int64_t Advance(int64_t untilNs, bool stopOnDelivery) {
+    g_stopOnDelivery = stopOnDelivery;
+    int64_t now = Simulator::Now().GetNanoSeconds();
+    if (untilNs < now) untilNs = now;
+    g_untilStop = Simulator::Schedule(NanoSeconds(untilNs - now), &StopNow);
+    Simulator::Run();
+    Simulator::Cancel(g_untilStop);
+    Simulator::Cancel(g_earlyStop);
+    return Simulator::Now().GetNanoSeconds();
+}
+
+void ClearOut() { outTime.clear(); outFrame.clear(); outReceiver.clear(); outStatus.clear(); }
+
+void SetListening(int i, bool listening) {
+    Device& d = g_dev[i];
+    d.listening = listening;
+    if (!g_aloha) {
+        d.dev->GetMac()->SetRxOnWhenIdle(listening);
+        return;
+    }
+    if (d.txing || d.pending) return;  // AlohaTxDone applies it
+    if (!listening && d.rxUid != 0) d.cancelled = true;
+    d.dev->GetPhy()->PlmeSetTRXStateRequest(listening ? IEEE_802_15_4_PHY_RX_ON
+                                                      : IEEE_802_15_4_PHY_FORCE_TRX_OFF);
+}
+
+// pairs: m (a, b) links, cut (delta +1) or restored (delta -1), both directions.
+void CutLinks(const int* pairs, int m, int delta) {
+    size_t n = g_dev.size();
+    for (int k = 0; k < m; ++k) {
+        int a = pairs[2 * k], b = pairs[2 * k + 1];
+        for (int dir = 0; dir < 2; ++dir) {
+            int& cut = g_blocked[size_t(a) * n + size_t(b)];
+            cut += delta;
+            g_matrix->SetLoss(g_dev[a].mob, g_dev[b].mob, cut > 0 ? 1000.0 : 0.0, false);
+            std::swap(a, b);
+        }
+    }
+}
+
+std::vector<double> Counts() {
+    std::vector<double> out{g_offered, g_transmitted, g_busy, g_failures};
+    for (int s = 0; s < N_STATUS; ++s) out.push_back(g_counts[s]);
+    return out;
+}
+
+double DelaySeconds(int a, int b) {
+    Ptr<ConstantSpeedPropagationDelayModel> model =
+        CreateObject<ConstantSpeedPropagationDelayModel>();
+    return model->GetDelay(g_dev[a].mob, g_dev[b].mob).GetSeconds();
+}
+int64_t DelayNs(int a, int b) {
+    Ptr<ConstantSpeedPropagationDelayModel> model =
+        CreateObject<ConstantSpeedPropagationDelayModel>();
+    return model->GetDelay(g_dev[a].mob, g_dev[b].mob).GetNanoSeconds();
+}
+}  // namespace asyncmsn_ns3
+"""
+
+
+def load():
+    """The compiled ``asyncmsn_ns3`` namespace (ns-3 loaded once per process)."""
+    from asyncmsn.radio.ns3.loader import compiled
+
+    return compiled("asyncmsn_ns3", SOURCE)
