@@ -55,8 +55,10 @@ bench: $(VENV)/.installed-run
 docs: $(VENV)/.installed-docs
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
 
-# asyncmsn's SINR reception against ns-3.44 LR-WPAN (the ns3 extra, 69 MB; about 15 min).
+# asyncmsn's SINR reception against ns-3.44 LR-WPAN (the ns3 extra, 69 MB; about 15 min),
+# after the ns-3 tests (the backend, radio.backend: ns3), one process for one ns-3 import.
 validate: $(VENV)/.installed-ns3
+	$(BIN)/python -m pytest -q -m ns3 -p no:xdist
 	$(BIN)/python validation/ns3/validate.py
 
 clean:

@@ -214,7 +214,8 @@ class Ns3Channel:
         log = self.log
         if log is not None:
             gone = statuses != CopyStatus.DELIVERED
-            for k in np.flatnonzero(gone):
+            # Copies out of range are counted, not logged, as natively.
+            for k in np.flatnonzero(gone & (statuses != CopyStatus.OUT_OF_RANGE)):
                 packet = self.frames[frames[k]]
                 log.add(packet.t_send, [times[k] / 1e9], packet.src, receivers[k : k + 1],
                         int(statuses[k]))  # fmt: skip

@@ -10,10 +10,8 @@ from __future__ import annotations
 
 import importlib.util
 
-MISSING = (
-    "radio.backend ns3 needs ns-3: pip install -e '.[ns3]' (the ns3==3.44.post0 wheel and cppyy)"
-)
-"""The one-line error when ns-3 is asked for and not installed."""
+MISSING = "needs the ns3 extra, not installed here: pip install -e '.[ns3]'"
+"""Why ``radio.backend: ns3`` cannot run here (one line, after the key that asks for it)."""
 
 _compiled: dict[str, object] = {}
 
@@ -30,7 +28,7 @@ def available() -> bool:
 def require() -> None:
     """Raise ``Ns3Missing`` with ``MISSING`` unless the ``ns3`` extra is installed."""
     if not available():
-        raise Ns3Missing(MISSING)
+        raise Ns3Missing(f"radio.backend ns3 {MISSING}")
 
 
 def compiled(namespace: str, source: str):

@@ -17,12 +17,13 @@ order of precedence (``docs/radio.md``, "ns-3 backend"):
 
 * dropped at its first bit (``PhyRxDrop`` inside ``StartRx``): ``blocked`` if a partition cuts
   the link; ``receiver_down`` if the receiver is not listening (crashed or deaf); ``collided``
-  if the receiver was transmitting or turning round to transmit, locked on another frame, or
-  hearing other signals (the SINR fell below ns-3's −5 dB lock threshold because of them);
-  otherwise ``out_of_range`` (too weak on its own);
+  if the receiver was transmitting or turning round to transmit, or locked on another frame,
+  or if the copy alone would have passed ns-3's −5 dB lock threshold (other signals pushed
+  its SINR below it); otherwise ``out_of_range`` (too weak on its own: SNR ≤ −5 dB);
 * locked and then dropped at its end (``PhyRxEnd`` then ``PhyRxDrop``): ``receiver_down`` if
-  not listening, ``collided`` if another signal overlapped it or the receiver cancelled it to
-  transmit, otherwise ``lost`` (the error model's draw, noise alone);
+  not listening, ``collided`` if a signal at least as strong as the noise floor overlapped it
+  or the receiver cancelled it to transmit, otherwise ``lost`` (the error model's draw
+  against noise and weaker signals);
 * passed up (ALOHA: the PHY's data indication; CSMA: the MAC's MCPS-DATA.indication):
   ``delivered`` (``receiver_down`` if the receiver stopped listening meanwhile); a frame the
   MAC silently discards is ``lost``.
@@ -37,6 +38,7 @@ SOURCE = r"""
 #include "ns3/propagation-module.h"
 #include "ns3/spectrum-module.h"
 #include "ns3/packet.h"
+#include <cmath>
 #include <deque>
 #include <unordered_map>
 #include <vector>
@@ -69,6 +71,8 @@ static std::vector<Device> g_dev;
 static std::unordered_map<uint64_t, Frame> g_frames;
 static std::vector<int> g_blocked;
 static Ptr<MatrixPropagationLossModel> g_matrix;
+static Ptr<PropagationLossModel> g_loss;
+static double g_snrDb0 = 0;  // SNR in dB of a copy received at 0 dB gain (ns-3's PSDs)
 static bool g_aloha = true, g_keepAll = false, g_stopOnDelivery = false;
 static uint32_t g_payload = 15;
 static double g_counts[N_STATUS];
@@ -103,8 +107,17 @@ bool Blocked(uint64_t uid, uint32_t i) {
     return it != g_frames.end() && g_blocked[size_t(it->second.src) * g_dev.size() + i] > 0;
 }
 
+// The copy's SNR in dB on its own (its power against ns-3's noise floor, no interference).
+double Snr(uint64_t uid, uint32_t i) {
+    auto it = g_frames.find(uid);
+    if (it == g_frames.end()) return -1e9;
+    return g_snrDb0 + g_loss->CalcRxPower(0.0, g_dev[it->second.src].mob, g_dev[i].mob);
+}
+
+// Signals at least as strong as the noise floor count as interference (``air``).
 void AirDone(uint32_t i) { g_dev[i].air -= 1; }
-void OnAir(uint32_t i, Ptr<const Packet> p) {
+void OnAir(uint32_t i, Ptr<const Packet> p, bool strong) {
+    if (!strong) return;
     g_dev[i].air += 1;
     Simulator::Schedule(NanoSeconds(kByteNs * (kPpduHeader + p->GetSize())), &AirDone, i);
 }
@@ -121,7 +134,7 @@ void RxBegin(uint32_t i, Ptr<const Packet> p) {
     d.rxUid = Key(p);
     d.interfered = d.air > 0;
     d.cancelled = false;
-    OnAir(i, p);
+    OnAir(i, p, true);
 }
 
 void Finalize(uint32_t i, uint64_t uid) {
@@ -153,11 +166,12 @@ void RxDrop(uint32_t i, Ptr<const Packet> p) {
         Resolve(i, uid, BLOCKED);  // no power worth counting on the air
         return;
     }
+    double snr = Snr(uid, i);
     if (!d.listening) status = RECEIVER_DOWN;
-    else if (d.txing || d.switching || d.rxUid != 0 || d.air > 0) status = COLLIDED;
-    else status = OUT_OF_RANGE;
-    if (d.rxUid != 0) d.interfered = true;
-    OnAir(i, p);
+    else if (d.txing || d.switching || d.rxUid != 0) status = COLLIDED;
+    else status = snr > -5.0 ? COLLIDED : OUT_OF_RANGE;  // alone it would have locked
+    if (d.rxUid != 0 && snr >= 0.0) d.interfered = true;
+    OnAir(i, p, snr >= 0.0);
     Resolve(i, uid, status);
 }
 
@@ -264,6 +278,11 @@ void Setup(int n, bool aloha, bool fixedRss, double a, double b, double c, int p
     g_matrix->SetDefaultLoss(0.0);
     loss->SetNext(g_matrix);
     channel->AddPropagationLossModel(loss);
+    g_loss = loss;
+    LrWpanSpectrumValueHelper psd;
+    g_snrDb0 = 10.0 * std::log10(
+        LrWpanSpectrumValueHelper::TotalAvgPower(psd.CreateTxPowerSpectralDensity(0.0, 11), 11) /
+        LrWpanSpectrumValueHelper::TotalAvgPower(psd.CreateNoisePowerSpectralDensity(11), 11));
     channel->SetPropagationDelayModel(CreateObject<ConstantSpeedPropagationDelayModel>());
     NodeContainer nodes;
     nodes.Create(n);
@@ -374,6 +393,7 @@ std::vector<double> Counts() {
     return out;
 }
 
+double SnrDb(int a, int b) { return g_snrDb0 + g_loss->CalcRxPower(0.0, g_dev[a].mob, g_dev[b].mob); }
 double DelaySeconds(int a, int b) {
     Ptr<ConstantSpeedPropagationDelayModel> model =
         CreateObject<ConstantSpeedPropagationDelayModel>();
