@@ -42,9 +42,16 @@ def test_native_runs_never_import_ns3():
 def test_ns3_settings_that_the_backend_ignores_are_refused(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(loader, "available", lambda: True)
     path = tmp_path / "ns3.yaml"
-    path.write_text(
-        "radio:\n  backend: ns3\n  loss: 0.1\nfaults:\n  - {kind: blackout, at: 1, region: [0, 0, 1, 1]}\n"
-    )
+    path.write_text("radio:\n  backend: ns3\n  loss: 0.1\n")
     assert cli.main(["validate", str(path)]) == cli.EXIT_USER_ERROR
     lines = capsys.readouterr().err.splitlines()
-    assert lines[0].startswith(f"{path}:3: radio.loss: must be 0 under backend ns3")
+    assert lines == [
+        f"{path}:3: radio.loss: must be 0 under backend ns3 (ns-3's PHY decides losses)"
+    ]
+    path.write_text("radio:\n  backend: ns3\nfaults:\n  - {kind: loss_burst, at: 1}\n")
+    assert cli.main(["validate", str(path)]) == cli.EXIT_USER_ERROR
+    lines = capsys.readouterr().err.splitlines()
+    assert lines == [
+        f"{path}:4: faults.0.kind: loss_burst is not modelled under radio.backend ns3"
+        " (partition is)"
+    ]

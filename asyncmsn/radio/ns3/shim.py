@@ -393,11 +393,9 @@ std::vector<double> Counts() {
     return out;
 }
 
-double SnrDb(int a, int b) { return g_snrDb0 + g_loss->CalcRxPower(0.0, g_dev[a].mob, g_dev[b].mob); }
-double DelaySeconds(int a, int b) {
-    Ptr<ConstantSpeedPropagationDelayModel> model =
-        CreateObject<ConstantSpeedPropagationDelayModel>();
-    return model->GetDelay(g_dev[a].mob, g_dev[b].mob).GetSeconds();
+// For tests: a copy's SNR alone (dB) and its propagation delay (ns), as ns-3 has them.
+double SnrDb(int a, int b) {
+    return g_snrDb0 + g_loss->CalcRxPower(0.0, g_dev[a].mob, g_dev[b].mob);
 }
 int64_t DelayNs(int a, int b) {
     Ptr<ConstantSpeedPropagationDelayModel> model =
