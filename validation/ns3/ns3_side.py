@@ -1,8 +1,10 @@
 """One replication of a scenario in ns-3.44's LR-WPAN module (``pip install -e '.[ns3]'``).
 
-The driver is a small C++ function compiled once per process through cppyy (``from ns import
-ns`` loads ns-3 and its headers; it takes about 20 s and prints harmless "Failed to
-materialize symbols" lines). Per scenario it creates the nodes at the given positions, one
+The driver is a small C++ function compiled once per process through cppyy
+(``asyncmsn.radio.ns3.loader``: ``from ns import ns`` loads ns-3 and its headers; it takes about
+20 s and prints harmless "Failed to materialize symbols" lines); it builds devices and sends
+frames through the package's helpers (``asyncmsn.radio.ns3.lrwpan``), as the ns-3 backend
+does. Per scenario it creates the nodes at the given positions, one
 ``SingleModelSpectrumChannel`` with ``FixedRssLossModel`` or ``LogDistancePropagationLossModel``
 (ns-3's defaults: exponent 3, 46.6777 dB at 1 m) and a constant-speed propagation delay, and
 an ``LrWpanNetDevice`` per node (0 dBm, channel 11, default sensitivity −106.58 dBm, RX on
@@ -25,6 +27,9 @@ Beacon times come from the caller (the same law as asyncmsn's, independent draws
 from __future__ import annotations
 
 import numpy as np
+
+from asyncmsn.radio.ns3 import lrwpan
+from asyncmsn.radio.ns3.loader import compiled
 
 DRIVER = r"""
 #include "ns3/core-module.h"
@@ -74,21 +79,10 @@ void Beacon(uint32_t i, bool aloha) {
     g_counts.offered += 1;
     if (aloha) {
         g_pending[i] = Create<Packet>(kPsdu);  // the whole PSDU, FCS bytes included
-        // TX_ON forced during a reception leaves 3.44's PHY in BUSY_RX without a packet if
-        // the frame ends within the turnaround (a crash at the next arrival): switch off
-        // first, which cancels the reception at once, then on to TX (immediate from off).
-        g_devices[i]->GetPhy()->PlmeSetTRXStateRequest(IEEE_802_15_4_PHY_FORCE_TRX_OFF);
-        g_devices[i]->GetPhy()->PlmeSetTRXStateRequest(IEEE_802_15_4_PHY_TX_ON);
+        asyncmsn_lrwpan::ForceTx(g_devices[i]->GetPhy());
         return;
     }
-    McpsDataRequestParams params;
-    params.m_srcAddrMode = SHORT_ADDR;
-    params.m_dstAddrMode = SHORT_ADDR;
-    params.m_dstPanId = 0;
-    params.m_dstAddr = Mac16Address("ff:ff");
-    params.m_msduHandle = 0;
-    params.m_txOptions = 0;
-    g_devices[i]->GetMac()->McpsDataRequest(params, Create<Packet>(kPayload));
+    asyncmsn_lrwpan::Broadcast(g_devices[i]->GetMac(), Create<Packet>(kPayload));
 }
 
 std::vector<double> Run(const std::vector<double>& xy, const std::vector<double>& times,
@@ -112,18 +106,10 @@ std::vector<double> Run(const std::vector<double>& xy, const std::vector<double>
     }
     channel->SetPropagationDelayModel(CreateObject<ConstantSpeedPropagationDelayModel>());
     for (size_t i = 0; i < n; ++i) {
-        Ptr<LrWpanNetDevice> dev = CreateObject<LrWpanNetDevice>();
-        char address[6];
-        std::snprintf(address, sizeof(address), "%02x:%02x", unsigned((i + 1) >> 8),
-                      unsigned((i + 1) & 0xff));
-        dev->SetAddress(Mac16Address(address));
-        dev->SetChannel(channel);
         Ptr<ConstantPositionMobilityModel> mob = CreateObject<ConstantPositionMobilityModel>();
         mob->SetPosition(Vector(xy[2 * i], xy[2 * i + 1], 0.0));
-        dev->GetPhy()->SetMobility(mob);
-        nodes.Get(i)->AddDevice(dev);
-        nodes.Get(i)->AggregateObject(mob);
-        dev->GetMac()->SetPanId(0);
+        Ptr<LrWpanNetDevice> dev =
+            asyncmsn_lrwpan::AddDevice(nodes.Get(i), uint32_t(i), channel, mob);
         dev->GetMac()->SetMcpsDataConfirmCallback(MakeCallback(&Confirm));
         dev->GetMac()->SetMcpsDataIndicationCallback(MakeCallback(&Indication));
         g_devices.push_back(dev);
@@ -131,9 +117,7 @@ std::vector<double> Run(const std::vector<double>& xy, const std::vector<double>
     for (size_t i = 0; i < n; ++i) {
         Ptr<LrWpanNetDevice> dev = g_devices[i];
         Ptr<LrWpanCsmaCa> csma = dev->GetCsmaCa();
-        csma->SetMacMinBE(3);
-        csma->SetMacMaxBE(5);
-        csma->SetMacMaxCSMABackoffs(4);
+        asyncmsn_lrwpan::SetCsma(csma, 3, 5, 4);
         dev->GetPhy()->SetPlmeCcaConfirmCallback(MakeBoundCallback(&CcaWrap, csma));
         if (aloha) {
             Ptr<LrWpanPhy> phy = dev->GetPhy();
@@ -158,18 +142,11 @@ std::vector<double> Run(const std::vector<double>& xy, const std::vector<double>
 }  // namespace asyncmsn_validation
 """
 
-_driver = None
-
 
 def _load():
-    global _driver
-    if _driver is None:
-        import cppyy
-        from ns import ns  # noqa: F401  (loads ns-3's libraries and include paths)
-
-        cppyy.cppdef(DRIVER)
-        _driver = cppyy.gbl.asyncmsn_validation
-    return _driver
+    # The device and frame helpers are the package's (asyncmsn.radio.ns3.lrwpan).
+    lrwpan.load()
+    return compiled("asyncmsn_validation", DRIVER)
 
 
 def run(

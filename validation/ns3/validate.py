@@ -19,6 +19,7 @@ which matters only for rare events (access failures at low rates).
     python validation/ns3/validate.py --replications 3 --duration 2 --only clique
     python validation/ns3/validate.py --quick              # 2 cells, 3 × 2 s (the ns3 test)
     python validation/ns3/validate.py --from-csv results/replications.csv  # table only
+    python validation/ns3/validate.py --backend ...        # and asyncmsn on ns-3 beside them
 
 Writes ``OUT/replications.csv`` and ``OUT/table.md`` (default OUT: validation/ns3/results)
 and prints the table; exit status 1 if a cell fails.
@@ -42,6 +43,8 @@ import ns3_side  # noqa: E402
 from scenarios import SCENARIOS, Cell, beacon_times, cells, positions  # noqa: E402
 
 METRICS = ("delivered_fraction", "busy_per_beacon", "failures_per_beacon")
+BACKEND = "asyncmsn on ns-3"
+"""The ``simulator`` of the ns-3 backend's rows (``radio.backend: ns3``, ``--backend``)."""
 TOLERANCE = {"delivered_fraction": 0.10, "busy_per_beacon": 0.05, "failures_per_beacon": 0.05}
 
 
@@ -55,13 +58,19 @@ def figures(counts: dict, n: int) -> dict:
     )
 
 
-def replicate(cell: Cell, replications: int, duration: float) -> list[dict]:
-    """Rows of both simulators' replications of ``cell``."""
+def replicate(cell: Cell, replications: int, duration: float, backend: bool = False) -> list[dict]:
+    """Rows of both simulators' replications of ``cell`` (and the ns-3 backend's)."""
     rows = []
     n = cell.scenario.n
     for rep in range(replications):
         times, senders = beacon_times(n, cell.rate, duration, rep)
         ours = asyncmsn_side.run(cell, duration, rep)
+        if backend:
+            counts = asyncmsn_side.run(cell, duration, rep, reception="backend")
+            rows.append(
+                dict(scenario=cell.scenario.name, mac=cell.mac, rate=cell.rate, replication=rep,
+                     simulator=BACKEND, **counts, **figures(counts, n))
+            )  # fmt: skip
         # ns-3 runs on past the last beacon so that its frames finish, as asyncmsn's do.
         theirs = ns3_side.run(
             positions(cell.scenario, rep), times, senders, cell.mac == "aloha",
@@ -135,6 +144,43 @@ def table(rows: pd.DataFrame) -> tuple[str, bool]:
     return "\n".join(lines), ok_all
 
 
+def backend_table(rows: pd.DataFrame) -> tuple[str, bool]:
+    """The ns-3 backend against the standalone ns-3 script, the native model beside them.
+
+    A cell agrees when each figure of the backend is inside the standalone script's interval
+    or their difference inside its own 95 % interval (the half-widths in quadrature).
+    """
+    lines = [
+        "| scenario | MAC | rate (Hz) | delivered: native | delivered: ns-3 script | delivered: "
+        "ns-3 backend | busy/beacon: ns-3 script | busy/beacon: ns-3 backend | verdict |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---|",
+    ]
+    ok_all = True
+    for (scenario, mac, rate), group in rows.groupby(["scenario", "mac", "rate"], sort=False):
+        text, ok = [], True
+        for metric in METRICS[:2]:
+            if mac == "aloha" and metric != "delivered_fraction":
+                text += ["–", "–"]
+                continue
+            native = interval(group[group.simulator == "asyncmsn"][metric])
+            script = interval(group[group.simulator == "ns-3"][metric])
+            ours = interval(group[group.simulator == BACKEND][metric])
+            ok &= agrees(ours, script, 0.0) in ("interval", "difference", "tolerance")
+            shown = (native, script, ours) if metric == "delivered_fraction" else (script, ours)
+            text += [f"{m:.4f} ± {h:.4f}" for m, h in shown]
+        ok_all &= ok
+        lines.append(
+            f"| {scenario} | {mac} | {rate:g} | "
+            + " | ".join(text)
+            + f" | {'pass' if ok else 'FAIL'} |"
+        )
+    lines.append(
+        "\npass: the backend's figures inside the ns-3 script's interval or their difference "
+        "inside its own 95 % interval."
+    )
+    return "\n".join(lines), ok_all
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the cells, write and print the table; 0 if every cell passes."""
     parser = argparse.ArgumentParser(
@@ -146,10 +192,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="2 cells, 3 × 2 s")
     parser.add_argument("--out", type=Path, default=HERE / "results")
     parser.add_argument("--from-csv", type=Path, help="tabulate a replications.csv, run nothing")
+    parser.add_argument(
+        "--backend", action="store_true", help="also run asyncmsn on ns-3 (radio.backend: ns3)"
+    )
     args = parser.parse_args(argv)
     if args.from_csv:
-        text, ok = table(pd.read_csv(args.from_csv))
+        frame = pd.read_csv(args.from_csv)
+        text, ok = table(frame[frame.simulator != BACKEND])
         print(text)
+        if (frame.simulator == BACKEND).any():
+            text, backend_ok = backend_table(frame)
+            print(text)
+            ok &= backend_ok
         return 0 if ok else 1
     if args.quick:
         todo = cells(SCENARIOS[:1], rates=(20.0,))
@@ -158,10 +212,14 @@ def main(argv: list[str] | None = None) -> int:
         todo = [c for c in cells() if args.only in c.scenario.name]
     rows = []
     for cell in todo:
-        rows += replicate(cell, args.replications, args.duration)
+        rows += replicate(cell, args.replications, args.duration, args.backend)
         print(f"done: {cell.scenario.name}, {cell.mac}, {cell.rate:g} Hz", flush=True)
     frame = pd.DataFrame(rows)
-    text, ok = table(frame)
+    text, ok = table(frame[frame.simulator != BACKEND])
+    if args.backend:
+        backend_text, backend_ok = backend_table(frame)
+        text += "\n\nThe ns-3 backend (`radio.backend: ns3`):\n\n" + backend_text
+        ok &= backend_ok
     args.out.mkdir(parents=True, exist_ok=True)
     frame.to_csv(args.out / "replications.csv", index=False)
     command = " ".join(["python validation/ns3/validate.py", *(argv or sys.argv[1:])])

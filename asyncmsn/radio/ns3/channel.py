@@ -24,6 +24,7 @@ process or several.
 from __future__ import annotations
 
 import heapq
+import itertools
 
 import numpy as np
 import simpy
@@ -172,18 +173,24 @@ class Ns3Channel:
         if self._exact:
             if self._synced is None:
                 changed = np.arange(self.n)
+                self._synced = (kin.t.copy(), kin.v.copy(), kin.u.copy())
             else:
                 st, sv, su = self._synced
-                moved = (kin.t != st) | (kin.v != sv).any(axis=1) | (kin.u != su).any(axis=1)
+                moved = kin.t != st
+                moved |= (kin.u != su).any(axis=1)
+                moved |= (kin.v != sv).any(axis=1)
                 changed = np.flatnonzero(moved)
                 if len(changed) == 0:
                     return
+                st[changed], sv[changed], su[changed] = (
+                    kin.t[changed],
+                    kin.v[changed],
+                    kin.u[changed],
+                )
             accel = kin.u[changed]
-            self._synced = (kin.t.copy(), kin.v.copy(), kin.u.copy())
         else:
             changed = np.arange(self.n)
             accel = np.zeros((self.n, 2))
-            self._synced = ()
         rows = np.empty((len(changed), 7))
         rows[:, 0] = changed
         rows[:, 1:3] = kin.positions_at(t, changed)
@@ -202,10 +209,11 @@ class Ns3Channel:
         size = ns3.outTime.size()
         if size == 0:
             return
-        times = np.array(ns3.outTime, dtype=np.int64)
-        frames = np.array(ns3.outFrame, dtype=np.int64)
-        receivers = np.array(ns3.outReceiver, dtype=np.int64)
-        statuses = np.array(ns3.outStatus, dtype=np.int64)
+        times = np.frombuffer(ns3.outTime.data(), dtype=np.int64, count=size).copy()
+        frames = np.frombuffer(ns3.outFrame.data(), dtype=np.int32, count=size).astype(np.int64)
+        receivers = np.frombuffer(ns3.outReceiver.data(), dtype=np.int32, count=size)
+        receivers = receivers.astype(np.int64)
+        statuses = np.frombuffer(ns3.outStatus.data(), dtype=np.int32, count=size).astype(np.int64)
         ns3.ClearOut()
         self._take(times, frames, receivers, statuses)
 
@@ -224,10 +232,15 @@ class Ns3Channel:
         if len(times) == 0:
             return
         # Copies come out in time order; group consecutive ones of one frame at one instant.
-        cut = np.flatnonzero((np.diff(times) != 0) | (np.diff(frames) != 0)) + 1
+        if len(times) == 1:
+            bounds = [(0, 1)]
+        else:
+            cut = np.flatnonzero((times[1:] != times[:-1]) | (frames[1:] != frames[:-1])) + 1
+            edges = [0, *cut.tolist(), len(times)]
+            bounds = list(itertools.pairwise(edges))
         env, queue = self.env, self.env._queue
-        for start, stop in zip(np.r_[0, cut], np.r_[cut, len(times)], strict=True):
-            at = max(times[start] / 1e9, env.now)
+        for start, stop in bounds:
+            at = max(int(times[start]) / 1e9, env.now)
             event = simpy.Event(env)
             event._ok = True
             event._value = (self.frames[frames[start]], receivers[start:stop])

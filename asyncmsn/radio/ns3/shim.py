@@ -4,13 +4,13 @@ Compiled once per process through ``cppyy.cppdef`` (``loader.compiled``). ns-3's
 a process-wide singleton, so one ns-3-backed simulation runs at a time per process; ``Setup``
 destroys the previous one.
 
-What it knows of ns-3.44 (shared with ``validation/ns3``):
+How it uses ns-3.44 (the device and frame helpers are ``lrwpan``'s, shared with
+``validation/ns3``):
 
-* ``aloha``: the MAC is bypassed on transmit (forcing the CCA idle crashes 3.44): the PHY is
-  forced off (a reception in progress is cancelled) and on to TX_ON at once, the PSDU handed
-  to ``PdDataRequest`` and the PHY switched back to RX_ON after it.
-* ``csma``: ``McpsDataRequest`` to the broadcast address without acknowledgement; busy
-  assessments counted by a wrapper around the PHY's CCA confirm that forwards to the CSMA-CA.
+* ``aloha``: the MAC is bypassed on transmit (``lrwpan.ForceTx``), the PSDU handed to
+  ``PdDataRequest`` at TX_ON and the PHY switched back to RX_ON after it.
+* ``csma``: ``lrwpan.Broadcast`` (no acknowledgement); busy assessments counted by a wrapper
+  around the PHY's CCA confirm that forwards to the CSMA-CA.
 
 The fate of every copy (frame × other node) is decided from the PHY's trace sources, in this
 order of precedence (``docs/radio.md``, "ns-3 backend"):
@@ -224,22 +224,11 @@ void Beacon(uint32_t i, int frame, uint32_t extra) {
     if (g_aloha) {
         if (d.rxUid != 0) d.cancelled = true;
         d.pending = p;
-        // TX_ON forced during a reception leaves 3.44's PHY in BUSY_RX without a packet if
-        // the frame ends within the turnaround (a crash at the next arrival): switch off
-        // first, which cancels the reception at once, then on to TX (immediate from off).
-        d.dev->GetPhy()->PlmeSetTRXStateRequest(IEEE_802_15_4_PHY_FORCE_TRX_OFF);
-        d.dev->GetPhy()->PlmeSetTRXStateRequest(IEEE_802_15_4_PHY_TX_ON);
+        asyncmsn_lrwpan::ForceTx(d.dev->GetPhy());
         return;
     }
     d.queued.push_back(Key(p));
-    McpsDataRequestParams params;
-    params.m_srcAddrMode = SHORT_ADDR;
-    params.m_dstAddrMode = SHORT_ADDR;
-    params.m_dstPanId = 0;
-    params.m_dstAddr = Mac16Address("ff:ff");
-    params.m_msduHandle = 0;
-    params.m_txOptions = 0;
-    d.dev->GetMac()->McpsDataRequest(params, p);
+    asyncmsn_lrwpan::Broadcast(d.dev->GetMac(), p);
 }
 
 // --- called from Python ---------------------------------------------------------------
@@ -288,20 +277,11 @@ void Setup(int n, bool aloha, bool fixedRss, double a, double b, double c, int p
     nodes.Create(n);
     for (int i = 0; i < n; ++i) {
         Device& d = g_dev[i];
-        d.dev = CreateObject<LrWpanNetDevice>();
-        char address[6];
-        std::snprintf(address, sizeof(address), "%02x:%02x", unsigned((i + 1) >> 8),
-                      unsigned((i + 1) & 0xff));
-        d.dev->SetAddress(Mac16Address(address));
-        d.dev->SetChannel(channel);
         d.mob = CreateObject<ConstantAccelerationMobilityModel>();
-        d.dev->GetPhy()->SetMobility(d.mob);
-        nodes.Get(i)->AddDevice(d.dev);
-        nodes.Get(i)->AggregateObject(d.mob);
+        d.dev = asyncmsn_lrwpan::AddDevice(nodes.Get(i), uint32_t(i), channel, d.mob);
         // Explicit streams: the automatic ones continue across runs in one process.
         d.dev->AssignStreams(streamBase + 16 * int64_t(i));
         Ptr<LrWpanMac> mac = d.dev->GetMac();
-        mac->SetPanId(0);
         mac->SetMcpsDataConfirmCallback(MakeBoundCallback(&Confirm, uint32_t(i)));
         mac->SetMcpsDataIndicationCallback(MakeBoundCallback(&Indication, uint32_t(i)));
         Ptr<LrWpanPhy> phy = d.dev->GetPhy();
@@ -314,9 +294,7 @@ void Setup(int n, bool aloha, bool fixedRss, double a, double b, double c, int p
     for (int i = 0; i < n; ++i) {
         Ptr<LrWpanNetDevice> dev = g_dev[i].dev;
         Ptr<LrWpanCsmaCa> csma = dev->GetCsmaCa();
-        csma->SetMacMinBE(uint8_t(minBe));
-        csma->SetMacMaxBE(uint8_t(maxBe));
-        csma->SetMacMaxCSMABackoffs(uint8_t(maxBackoffs));
+        asyncmsn_lrwpan::SetCsma(csma, minBe, maxBe, maxBackoffs);
         Ptr<LrWpanPhy> phy = dev->GetPhy();
         phy->SetPlmeCcaConfirmCallback(MakeBoundCallback(&CcaWrap, uint32_t(i), csma));
         if (aloha) {
@@ -408,6 +386,8 @@ int64_t DelayNs(int a, int b) {
 
 def load():
     """The compiled ``asyncmsn_ns3`` namespace (ns-3 loaded once per process)."""
+    from asyncmsn.radio.ns3 import lrwpan
     from asyncmsn.radio.ns3.loader import compiled
 
+    lrwpan.load()
     return compiled("asyncmsn_ns3", SOURCE)
