@@ -223,3 +223,19 @@ def test_faults_act_on_the_ns3_side():
     late = packets[(packets["dst"] == 2) & (packets["t_send"] > 0.5)]
     assert len(late) > 0 and (late["status"] == "receiver_down").all()
     assert (packets[(packets["src"] == 2)]["t_send"] <= 0.5).all()
+
+
+@pytest.mark.parametrize("dynamics", ["holonomic", "unicycle"])
+def test_nodes_follow_the_robots_closed_form_motion(dynamics):
+    cfg = scenario(mac="aloha").model_copy(deep=True)
+    cfg = ScenarioConfig.model_validate(
+        {**cfg.model_dump(), "robots": {**cfg.robots.model_dump(), "dynamics": dynamics}}
+    )
+    sim = Simulation(cfg)
+    sim.env.run(until=0.73)  # mid-run: robots moving under held inputs
+    channel = sim.channel
+    channel.sync_motion()
+    t = channel.now()
+    assert t == pytest.approx(0.73, abs=1e-9) and np.abs(sim.kin.u).max() > 0
+    there = np.array([list(channel.ns3.Position(i)) for i in range(channel.n)])
+    np.testing.assert_allclose(there, sim.kin.positions_at(t), rtol=0, atol=1e-9)

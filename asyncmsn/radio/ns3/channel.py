@@ -11,10 +11,10 @@ Motion. Each node has a ``ConstantAccelerationMobilityModel``. Before ns-3 runs 
 robot whose row of the kinematics changed (a new input, a stop) gets its model reset to its
 position and velocity at ns-3's now and its held input as the acceleration: exact for the
 holonomic double integrator, whose input is constant between engine events. Unicycles
-(``robot.unicycle``) are not constant-acceleration: every node is reset at every step to the
-robot's exact position and velocity with zero acceleration, so positions are exact at engine
-event times (where ALOHA transmits) and a first-order hold between them (a CSMA backoff is a
-few milliseconds).
+(``robot.unicycle``) are the same rows: their kinematics follow the point ahead of the axle,
+which is where asyncmsn's radio and controller place the robot, and whose feedback-linearised
+motion is that double integrator; so the node sits exactly at the point ahead (the axle is
+``offset`` behind it, at the heading the unicycle integrates).
 
 Seeds. ns-3's seed, run number and the devices' stream numbers (``AssignStreams``) are drawn
 from the scenario's ``SeedSequence`` (``Component.NS3``): reruns are bit-identical, in one
@@ -102,7 +102,6 @@ class Ns3Channel:
             settings.payload_bytes, settings.min_exponent, settings.max_exponent,
             settings.max_backoffs, seed, run, stream_base, log is not None,
         )  # fmt: skip
-        self._exact = type(kin) is Kinematics
         self._synced = None
         self._now_ns = 0
         self.sync_motion()
@@ -170,27 +169,19 @@ class Ns3Channel:
         """Reset the mobility of every robot whose motion changed, from ns-3's now on."""
         kin = self.kin
         t = self._now_ns / 1e9
-        if self._exact:
-            if self._synced is None:
-                changed = np.arange(self.n)
-                self._synced = (kin.t.copy(), kin.v.copy(), kin.u.copy())
-            else:
-                st, sv, su = self._synced
-                moved = kin.t != st
-                moved |= (kin.u != su).any(axis=1)
-                moved |= (kin.v != sv).any(axis=1)
-                changed = np.flatnonzero(moved)
-                if len(changed) == 0:
-                    return
-                st[changed], sv[changed], su[changed] = (
-                    kin.t[changed],
-                    kin.v[changed],
-                    kin.u[changed],
-                )
-            accel = kin.u[changed]
-        else:
+        if self._synced is None:
             changed = np.arange(self.n)
-            accel = np.zeros((self.n, 2))
+            self._synced = (kin.t.copy(), kin.v.copy(), kin.u.copy())
+        else:
+            st, sv, su = self._synced
+            moved = kin.t != st
+            moved |= (kin.u != su).any(axis=1)
+            moved |= (kin.v != sv).any(axis=1)
+            changed = np.flatnonzero(moved)
+            if len(changed) == 0:
+                return
+            st[changed], sv[changed], su[changed] = kin.t[changed], kin.v[changed], kin.u[changed]
+        accel = kin.u[changed]
         rows = np.empty((len(changed), 7))
         rows[:, 0] = changed
         rows[:, 1:3] = kin.positions_at(t, changed)

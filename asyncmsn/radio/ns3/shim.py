@@ -371,7 +371,12 @@ std::vector<double> Counts() {
     return out;
 }
 
-// For tests: a copy's SNR alone (dB) and its propagation delay (ns), as ns-3 has them.
+// For tests: a node's position in ns-3 now (m), a copy's SNR alone (dB) and its
+// propagation delay (ns), as ns-3 has them.
+std::vector<double> Position(int i) {
+    Vector p = g_dev[i].mob->GetPosition();
+    return {p.x, p.y};
+}
 double SnrDb(int a, int b) {
     return g_snrDb0 + g_loss->CalcRxPower(0.0, g_dev[a].mob, g_dev[b].mob);
 }
