@@ -29,7 +29,7 @@ from throughput import RANGE, square_side
 
 IMPORT = (
     "import time; t = time.perf_counter(); from ns import ns; t1 = time.perf_counter(); "
-    "from asyncmsn.radio.ns3 import shim; shim.load(); t2 = time.perf_counter(); "
+    "from asyncmsn.radio.ns3 import shim; shim.device('lrwpan'); t2 = time.perf_counter(); "
     "print(t1 - t, t2 - t1)"
 )
 

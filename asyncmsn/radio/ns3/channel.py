@@ -88,6 +88,7 @@ class Ns3Channel:
         self.env, self.kin, self.settings, self.log = env, kin, settings, log
         self.n = n = len(kin)
         self.ns3 = shim.load()
+        self.device = shim.device(settings.device)
         for status in CopyStatus:
             assert int(getattr(self.ns3, status.name)) == int(status), status
         seed, run = (int(x) for x in rng.integers(1, 2**31 - 1, size=2))
@@ -97,7 +98,7 @@ class Ns3Channel:
             params = (loss.rss_dbm, 0.0, 0.0)
         else:
             params = (loss.exponent, loss.reference_distance, loss.reference_loss_db)
-        self.ns3.Setup(
+        self.device.Setup(
             n, settings.mac == "aloha", isinstance(loss, FixedRssConfig), *params,
             settings.payload_bytes, settings.min_exponent, settings.max_exponent,
             settings.max_backoffs, seed, run, stream_base, log is not None,
@@ -140,12 +141,12 @@ class Ns3Channel:
         frame = len(self.frames)
         self.frames.append(packet)
         self.beacons += 1
-        self.ns3.Send(packet.src, frame, to_ns(self.env.now), listed_bytes(packet))
+        self.device.Send(packet.src, frame, to_ns(self.env.now), listed_bytes(packet))
 
     def set_listening(self, robot_id: int, listening: bool) -> None:
         """Switch robot ``robot_id``'s receiver on or off in ns-3 (crashes, deaf robots)."""
         self.listening[robot_id] = listening
-        self.ns3.SetListening(int(robot_id), bool(listening))
+        self.device.SetListening(int(robot_id), bool(listening))
 
     def cut(self, impairment, delta: int) -> None:
         """Cut (``delta`` +1) or restore (−1) the links a partition blocks, in ns-3 now."""

@@ -31,53 +31,34 @@ order of precedence (``docs/radio.md``, "ns-3 backend"):
 
 from __future__ import annotations
 
-SOURCE = r"""
+CORE = r"""
 #include "ns3/core-module.h"
-#include "ns3/lr-wpan-module.h"
 #include "ns3/mobility-module.h"
 #include "ns3/propagation-module.h"
-#include "ns3/spectrum-module.h"
 #include "ns3/packet.h"
 #include <cmath>
-#include <deque>
 #include <unordered_map>
 #include <vector>
 
 namespace asyncmsn_ns3 {
 using namespace ns3;
-using namespace ns3::lrwpan;
 
 // Mirrors asyncmsn.radio.channel.CopyStatus (checked from Python).
 enum Status { DELIVERED = 0, LOST = 1, OUT_OF_RANGE = 2, RECEIVER_DOWN = 3, IN_FLIGHT = 4,
               COLLIDED = 5, BLOCKED = 6, N_STATUS = 7 };
-static const int64_t kByteNs = 32000;  // 8 bits at 250 kbit/s
-static const uint32_t kPpduHeader = 6;  // SHR (5 bytes) and PHR (1 byte)
-static const uint32_t kMacOverhead = 11;  // 9-byte MAC header and 2-byte FCS
+struct Frame { int id; int src; int remaining; std::vector<char> done; };
 
-struct Device {
-    Ptr<LrWpanNetDevice> dev;
-    Ptr<ConstantAccelerationMobilityModel> mob;
-    Ptr<Packet> pending;               // ALOHA: the PSDU waiting for TX_ON
-    std::deque<uint64_t> queued;       // CSMA: uids handed to the MAC, in order
-    uint64_t rxUid = 0;                // the frame the PHY is locked on
-    uint64_t endUid = 0;               // the frame whose reception just ended
-    bool interfered = false, cancelled = false, txing = false, switching = false;
-    bool listening = true;
-    int air = 0;                       // LR-WPAN signals on the air here now
-};
-struct Frame { int id; int src; int remaining; };
-
-static std::vector<Device> g_dev;
-static std::unordered_map<uint64_t, Frame> g_frames;
-static std::vector<int> g_blocked;
-static Ptr<MatrixPropagationLossModel> g_matrix;
-static Ptr<PropagationLossModel> g_loss;
-static double g_snrDb0 = 0;  // SNR in dB of a copy received at 0 dB gain (ns-3's PSDs)
-static bool g_aloha = true, g_keepAll = false, g_stopOnDelivery = false;
-static uint32_t g_payload = 15;
-static double g_counts[N_STATUS];
-static double g_offered = 0, g_transmitted = 0, g_busy = 0, g_failures = 0;
-static EventId g_untilStop, g_earlyStop;
+std::vector<Ptr<ConstantAccelerationMobilityModel>> g_mob;
+std::vector<char> g_listening;
+std::unordered_map<uint64_t, Frame> g_frames;
+std::vector<int> g_blocked;
+Ptr<MatrixPropagationLossModel> g_matrix;
+Ptr<PropagationLossModel> g_loss;
+double g_snrDb0 = 0;  // SNR in dB of a copy received at 0 dB gain (the device's PSDs)
+bool g_keepAll = false, g_stopOnDelivery = false;
+double g_counts[N_STATUS];
+double g_offered = 0, g_transmitted = 0, g_busy = 0, g_failures = 0;
+EventId g_untilStop, g_earlyStop;
 std::vector<int64_t> outTime;
 std::vector<int> outFrame, outReceiver, outStatus;
 
@@ -85,9 +66,56 @@ void StopNow() { Simulator::Stop(); }
 // Packet uids start at 0; 0 here means "none".
 uint64_t Key(Ptr<const Packet> p) { return p->GetUid() + 1; }
 
+// A fresh simulation of n nodes, each with its mobility model; every count cleared.
+void Reset(int n, uint32_t seed, uint64_t run, bool keepAll) {
+    Simulator::Destroy();
+    RngSeedManager::SetSeed(seed);
+    RngSeedManager::SetRun(run);
+    g_mob.clear();
+    for (int i = 0; i < n; ++i) g_mob.push_back(CreateObject<ConstantAccelerationMobilityModel>());
+    g_listening.assign(size_t(n), 1);
+    g_frames.clear();
+    g_blocked.assign(size_t(n) * size_t(n), 0);
+    g_keepAll = keepAll;
+    g_stopOnDelivery = false;
+    for (int s = 0; s < N_STATUS; ++s) g_counts[s] = 0;
+    g_offered = g_transmitted = g_busy = g_failures = 0;
+    outTime.clear(); outFrame.clear(); outReceiver.clear(); outStatus.clear();
+}
+
+// The channel's loss: fixed RSS (a dBm) or log-distance (exponent a, reference distance b m,
+// reference loss c dB), then the per-link loss partitions cut (0 dB unless a link is cut).
+Ptr<PropagationLossModel> MakeLoss(bool fixedRss, double a, double b, double c) {
+    Ptr<PropagationLossModel> loss;
+    if (fixedRss) {
+        Ptr<FixedRssLossModel> fixed = CreateObject<FixedRssLossModel>();
+        fixed->SetRss(a);
+        loss = fixed;
+    } else {
+        Ptr<LogDistancePropagationLossModel> logd =
+            CreateObject<LogDistancePropagationLossModel>();
+        logd->SetPathLossExponent(a);
+        logd->SetReference(b, c);
+        loss = logd;
+    }
+    g_matrix = CreateObject<MatrixPropagationLossModel>();
+    g_matrix->SetDefaultLoss(0.0);
+    loss->SetNext(g_matrix);
+    g_loss = loss;
+    return loss;
+}
+
+void Register(Ptr<const Packet> p, int frame, int src) {
+    g_offered += 1;
+    g_frames[Key(p)] = Frame{frame, src, int(g_mob.size()) - 1,
+                             std::vector<char>(g_mob.size(), 0)};
+}
+void Forget(uint64_t uid) { g_frames.erase(uid); }
+
 void Resolve(uint32_t i, uint64_t uid, int status) {
     auto it = g_frames.find(uid);
-    if (it == g_frames.end()) return;
+    if (it == g_frames.end() || it->second.done[i]) return;
+    it->second.done[i] = 1;
     g_counts[status] += 1;
     if (status == DELIVERED || g_keepAll) {
         outTime.push_back(Simulator::Now().GetNanoSeconds());
@@ -102,17 +130,123 @@ void Resolve(uint32_t i, uint64_t uid, int status) {
     }
 }
 
-bool Blocked(uint64_t uid, uint32_t i) {
+// Copies of a frame no receiver's PHY reported (below its sensitivity): out of range.
+void Sweep(uint64_t uid) {
     auto it = g_frames.find(uid);
-    return it != g_frames.end() && g_blocked[size_t(it->second.src) * g_dev.size() + i] > 0;
+    if (it == g_frames.end()) return;
+    int src = it->second.src;
+    for (size_t i = 0; i < g_mob.size(); ++i) {
+        if (int(i) != src && g_frames.count(uid) && !g_frames[uid].done[i])
+            Resolve(uint32_t(i), uid, OUT_OF_RANGE);
+    }
 }
 
-// The copy's SNR in dB on its own (its power against ns-3's noise floor, no interference).
+bool Blocked(uint64_t uid, uint32_t i) {
+    auto it = g_frames.find(uid);
+    return it != g_frames.end() && g_blocked[size_t(it->second.src) * g_mob.size() + i] > 0;
+}
+
+// The copy's SNR in dB on its own (its power against the noise floor, no interference).
 double Snr(uint64_t uid, uint32_t i) {
     auto it = g_frames.find(uid);
     if (it == g_frames.end()) return -1e9;
-    return g_snrDb0 + g_loss->CalcRxPower(0.0, g_dev[it->second.src].mob, g_dev[i].mob);
+    return g_snrDb0 + g_loss->CalcRxPower(0.0, g_mob[it->second.src], g_mob[i]);
 }
+
+// --- called from Python ---------------------------------------------------------------
+
+// rows: m rows of (node, x, y, vx, vy, ax, ay) at ns-3's now, SI units.
+void SetMotion(const double* rows, int m) {
+    for (int k = 0; k < m; ++k) {
+        const double* r = rows + 7 * k;
+        Ptr<ConstantAccelerationMobilityModel> mob = g_mob[size_t(r[0])];
+        mob->SetPosition(Vector(r[1], r[2], 0.0));
+        mob->SetVelocityAndAcceleration(Vector(r[3], r[4], 0.0), Vector(r[5], r[6], 0.0));
+    }
+}
+
+// Run every ns-3 event before untilNs (and those at untilNs already scheduled); with
+// stopOnDelivery, stop after the instant of the first delivery instead. Returns ns-3's now.
+int64_t Advance(int64_t untilNs, bool stopOnDelivery) {
+    g_stopOnDelivery = stopOnDelivery;
+    int64_t now = Simulator::Now().GetNanoSeconds();
+    if (untilNs < now) untilNs = now;
+    g_untilStop = Simulator::Schedule(NanoSeconds(untilNs - now), &StopNow);
+    Simulator::Run();
+    Simulator::Cancel(g_untilStop);
+    Simulator::Cancel(g_earlyStop);
+    return Simulator::Now().GetNanoSeconds();
+}
+
+void ClearOut() { outTime.clear(); outFrame.clear(); outReceiver.clear(); outStatus.clear(); }
+
+// pairs: m (a, b) links, cut (delta +1) or restored (delta -1), both directions.
+void CutLinks(const int* pairs, int m, int delta) {
+    size_t n = g_mob.size();
+    for (int k = 0; k < m; ++k) {
+        int a = pairs[2 * k], b = pairs[2 * k + 1];
+        for (int dir = 0; dir < 2; ++dir) {
+            int& cut = g_blocked[size_t(a) * n + size_t(b)];
+            cut += delta;
+            g_matrix->SetLoss(g_mob[a], g_mob[b], cut > 0 ? 1000.0 : 0.0, false);
+            std::swap(a, b);
+        }
+    }
+}
+
+std::vector<double> Counts() {
+    std::vector<double> out{g_offered, g_transmitted, g_busy, g_failures};
+    for (int s = 0; s < N_STATUS; ++s) out.push_back(g_counts[s]);
+    return out;
+}
+
+// For tests: a node's position in ns-3 now (m), a copy's SNR alone (dB) and its
+// propagation delay (ns), as ns-3 has them.
+std::vector<double> Position(int i) {
+    Vector p = g_mob[i]->GetPosition();
+    return {p.x, p.y};
+}
+double SnrDb(int a, int b) { return g_snrDb0 + g_loss->CalcRxPower(0.0, g_mob[a], g_mob[b]); }
+int64_t DelayNs(int a, int b) {
+    Ptr<ConstantSpeedPropagationDelayModel> model =
+        CreateObject<ConstantSpeedPropagationDelayModel>();
+    return model->GetDelay(g_mob[a], g_mob[b]).GetNanoSeconds();
+}
+}  // namespace asyncmsn_ns3
+"""
+
+LRWPAN = r"""
+#include "ns3/core-module.h"
+#include "ns3/lr-wpan-module.h"
+#include "ns3/mobility-module.h"
+#include "ns3/propagation-module.h"
+#include "ns3/spectrum-module.h"
+#include "ns3/packet.h"
+#include <deque>
+#include <vector>
+
+namespace asyncmsn_ns3_lrwpan {
+using namespace ns3;
+using namespace ns3::lrwpan;
+using namespace asyncmsn_ns3;
+
+static const int64_t kByteNs = 32000;  // 8 bits at 250 kbit/s
+static const uint32_t kPpduHeader = 6;  // SHR (5 bytes) and PHR (1 byte)
+static const uint32_t kMacOverhead = 11;  // 9-byte MAC header and 2-byte FCS
+
+struct Device {
+    Ptr<LrWpanNetDevice> dev;
+    Ptr<Packet> pending;               // ALOHA: the PSDU waiting for TX_ON
+    std::deque<uint64_t> queued;       // CSMA: uids handed to the MAC, in order
+    uint64_t rxUid = 0;                // the frame the PHY is locked on
+    uint64_t endUid = 0;               // the frame whose reception just ended
+    bool interfered = false, cancelled = false, txing = false, switching = false;
+    int air = 0;                       // signals as strong as the noise floor on the air here
+};
+
+static std::vector<Device> g_dev;
+static bool g_aloha = true;
+static uint32_t g_payload = 15;
 
 // Signals at least as strong as the noise floor count as interference (``air``).
 void AirDone(uint32_t i) { g_dev[i].air -= 1; }
@@ -154,20 +288,21 @@ void RxEnd(uint32_t i, Ptr<const Packet> p, double) {
 void RxDrop(uint32_t i, Ptr<const Packet> p) {
     Device& d = g_dev[i];
     uint64_t uid = Key(p);
+    bool listening = g_listening[i];
     if (uid == d.endUid) {  // locked, and spoiled by the end
         d.endUid = 0;
-        int status = !d.listening ? RECEIVER_DOWN
+        int status = !listening ? RECEIVER_DOWN
                      : (d.cancelled || d.interfered) ? COLLIDED : LOST;
         Resolve(i, uid, status);
         return;
     }
-    int status;
     if (Blocked(uid, i)) {
         Resolve(i, uid, BLOCKED);  // no power worth counting on the air
         return;
     }
+    int status;
     double snr = Snr(uid, i);
-    if (!d.listening) status = RECEIVER_DOWN;
+    if (!listening) status = RECEIVER_DOWN;
     else if (d.txing || d.switching || d.rxUid != 0) status = COLLIDED;
     else status = snr > -5.0 ? COLLIDED : OUT_OF_RANGE;  // alone it would have locked
     if (d.rxUid != 0 && snr >= 0.0) d.interfered = true;
@@ -180,7 +315,7 @@ void PassedUp(uint32_t i) {
     uint64_t uid = d.endUid;
     if (uid == 0) return;
     d.endUid = 0;
-    Resolve(i, uid, d.listening ? DELIVERED : RECEIVER_DOWN);
+    Resolve(i, uid, g_listening[i] ? DELIVERED : RECEIVER_DOWN);
 }
 void AlohaRx(uint32_t i, uint32_t, Ptr<Packet>, uint8_t) { PassedUp(i); }
 void Indication(uint32_t i, McpsDataIndicationParams, Ptr<Packet>) { PassedUp(i); }
@@ -192,7 +327,7 @@ void Confirm(uint32_t i, McpsDataConfirmParams params) {
     d.queued.pop_front();
     if (params.m_status != MacStatus::SUCCESS) {
         if (params.m_status == MacStatus::CHANNEL_ACCESS_FAILURE) g_failures += 1;
-        g_frames.erase(uid);
+        Forget(uid);
     }
 }
 void CcaWrap(uint32_t i, Ptr<LrWpanCsmaCa> csma, PhyEnumeration status) {
@@ -211,16 +346,15 @@ void AlohaTrx(uint32_t i, PhyEnumeration state) {
 }
 void AlohaTxDone(uint32_t i, PhyEnumeration) {
     Device& d = g_dev[i];
-    d.dev->GetPhy()->PlmeSetTRXStateRequest(d.listening ? IEEE_802_15_4_PHY_RX_ON
-                                                        : IEEE_802_15_4_PHY_TRX_OFF);
+    d.dev->GetPhy()->PlmeSetTRXStateRequest(g_listening[i] ? IEEE_802_15_4_PHY_RX_ON
+                                                           : IEEE_802_15_4_PHY_TRX_OFF);
 }
 
 void Beacon(uint32_t i, int frame, uint32_t extra) {
     Device& d = g_dev[i];
-    g_offered += 1;
     uint32_t payload = g_payload + extra;
     Ptr<Packet> p = Create<Packet>(g_aloha ? payload + kMacOverhead : payload);
-    g_frames[Key(p)] = Frame{frame, int(i), int(g_dev.size()) - 1};
+    Register(p, frame, int(i));
     if (g_aloha) {
         if (d.rxUid != 0) d.cancelled = true;
         d.pending = p;
@@ -236,49 +370,22 @@ void Beacon(uint32_t i, int frame, uint32_t extra) {
 void Setup(int n, bool aloha, bool fixedRss, double a, double b, double c, int payload,
            int minBe, int maxBe, int maxBackoffs, uint32_t seed, uint64_t run,
            int64_t streamBase, bool keepAll) {
-    Simulator::Destroy();
-    RngSeedManager::SetSeed(seed);
-    RngSeedManager::SetRun(run);
+    Reset(n, seed, run, keepAll);
     g_dev.assign(size_t(n), Device());
-    g_frames.clear();
-    g_blocked.assign(size_t(n) * size_t(n), 0);
     g_aloha = aloha;
-    g_keepAll = keepAll;
-    g_stopOnDelivery = false;
     g_payload = uint32_t(payload);
-    for (int s = 0; s < N_STATUS; ++s) g_counts[s] = 0;
-    g_offered = g_transmitted = g_busy = g_failures = 0;
-    outTime.clear(); outFrame.clear(); outReceiver.clear(); outStatus.clear();
     Ptr<SingleModelSpectrumChannel> channel = CreateObject<SingleModelSpectrumChannel>();
-    Ptr<PropagationLossModel> loss;
-    if (fixedRss) {
-        Ptr<FixedRssLossModel> fixed = CreateObject<FixedRssLossModel>();
-        fixed->SetRss(a);
-        loss = fixed;
-    } else {
-        Ptr<LogDistancePropagationLossModel> logd =
-            CreateObject<LogDistancePropagationLossModel>();
-        logd->SetPathLossExponent(a);
-        logd->SetReference(b, c);
-        loss = logd;
-    }
-    // Partitions: a per-link loss after the path loss (0 dB unless a link is cut).
-    g_matrix = CreateObject<MatrixPropagationLossModel>();
-    g_matrix->SetDefaultLoss(0.0);
-    loss->SetNext(g_matrix);
-    channel->AddPropagationLossModel(loss);
-    g_loss = loss;
+    channel->AddPropagationLossModel(MakeLoss(fixedRss, a, b, c));
+    channel->SetPropagationDelayModel(CreateObject<ConstantSpeedPropagationDelayModel>());
     LrWpanSpectrumValueHelper psd;
     g_snrDb0 = 10.0 * std::log10(
         LrWpanSpectrumValueHelper::TotalAvgPower(psd.CreateTxPowerSpectralDensity(0.0, 11), 11) /
         LrWpanSpectrumValueHelper::TotalAvgPower(psd.CreateNoisePowerSpectralDensity(11), 11));
-    channel->SetPropagationDelayModel(CreateObject<ConstantSpeedPropagationDelayModel>());
     NodeContainer nodes;
     nodes.Create(n);
     for (int i = 0; i < n; ++i) {
         Device& d = g_dev[i];
-        d.mob = CreateObject<ConstantAccelerationMobilityModel>();
-        d.dev = asyncmsn_lrwpan::AddDevice(nodes.Get(i), uint32_t(i), channel, d.mob);
+        d.dev = asyncmsn_lrwpan::AddDevice(nodes.Get(i), uint32_t(i), channel, g_mob[i]);
         // Explicit streams: the automatic ones continue across runs in one process.
         d.dev->AssignStreams(streamBase + 16 * int64_t(i));
         Ptr<LrWpanMac> mac = d.dev->GetMac();
@@ -307,40 +414,15 @@ void Setup(int n, bool aloha, bool fixedRss, double a, double b, double c, int p
     }
 }
 
-// rows: m rows of (node, x, y, vx, vy, ax, ay) at ns-3's now, SI units.
-void SetMotion(const double* rows, int m) {
-    for (int k = 0; k < m; ++k) {
-        const double* r = rows + 7 * k;
-        Ptr<ConstantAccelerationMobilityModel> mob = g_dev[size_t(r[0])].mob;
-        mob->SetPosition(Vector(r[1], r[2], 0.0));
-        mob->SetVelocityAndAcceleration(Vector(r[3], r[4], 0.0), Vector(r[5], r[6], 0.0));
-    }
-}
-
 void Send(int i, int frame, int64_t atNs, int extraBytes) {
     int64_t delay = atNs - Simulator::Now().GetNanoSeconds();
     Simulator::Schedule(NanoSeconds(delay > 0 ? delay : 0), &Beacon, uint32_t(i), frame,
                         uint32_t(extraBytes));
 }
 
-// Run every ns-3 event before untilNs (and those at untilNs already scheduled); with
-// stopOnDelivery, stop after the instant of the first delivery instead. Returns ns-3's now.
-int64_t Advance(int64_t untilNs, bool stopOnDelivery) {
-    g_stopOnDelivery = stopOnDelivery;
-    int64_t now = Simulator::Now().GetNanoSeconds();
-    if (untilNs < now) untilNs = now;
-    g_untilStop = Simulator::Schedule(NanoSeconds(untilNs - now), &StopNow);
-    Simulator::Run();
-    Simulator::Cancel(g_untilStop);
-    Simulator::Cancel(g_earlyStop);
-    return Simulator::Now().GetNanoSeconds();
-}
-
-void ClearOut() { outTime.clear(); outFrame.clear(); outReceiver.clear(); outStatus.clear(); }
-
 void SetListening(int i, bool listening) {
     Device& d = g_dev[i];
-    d.listening = listening;
+    g_listening[i] = listening;
     if (!g_aloha) {
         d.dev->GetMac()->SetRxOnWhenIdle(listening);
         return;
@@ -350,49 +432,24 @@ void SetListening(int i, bool listening) {
     d.dev->GetPhy()->PlmeSetTRXStateRequest(listening ? IEEE_802_15_4_PHY_RX_ON
                                                       : IEEE_802_15_4_PHY_FORCE_TRX_OFF);
 }
-
-// pairs: m (a, b) links, cut (delta +1) or restored (delta -1), both directions.
-void CutLinks(const int* pairs, int m, int delta) {
-    size_t n = g_dev.size();
-    for (int k = 0; k < m; ++k) {
-        int a = pairs[2 * k], b = pairs[2 * k + 1];
-        for (int dir = 0; dir < 2; ++dir) {
-            int& cut = g_blocked[size_t(a) * n + size_t(b)];
-            cut += delta;
-            g_matrix->SetLoss(g_dev[a].mob, g_dev[b].mob, cut > 0 ? 1000.0 : 0.0, false);
-            std::swap(a, b);
-        }
-    }
-}
-
-std::vector<double> Counts() {
-    std::vector<double> out{g_offered, g_transmitted, g_busy, g_failures};
-    for (int s = 0; s < N_STATUS; ++s) out.push_back(g_counts[s]);
-    return out;
-}
-
-// For tests: a node's position in ns-3 now (m), a copy's SNR alone (dB) and its
-// propagation delay (ns), as ns-3 has them.
-std::vector<double> Position(int i) {
-    Vector p = g_dev[i].mob->GetPosition();
-    return {p.x, p.y};
-}
-double SnrDb(int a, int b) {
-    return g_snrDb0 + g_loss->CalcRxPower(0.0, g_dev[a].mob, g_dev[b].mob);
-}
-int64_t DelayNs(int a, int b) {
-    Ptr<ConstantSpeedPropagationDelayModel> model =
-        CreateObject<ConstantSpeedPropagationDelayModel>();
-    return model->GetDelay(g_dev[a].mob, g_dev[b].mob).GetNanoSeconds();
-}
-}  // namespace asyncmsn_ns3
+}  // namespace asyncmsn_ns3_lrwpan
 """
 
 
 def load():
-    """The compiled ``asyncmsn_ns3`` namespace (ns-3 loaded once per process)."""
+    """The compiled ``asyncmsn_ns3`` core (ns-3 loaded once per process)."""
+    from asyncmsn.radio.ns3.loader import compiled
+
+    return compiled("asyncmsn_ns3", CORE)
+
+
+def device(name: str):
+    """The compiled driver of ``radio.ns3.device`` ``name`` (``Setup``, ``Send``, ...)."""
     from asyncmsn.radio.ns3 import lrwpan
     from asyncmsn.radio.ns3.loader import compiled
 
-    lrwpan.load()
-    return compiled("asyncmsn_ns3", SOURCE)
+    load()
+    if name == "lrwpan":
+        lrwpan.load()
+        return compiled("asyncmsn_ns3_lrwpan", LRWPAN)
+    raise ValueError(f"unknown ns-3 device {name!r}")
