@@ -239,3 +239,39 @@ def test_nodes_follow_the_robots_closed_form_motion(dynamics):
     assert t == pytest.approx(0.73, abs=1e-9) and np.abs(sim.kin.u).max() > 0
     there = np.array([list(channel.ns3.Position(i)) for i in range(channel.n)])
     np.testing.assert_allclose(there, sim.kin.positions_at(t), rtol=0, atol=1e-9)
+
+
+def test_wifi_broadcast_takes_difs_airtime_and_propagation():
+    rig = Rig([[0.0, 0.0], [30.0, 40.0]], mac="csma", device="wifi_adhoc")
+    rig.send(0, [0.1, 0.35])
+    rig.send(1, [0.2])
+    counts = rig.run(1.0)
+    airtime = rig.channel.device.AirtimeNs(15)
+    assert airtime == 20_000 + 18 * 4_000 + 6_000  # ERP-OFDM: preamble + 18 symbols + ext.
+    difs = 10_000 + 2 * 20_000  # 802.11g, long slots, idle medium: no backoff
+    delay = rig.channel.ns3.DelayNs(0, 1)
+    expected = [(to_ns(t) + difs + airtime + delay) / 1e9 for t in (0.1, 0.2, 0.35)]
+    assert [a[0] for a in rig.arrivals] == expected
+    assert counts["delivered"] == 3 and sum(counts.values()) == 3
+
+
+def test_wifi_fates_map_onto_the_packet_statuses():
+    positions = [[0, 0], [10, 0], [5, 5], [5000, 0], [5, -5], [0, 10]]
+    rig = Rig(positions, mac="csma", device="wifi_adhoc")
+    rig.channel.set_listening(4, False)
+    rig.channel.impairments.append(Partition(6, [0], [5]))
+    rig.send(0, [0.1])
+    rig.send(1, [0.1])  # both find the medium idle and send at once
+    counts = rig.run(0.5)
+    assert counts["out_of_range"] == 2 and counts["receiver_down"] == 2
+    assert counts["blocked"] == 1
+    assert counts["collided"] >= 2 + 1  # each sender at the other, and at least one at 2
+    assert sum(counts.values()) == 2 * 5 and counts["in_flight"] == 0
+
+
+def test_wifi_runs_are_bit_identical():
+    cfg = scenario(mac="csma").model_dump()
+    cfg["radio"]["ns3"]["device"] = "wifi_adhoc"
+    first, again = (Simulation(ScenarioConfig.model_validate(cfg)).run() for _ in range(2))
+    assert first.tables["packets"].equals(again.tables["packets"])
+    assert first.summary == again.summary and first.summary["packets"]["delivered"] > 0

@@ -130,20 +130,21 @@ void Resolve(uint32_t i, uint64_t uid, int status) {
     }
 }
 
-// Copies of a frame no receiver's PHY reported (below its sensitivity): out of range.
+bool Blocked(uint64_t uid, uint32_t i) {
+    auto it = g_frames.find(uid);
+    return it != g_frames.end() && g_blocked[size_t(it->second.src) * g_mob.size() + i] > 0;
+}
+
+// Copies of a frame no receiver's PHY reported (below its sensitivity): out of range, or
+// blocked where a partition cut the link.
 void Sweep(uint64_t uid) {
     auto it = g_frames.find(uid);
     if (it == g_frames.end()) return;
     int src = it->second.src;
     for (size_t i = 0; i < g_mob.size(); ++i) {
         if (int(i) != src && g_frames.count(uid) && !g_frames[uid].done[i])
-            Resolve(uint32_t(i), uid, OUT_OF_RANGE);
+            Resolve(uint32_t(i), uid, Blocked(uid, uint32_t(i)) ? BLOCKED : OUT_OF_RANGE);
     }
-}
-
-bool Blocked(uint64_t uid, uint32_t i) {
-    auto it = g_frames.find(uid);
-    return it != g_frames.end() && g_blocked[size_t(it->second.src) * g_mob.size() + i] > 0;
 }
 
 // The copy's SNR in dB on its own (its power against the noise floor, no interference).
@@ -151,6 +152,14 @@ double Snr(uint64_t uid, uint32_t i) {
     auto it = g_frames.find(uid);
     if (it == g_frames.end()) return -1e9;
     return g_snrDb0 + g_loss->CalcRxPower(0.0, g_mob[it->second.src], g_mob[i]);
+}
+
+// A device's beacon(node, frame id, extra bytes) at atNs, or now if that is past.
+void ScheduleBeacon(void (*beacon)(uint32_t, int, uint32_t), int i, int frame, int64_t atNs,
+                    int extraBytes) {
+    int64_t delay = atNs - Simulator::Now().GetNanoSeconds();
+    Simulator::Schedule(NanoSeconds(delay > 0 ? delay : 0), beacon, uint32_t(i), frame,
+                        uint32_t(extraBytes));
 }
 
 // --- called from Python ---------------------------------------------------------------
@@ -415,9 +424,7 @@ void Setup(int n, bool aloha, bool fixedRss, double a, double b, double c, int p
 }
 
 void Send(int i, int frame, int64_t atNs, int extraBytes) {
-    int64_t delay = atNs - Simulator::Now().GetNanoSeconds();
-    Simulator::Schedule(NanoSeconds(delay > 0 ? delay : 0), &Beacon, uint32_t(i), frame,
-                        uint32_t(extraBytes));
+    ScheduleBeacon(&Beacon, i, frame, atNs, extraBytes);
 }
 
 void SetListening(int i, bool listening) {
@@ -433,6 +440,175 @@ void SetListening(int i, bool listening) {
                                                       : IEEE_802_15_4_PHY_FORCE_TRX_OFF);
 }
 }  // namespace asyncmsn_ns3_lrwpan
+"""
+
+
+WIFI = r"""
+#include "ns3/core-module.h"
+#include "ns3/mobility-module.h"
+#include "ns3/network-module.h"
+#include "ns3/propagation-module.h"
+#include "ns3/wifi-module.h"
+#include <cmath>
+#include <vector>
+
+namespace asyncmsn_ns3_wifi {
+using namespace ns3;
+using namespace asyncmsn_ns3;
+
+static const double kTxDbm = 16.0206;   // ns-3's default TxPowerStart/End
+static const double kMinRssiDbm = -82;  // ThresholdPreambleDetectionModel's MinimumRssi
+static const double kPreambleSnrDb = 4; // and its Threshold
+static const uint16_t kEtherType = 0x88B5;  // IEEE local experimental
+
+struct Device {
+    Ptr<WifiNetDevice> dev;
+    uint64_t rxUid = 0, endUid = 0;
+    bool interfered = false;
+};
+static std::vector<Device> g_dev;
+static uint32_t g_payload = 15;
+
+void TxBegin(uint32_t, Ptr<const Packet> p, double) {
+    if (g_frames.count(Key(p))) g_transmitted += 1;
+}
+// Every copy has ended 100 us after the frame (30 km at c): the unreported ones were too weak.
+void TxEnd(uint32_t, Ptr<const Packet> p) {
+    Simulator::Schedule(MicroSeconds(100), &Sweep, Key(p));
+}
+void MacDrop(uint32_t, Ptr<const Packet> p) {
+    if (g_frames.count(Key(p))) {
+        g_failures += 1;
+        Forget(Key(p));
+    }
+}
+
+void RxBegin(uint32_t i, Ptr<const Packet> p, RxPowerWattPerChannelBand) {
+    g_dev[i].rxUid = Key(p);
+    g_dev[i].interfered = false;
+}
+void Finalize(uint32_t i, uint64_t uid) {
+    Device& d = g_dev[i];
+    if (d.endUid != uid) return;
+    d.endUid = 0;
+    Resolve(i, uid, !g_listening[i] ? RECEIVER_DOWN : d.interfered ? COLLIDED : LOST);
+}
+void RxEnd(uint32_t i, Ptr<const Packet> p) {
+    Device& d = g_dev[i];
+    d.endUid = Key(p);
+    d.rxUid = 0;
+    Simulator::ScheduleNow(&Finalize, i, d.endUid);
+}
+bool Received(uint32_t i, Ptr<NetDevice>, Ptr<const Packet> p, uint16_t, const Address&) {
+    Device& d = g_dev[i];
+    uint64_t uid = Key(p);
+    if (d.endUid == uid) d.endUid = 0;
+    Resolve(i, uid, g_listening[i] ? DELIVERED : RECEIVER_DOWN);
+    return true;
+}
+void RxDrop(uint32_t i, Ptr<const Packet> p, WifiPhyRxfailureReason reason) {
+    Device& d = g_dev[i];
+    uint64_t uid = Key(p);
+    if (Blocked(uid, i)) {
+        Resolve(i, uid, BLOCKED);
+        return;
+    }
+    double snr = Snr(uid, i);
+    if (d.rxUid != 0 && d.rxUid != uid && snr >= 0.0) d.interfered = true;
+    if (d.rxUid == uid) d.rxUid = 0;
+    int status;
+    if (!g_listening[i]) {
+        status = RECEIVER_DOWN;
+    } else {
+        switch (reason) {
+        case TXING: case RECEPTION_ABORTED_BY_TX: case SIGNAL_DETECTION_ABORTED_BY_TX:
+        case RXING: case BUSY_DECODING_PREAMBLE: case PREAMBLE_DETECTION_PACKET_SWITCH:
+        case FRAME_CAPTURE_PACKET_SWITCH:
+            status = COLLIDED;
+            break;
+        case POWERED_OFF: case SLEEPING:
+            status = RECEIVER_DOWN;
+            break;
+        case PREAMBLE_DETECT_FAILURE: {
+            // Alone, would the preamble have been detected? Then other signals spoiled it.
+            double rssi = kTxDbm + g_loss->CalcRxPower(0.0, g_mob[g_frames[uid].src], g_mob[i]);
+            status = (snr >= kPreambleSnrDb && rssi >= kMinRssiDbm) ? COLLIDED : OUT_OF_RANGE;
+            break;
+        }
+        default:  // a header that failed to decode: interference or noise
+            status = d.interfered ? COLLIDED : LOST;
+        }
+    }
+    Resolve(i, uid, status);
+}
+
+void Beacon(uint32_t i, int frame, uint32_t extra) {
+    Ptr<Packet> p = Create<Packet>(g_payload + extra);
+    Register(p, frame, int(i));
+    g_dev[i].dev->Send(p, g_dev[i].dev->GetBroadcast(), kEtherType);
+}
+
+// --- called from Python (the LR-WPAN driver's signature; the MAC arguments are unused) ---
+
+void Setup(int n, bool, bool fixedRss, double a, double b, double c, int payload, int, int,
+           int, uint32_t seed, uint64_t run, int64_t streamBase, bool keepAll) {
+    Reset(n, seed, run, keepAll);
+    g_dev.assign(size_t(n), Device());
+    g_payload = uint32_t(payload);
+    Ptr<YansWifiChannel> channel = CreateObject<YansWifiChannel>();
+    channel->SetPropagationLossModel(MakeLoss(fixedRss, a, b, c));
+    channel->SetPropagationDelayModel(CreateObject<ConstantSpeedPropagationDelayModel>());
+    YansWifiPhyHelper phy;
+    phy.SetChannel(channel);
+    WifiHelper wifi;
+    wifi.SetStandard(WIFI_STANDARD_80211g);
+    wifi.SetRemoteStationManager("ns3::ConstantRateWifiManager", "DataMode",
+                                 StringValue("ErpOfdmRate6Mbps"), "ControlMode",
+                                 StringValue("ErpOfdmRate6Mbps"), "NonUnicastMode",
+                                 StringValue("ErpOfdmRate6Mbps"));
+    WifiMacHelper mac;
+    mac.SetType("ns3::AdhocWifiMac");
+    NodeContainer nodes;
+    nodes.Create(n);
+    for (int i = 0; i < n; ++i) nodes.Get(i)->AggregateObject(g_mob[i]);
+    NetDeviceContainer devices = wifi.Install(phy, mac, nodes);
+    // Explicit streams: the automatic ones continue across runs in one process.
+    WifiHelper::AssignStreams(devices, streamBase);
+    double noiseDbm = -174.0 + 10.0 * std::log10(20e6) + 7.0;  // 20 MHz, noise figure 7 dB
+    g_snrDb0 = kTxDbm - noiseDbm;
+    for (int i = 0; i < n; ++i) {
+        Device& d = g_dev[i];
+        d.dev = DynamicCast<WifiNetDevice>(devices.Get(i));
+        d.dev->SetReceiveCallback(MakeBoundCallback(&Received, uint32_t(i)));
+        Ptr<WifiPhy> wphy = d.dev->GetPhy();
+        wphy->TraceConnectWithoutContext("PhyTxBegin", MakeBoundCallback(&TxBegin, uint32_t(i)));
+        wphy->TraceConnectWithoutContext("PhyTxEnd", MakeBoundCallback(&TxEnd, uint32_t(i)));
+        wphy->TraceConnectWithoutContext("PhyRxBegin", MakeBoundCallback(&RxBegin, uint32_t(i)));
+        wphy->TraceConnectWithoutContext("PhyRxEnd", MakeBoundCallback(&RxEnd, uint32_t(i)));
+        wphy->TraceConnectWithoutContext("PhyRxDrop", MakeBoundCallback(&RxDrop, uint32_t(i)));
+        d.dev->GetMac()->TraceConnectWithoutContext("MacTxDrop",
+                                                     MakeBoundCallback(&MacDrop, uint32_t(i)));
+    }
+}
+
+void Send(int i, int frame, int64_t atNs, int extraBytes) {
+    ScheduleBeacon(&Beacon, i, frame, atNs, extraBytes);
+}
+
+// The receiver stays on (it senses the medium for its own frames); copies reaching a robot
+// that does not listen end as receiver_down.
+void SetListening(int i, bool listening) { g_listening[i] = listening; }
+
+// For tests: ns-3's airtime of a broadcast of payload bytes (ns).
+int64_t AirtimeNs(int payload) {
+    WifiTxVector vector;
+    vector.SetMode(WifiMode("ErpOfdmRate6Mbps"));
+    vector.SetPreambleType(WIFI_PREAMBLE_LONG);
+    vector.SetChannelWidth(20);
+    uint32_t size = uint32_t(payload) + 24 + 8 + 4;  // MAC header, LLC/SNAP, FCS
+    return WifiPhy::CalculateTxDuration(size, vector, WIFI_PHY_BAND_2_4GHZ).GetNanoSeconds();
+}
+}  // namespace asyncmsn_ns3_wifi
 """
 
 
@@ -452,4 +628,6 @@ def device(name: str):
     if name == "lrwpan":
         lrwpan.load()
         return compiled("asyncmsn_ns3_lrwpan", LRWPAN)
+    if name == "wifi_adhoc":
+        return compiled("asyncmsn_ns3_wifi", WIFI)
     raise ValueError(f"unknown ns-3 device {name!r}")
