@@ -8,21 +8,25 @@
 # ---
 
 # %% [markdown]
-# # Does the stability conclusion survive a full PHY/MAC? Beacon rate under three radios
+# # Does the stability conclusion survive a full PHY/MAC? Beacon rate under four radios
 #
 # The paper's 50-robot dispersal (`configs/dispersal.yaml`: packed in a 60 m square, springs
-# of 40 m, `on_receive`, `zoh`) swept over the beacon rate under three radios:
+# of 40 m, `on_receive`, `zoh`) swept over the beacon rate under four radios:
 #
 # * `native ideal`: the dispersal's own radio (a 150 m disc, no loss, no latency);
 # * `native csma`: asyncmsn's IEEE 802.15.4 CSMA-CA with SINR reception and ns-3's
 #   log-distance path loss (the model `validation/ns3` checks against ns-3);
-# * `ns-3 csma`: every frame through ns-3.44's LR-WPAN PHY and MAC (`radio.backend: ns3`).
+# * `ns-3 csma`: every frame through ns-3.44's LR-WPAN PHY and MAC (`radio.backend: ns3`);
+# * `ns-3 wifi`: every frame through ns-3's 802.11g ad hoc stack (`device: wifi_adhoc`, 6 Mbit/s
+#   broadcasts, DCF).
 #
 # Beacons are jittered (0.5) in all three: synchronous beacons collide on any shared medium.
 # Per run: the verdict, the settling time (the verdict's `at_rest_since`, converged runs) and
 # the final total energy. Needs the ns3 extra (`pip install -e '.[ns3]'`); runs serially in
 # one process (ns-3 loads once). `ASYNCMSN_NOTEBOOK_SMALL=1` runs a tiny sweep;
-# `ASYNCMSN_NOTEBOOK_OUT` is where the table and figure go.
+# `ASYNCMSN_NOTEBOOK_OUT` is where the table and figure go; `ASYNCMSN_STUDY_RADIOS` (comma
+# separated names) runs some radios only; `ASYNCMSN_STUDY_FROM` (comma-separated CSVs of
+# earlier runs) draws those instead of running.
 
 # %% tags=["parameters"]
 import os
@@ -63,11 +67,15 @@ RADIOS = {
         }
     },
     "ns-3 csma": {"radio.backend": "ns3", "radio.ns3": {"mac": "csma"}},
+    "ns-3 wifi": {"radio.backend": "ns3", "radio.ns3": {"mac": "csma", "device": "wifi_adhoc"}},
 }
+if os.environ.get("ASYNCMSN_STUDY_RADIOS"):
+    RADIOS = {name: RADIOS[name] for name in os.environ["ASYNCMSN_STUDY_RADIOS"].split(",")}
+FROM = os.environ.get("ASYNCMSN_STUDY_FROM")
 
 base = load_config(ROOT / "configs" / "dispersal.yaml")
 rows = []
-for radio, settings in RADIOS.items():
+for radio, settings in {} if FROM else RADIOS.items():
     for rate in RATES:
         for seed in SEEDS:
             grid = {
@@ -97,7 +105,7 @@ for radio, settings in RADIOS.items():
                 )
             )
             print(rows[-1], flush=True)
-table = pd.DataFrame(rows)
+table = pd.concat([pd.read_csv(path) for path in FROM.split(",")]) if FROM else pd.DataFrame(rows)
 table.to_csv(out / "backend_rate_study.csv", index=False)
 print(table.to_string(index=False))
 
