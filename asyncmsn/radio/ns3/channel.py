@@ -1,11 +1,11 @@
 """The asyncmsn side of the ns-3 backend: a channel whose frames go through ns-3.
 
 ``Ns3Channel`` stands where ``asyncmsn.radio.channel.Channel`` stands (robots, faults and the
-simulation call the same methods). Every robot is an ns-3 node with an LR-WPAN device
-(``shim``); a beacon becomes a frame handed to ns-3 at the same simulated time; each copy ns-3
-passes up becomes a delivery at ns-3's receive time; every other copy gets the status its
-ns-3 fate maps to (``shim``'s docstring, ``docs/radio.md``). ns-3 is stepped to each engine
-event (``sync``).
+simulation call the same methods). Every robot is an ns-3 node with an LR-WPAN or an 802.11g
+ad hoc device (``radio.ns3.device``; ``shim``'s drivers); a beacon becomes a frame handed to
+ns-3 at the same simulated time; each copy ns-3 passes up becomes a delivery at ns-3's
+receive time; every other copy gets the status its ns-3 fate maps to (``shim``'s docstring,
+``docs/radio.md``). ns-3 is stepped to each engine event (``sync``).
 
 Motion. Each node has a ``ConstantAccelerationMobilityModel``. Before ns-3 runs on, every
 robot whose row of the kinematics changed (a new input, a stop) gets its model reset to its

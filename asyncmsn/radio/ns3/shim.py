@@ -1,10 +1,14 @@
-"""The C++ side of the ns-3 backend: one LR-WPAN node per robot, driven step by step.
+"""The C++ side of the ns-3 backend: one ns-3 node per robot, driven step by step.
 
-Compiled once per process through ``cppyy.cppdef`` (``loader.compiled``). ns-3's simulator is
-a process-wide singleton, so one ns-3-backed simulation runs at a time per process; ``Setup``
-destroys the previous one.
+Three C++ sources, compiled once per process through ``cppyy.cppdef`` (``loader.compiled``):
+``CORE`` (namespace ``asyncmsn_ns3``: the frames in flight and their copies' fates, the
+stepping ``Advance``, the nodes' mobility, the partitions' per-link loss, the counts), and one
+driver per ``radio.ns3.device`` with ``Setup``, ``Send`` and ``SetListening``: ``LRWPAN``
+(``asyncmsn_ns3_lrwpan``) and ``WIFI`` (``asyncmsn_ns3_wifi``, 802.11g ad hoc; its drop-reason
+map is in ``docs/radio.md``). ns-3's simulator is a process-wide singleton, so one
+ns-3-backed simulation runs at a time per process; ``Setup`` destroys the previous one.
 
-How it uses ns-3.44 (the device and frame helpers are ``lrwpan``'s, shared with
+LR-WPAN: how it uses ns-3.44 (the device and frame helpers are ``lrwpan``'s, shared with
 ``validation/ns3``):
 
 * ``aloha``: the MAC is bypassed on transmit (``lrwpan.ForceTx``), the PSDU handed to
@@ -12,8 +16,8 @@ How it uses ns-3.44 (the device and frame helpers are ``lrwpan``'s, shared with
 * ``csma``: ``lrwpan.Broadcast`` (no acknowledgement); busy assessments counted by a wrapper
   around the PHY's CCA confirm that forwards to the CSMA-CA.
 
-The fate of every copy (frame × other node) is decided from the PHY's trace sources, in this
-order of precedence (``docs/radio.md``, "ns-3 backend"):
+The fate of every LR-WPAN copy (frame × other node) is decided from the PHY's trace sources,
+in this order of precedence (``docs/radio.md``, "ns-3 backend"):
 
 * dropped at its first bit (``PhyRxDrop`` inside ``StartRx``): ``blocked`` if a partition cuts
   the link; ``receiver_down`` if the receiver is not listening (crashed or deaf); ``collided``
