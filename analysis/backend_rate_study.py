@@ -106,6 +106,7 @@ for radio, settings in {} if FROM else RADIOS.items():
             )
             print(rows[-1], flush=True)
 table = pd.concat([pd.read_csv(path) for path in FROM.split(",")]) if FROM else pd.DataFrame(rows)
+table = table.reset_index(drop=True)
 table.to_csv(out / "backend_rate_study.csv", index=False)
 print(table.to_string(index=False))
 
@@ -129,4 +130,27 @@ for ax in axes:
     ax.legend(fontsize=7)
 fig.suptitle(f"dispersal, {ROBOTS} robots, {DURATION:g} s, jitter 0.5")
 fig.tight_layout()
+fig.savefig(out / "backend_rate_study.png", dpi=120)
+
+# %% [markdown]
+# The critical beacon rate of the deployment the robots settle to (`asyncmsn.theory`:
+# `on_receive` + `zoh`, no latency), from a native ideal run at the sweep's highest rate, and
+# each radio's best rate (lowest final energy).
+
+# %%
+from asyncmsn import theory
+
+grid = {"robots.count": [ROBOTS], "duration": [DURATION], "radio.rate": [max(RATES)]}
+grid.update({"radio.jitter": [0.5], "seed": [SEEDS[0]], "coverage.enabled": [False]})
+reference_cfg = expand(base, grid)[0]
+reference = Simulation(reference_cfg).run()
+stiffness = theory.equilibrium_stiffness(
+    reference.final_positions, reference.final_edges, reference_cfg.controller.k
+)
+critical_rate = 1.0 / theory.latency_critical_period(stiffness, theory.damping(reference_cfg))
+print(f"critical rate of the settled deployment: {critical_rate:.3g} Hz")
+best = table.loc[table.groupby("radio", sort=False)["final_energy"].idxmin(), ["radio", "rate"]]
+print(best.rename(columns={"rate": "best rate (Hz), lowest final energy"}).to_string(index=False))
+for ax in axes:
+    ax.axvline(critical_rate, color="k", ls=":", lw=0.8)
 fig.savefig(out / "backend_rate_study.png", dpi=120)
