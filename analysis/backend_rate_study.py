@@ -117,9 +117,10 @@ print(table.to_string(index=False))
 VERDICTS = ["unstable", "undecided", "converged"]
 fig, axes = plt.subplots(1, 3, figsize=(12, 3.8))
 for radio, group in table.groupby("radio", sort=False):
-    mean = group.groupby("rate")[["settling_time", "final_energy"]].mean()
-    axes[0].plot(mean.index, mean["settling_time"], "o-", label=radio)
-    axes[1].plot(mean.index, mean["final_energy"], "o-", label=radio)
+    mean = group.groupby("rate")["final_energy"].mean()
+    settled = group[group["verdict"] == "converged"].groupby("rate")["settling_time"].mean()
+    axes[0].plot(settled.index, settled.to_numpy(), "o-", label=radio)
+    axes[1].plot(mean.index, mean.to_numpy(), "o-", label=radio)
     codes = group["verdict"].map({v: k for k, v in enumerate(VERDICTS)})
     axes[2].plot(group["rate"], codes, "o-", label=radio)
 axes[0].set(ylabel="settling time (s)", title="settling (converged runs)")
@@ -152,5 +153,6 @@ print(f"critical rate of the settled deployment: {critical_rate:.3g} Hz")
 best = table.loc[table.groupby("radio", sort=False)["final_energy"].idxmin(), ["radio", "rate"]]
 print(best.rename(columns={"rate": "best rate (Hz), lowest final energy"}).to_string(index=False))
 for ax in axes:
-    ax.axvline(critical_rate, color="k", ls=":", lw=0.8)
+    ax.axvline(critical_rate, color="k", ls=":", lw=0.8, label="critical rate (theory)")
+axes[1].legend(fontsize=7)
 fig.savefig(out / "backend_rate_study.png", dpi=120)
