@@ -50,7 +50,7 @@ from asyncmsn.robot.sensing import ObstacleSensing
 from asyncmsn.robot.unicycle import build_kinematics, point_speed_limit
 from asyncmsn.robot.walls import WallContacts
 from asyncmsn.streams import Component, Streams
-from asyncmsn.verdict import VerdictRule
+from asyncmsn.verdict import VerdictRule, split_caution
 from asyncmsn.world.shapes import arena_polygon
 from asyncmsn.world.world import World
 
@@ -556,6 +556,8 @@ class Simulation:
         end_time = float(last["t"])
         judged = self.verdict_rule.judge(self.watch, end_time)
         verdict, reason = judged.verdict, judged.reason
+        if verdict == "converged":
+            reason += split_caution(metrics)
         if self.stopped is not None:
             reason = f"{self.stopped[1]}; run stopped at t = {self.stopped[0]:g} s"
         return dict(

@@ -255,6 +255,23 @@ class VerdictRule:
         )
 
 
+def split_caution(metrics: pd.DataFrame) -> str:
+    """A caution for a verdict's reason when the graph in use ends split.
+
+    Robots that lose their neighbours (timeouts under heavy loss or collisions, failures)
+    also come to rest, with no spring left to balance: "converged" must not read as "the
+    formation holds" then. Empty when the final sample's ``n_components`` (mutual graph of
+    the running robots) is 1.
+    """
+    components = metrics["n_components"].to_numpy()
+    if not len(components) or components[-1] <= 1:
+        return ""
+    return (
+        f"; caution: the graph in use ends split into {int(components[-1])} components "
+        f"(at best {int(components.min())} during the run)"
+    )
+
+
 def decay_rate(times: np.ndarray, energy: np.ndarray) -> float:
     """``-d log(E)/dt`` in 1/s by least squares; NaN when fewer than 2 positive samples."""
     positive = np.isfinite(energy) & (energy > 0)

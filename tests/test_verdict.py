@@ -235,3 +235,23 @@ def test_energy_a_new_edge_brings_is_no_divergence():
     assert watched(rule, joined).verdict == "converged"
     # The same jump with nothing to account for it is divergence.
     assert watched(rule, rows).verdict == "unstable"
+
+
+def test_a_converged_run_whose_graph_ends_split_says_so():
+    # Every beacon lost: the pair never hears each other and rests where it starts, 60 m
+    # apart, with no spring between them. At rest is right; "the formation holds" is not.
+    cfg = pair(1.0, rest_window=20.0).model_copy(update={"duration": 40.0})
+    cfg = cfg.model_validate({**cfg.model_dump(), "radio": {**cfg.radio.model_dump(), "loss": 1.0}})
+    summary = run(cfg).summary
+    assert summary["verdict"] == "converged"
+    assert summary["final_n_components"] == 2
+    assert summary["verdict_reason"].endswith(
+        "; caution: the graph in use ends split into 2 components (at best 2 during the run)"
+    )
+
+
+def test_a_converged_run_in_one_piece_has_no_caution():
+    summary = run(pair(1.0, rest_window=20.0)).summary
+    assert summary["verdict"] == "converged"
+    assert summary["final_n_components"] == 1
+    assert "caution" not in summary["verdict_reason"]
