@@ -39,8 +39,8 @@ gif: $(VENV)/.installed-run
 	$(BIN)/asyncmsn animate results/demo --out docs/default_scenario.gif --every 4 --dpi 60
 
 lint: $(VENV)/.installed-dev
-	$(BIN)/ruff check asyncmsn tests benchmarks analysis
-	$(BIN)/ruff format --check asyncmsn tests benchmarks analysis
+	$(BIN)/ruff check asyncmsn tests benchmarks analysis validation
+	$(BIN)/ruff format --check asyncmsn tests benchmarks analysis validation
 
 test: lint
 	$(BIN)/python -m pytest -q -n 2 -m "not slow"

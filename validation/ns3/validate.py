@@ -18,10 +18,11 @@ which matters only for rare events (access failures at low rates).
     python validation/ns3/validate.py                      # all cells, 6 × 10 s (~10 min)
     python validation/ns3/validate.py --replications 3 --duration 2 --only clique
     python validation/ns3/validate.py --quick              # 2 cells, 3 × 2 s (the ns3 test)
-    python validation/ns3/validate.py --from-csv results/replications.csv  # table only
+    python validation/ns3/validate.py --from-csv published/replications.csv  # tables only
 
-Writes ``OUT/replications.csv`` and ``OUT/table.md`` (default OUT: validation/ns3/results)
-and prints the table; exit status 1 if a cell fails.
+Writes ``OUT/replications.csv``, ``OUT/table.md`` and the brief ``OUT/summary.md`` (delivered
+fractions only; default OUT: validation/ns3/results) and prints the table; exit status 1 if
+a cell fails.
 """
 
 from __future__ import annotations
@@ -135,6 +136,40 @@ def table(rows: pd.DataFrame) -> tuple[str, bool]:
     return "\n".join(lines), ok_all
 
 
+def summary(rows: pd.DataFrame) -> str:
+    """The delivered fractions in brief: one row per scenario and MAC, one column per rate.
+
+    Each cell reads ``asyncmsn / ns-3`` (replication means) and the cell's verdict from
+    :func:`table`'s criteria over all three figures: ``✓`` pass, ``✓*`` pass only inside the
+    interval of the difference, ``✗`` fail. README carries this one.
+    """
+    rates = sorted(rows["rate"].unique())
+    lines = [
+        "| scenario | MAC | " + " | ".join(f"{rate:g} Hz" for rate in rates) + " |",
+        "|---|---|" + "---:|" * len(rates),
+    ]
+    for (scenario, mac), group in rows.groupby(["scenario", "mac"], sort=False):
+        cells_text = []
+        for rate in rates:
+            here = group[group["rate"] == rate]
+            if here.empty:
+                cells_text.append("–")
+                continue
+            how = []
+            for metric in METRICS if mac != "aloha" else METRICS[:1]:
+                ours = interval(here[here.simulator == "asyncmsn"][metric])
+                theirs = interval(here[here.simulator == "ns-3"][metric])
+                how.append(agrees(ours, theirs, TOLERANCE[metric]))
+            mark = "✗" if not all(how) else ("✓*" if "difference" in how else "✓")
+            ours, theirs = (
+                here[here.simulator == side]["delivered_fraction"].mean()
+                for side in ("asyncmsn", "ns-3")
+            )
+            cells_text.append(f"{ours:.3f} / {theirs:.3f} {mark}")
+        lines.append(f"| {scenario} | {mac} | " + " | ".join(cells_text) + " |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the cells, write and print the table; 0 if every cell passes."""
     parser = argparse.ArgumentParser(
@@ -148,8 +183,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--from-csv", type=Path, help="tabulate a replications.csv, run nothing")
     args = parser.parse_args(argv)
     if args.from_csv:
-        text, ok = table(pd.read_csv(args.from_csv))
-        print(text)
+        frame = pd.read_csv(args.from_csv)
+        text, ok = table(frame)
+        print(text + "\n\n" + summary(frame))
         return 0 if ok else 1
     if args.quick:
         todo = cells(SCENARIOS[:1], rates=(20.0,))
@@ -170,6 +206,7 @@ def main(argv: list[str] | None = None) -> int:
         f"interval over replications. Command: `{command}`\n\n"
     )
     (args.out / "table.md").write_text(header + text + "\n")
+    (args.out / "summary.md").write_text(header + summary(frame) + "\n")
     print(header + text)
     print("every cell passes" if ok else "some cells FAIL")
     return 0 if ok else 1
