@@ -445,43 +445,123 @@ else:
 # %% [markdown]
 # ## The collision trade-off (if the models offer a MAC)
 #
-# A higher rate shortens the hold but loads the medium: with pure ALOHA every overlap at a
-# receiver loses both copies, so past some rate collisions stretch the effective hold again.
-# Beacons are jittered here (synchronous beacons would all collide) and packets are long so
-# that the medium saturates at the rates of the patch. Jittered beacons with `on_receive`
-# updates are their own system (`asyncmsn.theory.montecarlo`): each robot updates at every
-# arrival, spread over the period, and the hex patch at jitter 0.5 stays stable down to
-# about 0.53 of the synchronous critical rate (`analysis/stability_map.py`). That is a
-# measurement on two networks, not a theorem: nothing here shows that synchronous beacons
-# are the worst case in general, and the collisions are not in any model.
+# A higher rate shortens the hold but loads the medium: past some rate, lost copies stretch
+# the effective hold again, and the energy decays more slowly. How much depends on what an
+# overlap does to a copy, so each rate runs under pure ALOHA with both reception rules:
+# `reception: sinr`, the default, validated against ns-3.44 LR-WPAN (`docs/radio.md`: the
+# receiver locks onto the first frame that clears its SINR threshold and the locked frame
+# survives bit by bit at its SINR), and `reception: collision`, the old rule (every overlap
+# at a receiver loses both copies), beside the run without a MAC. Beacons are jittered
+# (synchronous beacons would all collide) and frames are long so that the medium saturates
+# at the rates of the patch: 2048 bytes (65.5 ms on the air at 250 kbit/s) around the
+# critical rate, and 256 bytes at 8 times those rates. The length matters to the validated
+# model, which loses a frame bit by bit: with equal-power neighbours an overlap leaves an
+# SINR near 0 dB, at which 2048 bits mostly survive and 16 384 mostly do not. The best rate
+# of each model is the one whose energy decays fastest; the decay is flat near its peak, so
+# the rate from which it falls below half the no-MAC run's (log-interpolated) is printed too,
+# a steadier mark of where collisions take over.
+#
+# Jittered beacons with `on_receive` updates are their own system
+# (`asyncmsn.theory.montecarlo`): each robot updates at every arrival, spread over the period,
+# and the hex patch at jitter 0.5 stays stable down to about 0.53 of the synchronous critical
+# rate (`analysis/stability_map.py`). That is a measurement on two networks, not a theorem,
+# and the collisions are not in any model. `analysis/collision_tradeoff.py` measures the
+# same trade-off as information delivered per link, in the validation's layouts.
 
 # %%
 mac_field = RadioConfig.model_fields.get("mac")
 if mac_field is not None:
     factors = [1.25, 4.0] if SMALL else [0.8, 1.2, 1.6, 2.0, 3.0, 5.0, 8.0]
-    mac_rates = [critical_rate * f for f in factors]
-    macs = ["none", {"kind": "aloha", "packet_bytes": 2048}]
-    mac_grid = {"radio.jitter": [0.3], "radio.mac": macs}
-    mac_sweep = run_sweep(
-        [cfg for rate in mac_rates for cfg in hex_configs(rate, mac_grid)], executor
-    )
+    FRAMES = {2048: 1.0, 256: 8.0}  # frame bytes: rate multiplier
+    MODELS = {
+        "no MAC": dict(color="k", marker="o", ls="-"),
+        "ALOHA, SINR (validated)": dict(color="tab:blue", marker="o", ls="-"),
+        "ALOHA, collision (old rule)": dict(color="tab:orange", marker="s", ls="--"),
+    }
+
+    def mac_label(kind: str, reception) -> str:
+        if kind == "none":
+            return "no MAC"
+        return "ALOHA, SINR (validated)" if reception == "sinr" else "ALOHA, collision (old rule)"
+
+    parts = []
+    for frame, multiplier in FRAMES.items():
+        aloha = {"kind": "aloha", "packet_bytes": frame}
+        macs = ["none", {**aloha, "reception": "sinr"}, {**aloha, "reception": "collision"}]
+        mac_grid = {"radio.jitter": [0.3], "radio.mac": macs}
+        mac_rates = [critical_rate * f * multiplier for f in factors]
+        part = run_sweep(
+            [cfg for rate in mac_rates for cfg in hex_configs(rate, mac_grid)], executor
+        )
+        part["frame_bytes"] = frame
+        parts.append(part)
+    mac_sweep = pd.concat(parts, ignore_index=True)
+    reception = mac_sweep.get("radio.mac.reception", pd.Series("", index=mac_sweep.index))
+    pairs = zip(mac_sweep["radio.mac.kind"], reception, strict=True)
+    mac_sweep["model"] = [mac_label(kind, rule) for kind, rule in pairs]
     sent = mac_sweep.filter(like="packets_").sum(axis=1) - mac_sweep["packets_out_of_range"]
     collided = mac_sweep.get("packets_collided", pd.Series(0, index=mac_sweep.index))
     mac_sweep["collided_fraction"] = collided / sent.where(sent > 0)
     mac_sweep.to_csv(out / "mac_sweep.csv", index=False)
-    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
-    for mac, rows in mac_sweep.groupby("radio.mac.kind"):
-        left.plot(rows["radio.rate"], rows["collided_fraction"], "o-", label=mac)
-        right.plot(rows["radio.rate"], rows["decay_rate"], "o-", label=mac)
-    right.axhline(0.0, color="grey", lw=0.8)
-    right.axvline(critical_rate, color="k", ls="--", label="critical rate (no MAC)")
-    for ax in (left, right):
-        rate_axis(ax)
-    left.set(ylabel="fraction of in-range copies collided")
-    right.set(ylabel="energy decay rate (1/s)")
-    right.legend(fontsize=7)
+    mean = mac_sweep.groupby(["frame_bytes", "model", "radio.rate"], as_index=False).mean(
+        numeric_only=True
+    )
+    fig, axes = plt.subplots(len(FRAMES), 2, figsize=(10, 3.6 * len(FRAMES)), squeeze=False)
+    best_rate = {}
+    for (left, right), frame in zip(axes, FRAMES, strict=True):
+        for model, rows in mean[mean["frame_bytes"] == frame].groupby("model"):
+            left.plot(rows["radio.rate"], rows["collided_fraction"], label=model, **MODELS[model])
+            right.plot(rows["radio.rate"], rows["decay_rate"], label=model, **MODELS[model])
+            best = rows.loc[rows["decay_rate"].idxmax()]
+            best_rate[frame, model] = best["radio.rate"]
+            star = dict(marker="*", ms=14, mec="k", color=MODELS[model]["color"])
+            right.plot(best["radio.rate"], best["decay_rate"], **star)
+        right.axhline(0.0, color="grey", lw=0.8)
+        right.axvline(critical_rate, color="k", ls="--", label="critical rate (no MAC)")
+        for ax in (left, right):
+            rate_axis(ax)
+        left.set(ylabel="fraction of in-range copies collided", title=f"{frame}-byte frames")
+        right.set(ylabel="energy decay rate (1/s)", title=f"{frame}-byte frames (stars: best)")
+    axes[0][1].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(out / "collisions.png", dpi=120)
+
+    def half_decay_rate(frame: int, model: str) -> float:
+        """Lowest rate (Hz, log-interpolated) at which the decay rate falls to half of the
+        run without a MAC at that rate; NaN if it never does within the sweep."""
+        here = mean[mean["frame_bytes"] == frame]
+        ref = here[here["model"] == "no MAC"].set_index("radio.rate")["decay_rate"]
+        ratio = here[here["model"] == model].set_index("radio.rate")["decay_rate"] / ref
+        rates_, values = np.log(ratio.index.to_numpy()), ratio.to_numpy() - 0.5
+        below = np.flatnonzero(values < 0)
+        if not len(below) or below[0] == 0:
+            return math.nan if not len(below) else math.exp(rates_[0])
+        k = below[0]
+        share = values[k - 1] / (values[k - 1] - values[k])
+        return math.exp(rates_[k - 1] + share * (rates_[k] - rates_[k - 1]))
+
+    for frame, multiplier in FRAMES.items():
+        top = max(factors) * multiplier * critical_rate
+        for model in MODELS:
+            rate = best_rate[frame, model]
+            edge = " (the sweep's largest: the best may lie beyond)" if rate == top else ""
+            halved = half_decay_rate(frame, model)
+            if model == "no MAC":
+                half = ""
+            elif math.isfinite(halved):
+                half = f"; decay halved (against no MAC) from {halved:.3g} Hz"
+            else:
+                half = "; decay never halved (against no MAC) within the sweep"
+            print(f"{frame} B, {model}: best rate {rate:.3g} Hz = {rate / critical_rate:.3g}x "
+                  f"critical{edge}{half}")  # fmt: skip
+        old = best_rate[frame, "ALOHA, collision (old rule)"]
+        new = best_rate[frame, "ALOHA, SINR (validated)"]
+        old_half = half_decay_rate(frame, "ALOHA, collision (old rule)")
+        new_half = half_decay_rate(frame, "ALOHA, SINR (validated)")
+        moved = new_half / old_half
+        halves = f"by {moved:.3g}" if math.isfinite(moved) else "(not within the sweep)"
+        print(f"{frame} B: the validated model moves the best rate by a factor {new / old:.3g} "
+              f"and the rate where the decay halves {halves}")  # fmt: skip
 else:
     print("radio.mac is not in the config models yet")
 

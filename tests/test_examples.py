@@ -122,6 +122,12 @@ def test_stability_notebook_runs_a_small_sweep(tmp_path):
     # Where the theory is exact, measured and predicted sides of the boundary agree.
     assert ((exact["measured_contraction"] < 1) == (exact["theory_contraction"] < 1)).all()
     assert set(exact.loc[exact["theory_contraction"] < 1, "verdict"]) == {"converged"}
+    # The collision trade-off: both reception rules beside the run without a MAC, per frame.
+    assert (tmp_path / "collisions.png").exists()
+    macs = pd.read_csv(tmp_path / "mac_sweep.csv")
+    assert macs.groupby("frame_bytes")["model"].nunique().to_dict() == {256: 3, 2048: 3}
+    aloha = macs[macs["model"] != "no MAC"]
+    assert (aloha["collided_fraction"] > 0).all()
 
 
 def test_failure_recovery_notebook_runs_a_small_batch(tmp_path):
