@@ -4,6 +4,10 @@ Measures, for each robot count n, in this order and one subprocess at a time:
 
 * ours: ``benchmarks/throughput.py --one radio N DURATION`` and ``--one mobile N D``
   (D shorter at large n), run with the project virtualenv's python;
+* the compiled synchronous reference of the mobile workload, ``benchmarks/reference.py --n N
+  --duration D`` (numba, one thread), with the same python. It and ours mobile run
+  interleaved, A B A B A B (``--rounds``, default 3), and the ratio of their best rates is
+  reported with the 1-minute load average before each of those runs beside it;
 * the peer reference scripts of ``--peers DIR`` (default ``../shared/peers`` beside the
   project root), run from that folder: ``bench_naive_simpy.py --deliver callback`` and
   ``--deliver process``, ``bench_wsnsimpy.py`` (``--setup direct`` for n >= 2000) and
@@ -22,9 +26,12 @@ atomically after each run, so an interrupted run leaves the figures measured so 
     python benchmarks/compare.py --n 1000 --duration 5
     python benchmarks/compare.py --skip-slow         # no process-per-delivery SimPy at 10000
     python benchmarks/compare.py --quick --out /tmp/cmp  # n = 100, 1 s, no install (smoke)
+    python benchmarks/compare.py --reference-only --n 1000 10000  # ours mobile vs reference
 
 ``--quick`` runs n = 100 for 1 simulated second (20 controller steps) and only the peers that
-need no install (naive SimPy with callbacks, numpy Gabriel), with the project's python.
+need no install (naive SimPy with callbacks, numpy Gabriel), with the project's python, and
+two rounds of the interleaved pair. ``--reference-only`` runs nothing but the interleaved
+pair (no peers needed).
 """
 
 from __future__ import annotations
@@ -49,6 +56,7 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
 THROUGHPUT = ROOT / "benchmarks" / "throughput.py"
+REFERENCE = ROOT / "benchmarks" / "reference.py"
 DEFAULT_PEERS = ROOT.parent / "shared" / "peers"
 PEERS_VENV = ROOT / "benchmarks" / ".venv-peers"
 DEFAULT_OUT = ROOT / "benchmarks" / "results"
@@ -68,6 +76,9 @@ NAIVE_PROCESS = "naive-simpy process"
 WSNSIMPY = "wsnsimpy"
 NUMPY_DT = "sync-numpy dt"
 NUMPY_GABRIEL = "sync-numpy gabriel"
+COMPILED_REFERENCE = "compiled reference"
+ROUNDS = 3  # runs of each of the interleaved pair; their best is taken
+REFERENCE_ROBOT_STEPS = 2e6  # each reference run times at least this many (~1.3 s)
 QUICK_PEERS = (NAIVE_CALLBACK, NUMPY_GABRIEL)  # need only simpy, numpy, scipy
 
 PEER_SCRIPTS = {
@@ -107,6 +118,7 @@ class Job:
     cwd: Path
     interpreter: str
     sim_seconds: float
+    round: int = 1
 
 
 # --------------------------------------------------------------------------- subprocesses
@@ -236,14 +248,26 @@ def plan(args: argparse.Namespace, ours_py: Path, peers_py: dict[str, Path | Non
             (NAIVE_CALLBACK, "radio", [*radio_args, "--deliver", "callback"], radio_d),
             (NAIVE_PROCESS, "radio", [*radio_args, "--deliver", "process"], radio_d),
             (WSNSIMPY, "radio", [*radio_args, "--setup", wsn_setup], radio_d),
-            (OURS_MOBILE, "mobile", ["mobile", str(n), str(mobile_d)], mobile_d),
             (NUMPY_DT, "controller", [*numpy_args, "--graph", "dt"], numpy_sim),
             (NUMPY_GABRIEL, "controller", [*numpy_args, "--graph", "gabriel"], numpy_sim),
         ]
+        reference_args = ["--n", str(n), "--duration", str(mobile_d), "--seed", str(SEED)]
+        reference_args += ["--robot-steps", f"{args.reference_robot_steps:g}"]
+        mobile_cmd = [str(ours_py), str(THROUGHPUT), "--one", "mobile", str(n), str(mobile_d)]
+        reference_cmd = [str(ours_py), str(REFERENCE), *reference_args]
+        pair = [  # A B A B ...: both see the same load
+            Job(impl, "mobile", n, cmd, ROOT, "project", mobile_d, index)
+            for index in range(1, args.rounds + 1)
+            for impl, cmd in ((OURS_MOBILE, mobile_cmd), (COMPILED_REFERENCE, reference_cmd))
+        ]
+        if args.reference_only:
+            jobs += pair
+            continue
         for impl, workload, argv, sim_seconds in specs:
-            if impl in (OURS_RADIO, OURS_MOBILE):
+            if impl == OURS_RADIO:
                 cmd = [str(ours_py), str(THROUGHPUT), "--one", *argv]
                 jobs.append(Job(impl, workload, n, cmd, ROOT, "project", sim_seconds))
+                jobs += pair  # where ours mobile used to run, after ours radio
                 continue
             python = peers_py.get(impl)
             if python is None:
@@ -285,6 +309,16 @@ def metrics(impl: str, result: dict[str, Any], sim_seconds: float) -> dict[str, 
             wall_s=wall,
             peak_rss_mib=result.get("peak_rss_mib"),
         )
+    if impl == COMPILED_REFERENCE:
+        # It repeats its window of sim_seconds from the same start.
+        simulated = sim_seconds * result.get("repeats", 1)
+        return dict(
+            deliveries_per_s=None,
+            control_per_s=result.get("robot_steps_per_s"),
+            sim_s_per_wall_s=round(simulated / wall, 4) if wall else None,
+            setup_s=None,
+            wall_s=wall,
+        )
     speed = round(sim_seconds / wall, 4) if wall else None
     if impl in (NUMPY_DT, NUMPY_GABRIEL):
         return dict(
@@ -303,11 +337,28 @@ def metrics(impl: str, result: dict[str, Any], sim_seconds: float) -> dict[str, 
     )
 
 
-def find(runs: list[dict[str, Any]], impl: str, n: int) -> dict[str, Any] | None:
-    for run in runs:
-        if run["impl"] == impl and run["n"] == n and run["status"] == "ok":
-            return run["metrics"]
-    return None
+def ok_runs(runs: list[dict[str, Any]], impl: str, n: int) -> list[dict[str, Any]]:
+    return [run for run in runs if run["impl"] == impl and run["n"] == n and run["status"] == "ok"]
+
+
+def best(runs: list[dict[str, Any]], impl: str, n: int, key: str) -> float | None:
+    """The largest ``key`` over the runs of ``impl`` at ``n`` (``None`` if none ran).
+
+    The best of the rounds for a rate, the worst for memory or setup time.
+    """
+    values = [run["metrics"].get(key) for run in ok_runs(runs, impl, n)]
+    values = [value for value in values if value is not None]
+    return max(values) if values else None
+
+
+def pair_load(runs: list[dict[str, Any]], n: int) -> float | None:
+    """The highest 1-minute load average before a run of the interleaved pair at ``n``."""
+    loads = [
+        run["load_average_before"]
+        for impl in (OURS_MOBILE, COMPILED_REFERENCE)
+        for run in ok_runs(runs, impl, n)
+    ]
+    return max(loads) if loads else None
 
 
 def divide(a: float | None, b: float | None) -> float | None:
@@ -320,13 +371,16 @@ def ratio_rows(runs: list[dict[str, Any]], ns: list[int]) -> list[dict[str, Any]
     """The target figures of the performance issue, one row each, one value per n."""
 
     def metric(impl: str, n: int, key: str) -> float | None:
-        found = find(runs, impl, n)
-        return None if found is None else found.get(key)
+        return best(runs, impl, n, key)
 
     def worst(n: int, key: str) -> float | None:
         values = [metric(impl, n, key) for impl in (OURS_RADIO, OURS_MOBILE)]
         values = [v for v in values if v is not None]
         return max(values) if values else None
+
+    def over(a: str, b: str, key: str, b_at: int | None = None):
+        # a's key over b's at the same n (or at b_at)
+        return lambda n: divide(metric(a, n, key), metric(b, b_at or n, key))
 
     base_n = min(ns)
     rows = [
@@ -334,37 +388,38 @@ def ratio_rows(runs: list[dict[str, Any]], ns: list[int]) -> list[dict[str, Any]
             "radio_vs_naive_callback",
             "ours radio deliveries/s ÷ naive SimPy (callback) deliveries/s",
             "×",
-            lambda n: divide(
-                metric(OURS_RADIO, n, "deliveries_per_s"),
-                metric(NAIVE_CALLBACK, n, "deliveries_per_s"),
-            ),
+            over(OURS_RADIO, NAIVE_CALLBACK, "deliveries_per_s"),
         ),
         (
             "radio_vs_wsnsimpy",
             "ours radio deliveries/s ÷ wsnsimpy deliveries/s",
             "×",
-            lambda n: divide(
-                metric(OURS_RADIO, n, "deliveries_per_s"),
-                metric(WSNSIMPY, n, "deliveries_per_s"),
-            ),
+            over(OURS_RADIO, WSNSIMPY, "deliveries_per_s"),
         ),
         (
             "radio_scaling",
             f"ours radio deliveries/s ÷ ours at n={base_n}",
             "×",
-            lambda n: divide(
-                metric(OURS_RADIO, n, "deliveries_per_s"),
-                metric(OURS_RADIO, base_n, "deliveries_per_s"),
-            ),
+            over(OURS_RADIO, OURS_RADIO, "deliveries_per_s", base_n),
         ),
         (
             "mobile_vs_numpy_gabriel",
             "ours mobile control updates/s ÷ sync numpy (Gabriel) robot-steps/s",
             "×",
-            lambda n: divide(
-                metric(OURS_MOBILE, n, "control_per_s"),
-                metric(NUMPY_GABRIEL, n, "control_per_s"),
-            ),
+            over(OURS_MOBILE, NUMPY_GABRIEL, "control_per_s"),
+        ),
+        (
+            "mobile_vs_compiled_reference",
+            "ours mobile control updates/s ÷ compiled reference robot-steps/s "
+            "(best of the interleaved rounds each)",
+            "×",
+            over(OURS_MOBILE, COMPILED_REFERENCE, "control_per_s"),
+        ),
+        (
+            "pair_load_average",
+            "highest 1-min load average before a run of the interleaved pair",
+            "load",
+            lambda n: pair_load(runs, n),
         ),
         (
             "mobile_sim_s_per_wall_s",
@@ -481,6 +536,8 @@ def fmt_ratio(value: float | None, unit: str) -> str:
         return f"{value:,.0f}"
     if unit == "s":
         return f"{value:.3f}"
+    if unit == "load":
+        return f"{value:.2f}"
     if abs(value) >= 100:
         return f"{value:,.0f}"
     if abs(value) >= 0.1:
@@ -512,7 +569,10 @@ def markdown(report: dict[str, Any]) -> str:
         f"{RATE_HZ:g} Hz beacons, seed {SEED}; radio runs {s['duration']:g} simulated s; "
         f"ours mobile runs "
         + ", ".join(f"{s['mobile_durations'][str(n)]:g} s at n={n}" for n in ns)
-        + f"; sync numpy runs {s['steps']} steps of dt = {s['dt']:g} s",
+        + f"; sync numpy runs {s['steps']} steps of dt = {s['dt']:g} s; the compiled reference "
+        f"runs ours mobile's window at dt = 0.1 s, repeated to at least "
+        f"{s['reference_robot_steps']:g} robot-steps, interleaved with ours mobile, "
+        f"{s['rounds']} round(s) each (A B A B)",
         "",
         "## Ratios",
         "",
@@ -528,11 +588,12 @@ def markdown(report: dict[str, Any]) -> str:
         "",
         "Rates are per second of wall time of the run phase (setup excluded); "
         "peak RSS is the child process's own (ru_maxrss). "
-        "For ours mobile the control rate is control updates/s, for sync numpy robot-steps/s.",
+        "For ours mobile the control rate is control updates/s, for sync numpy and the "
+        "compiled reference robot-steps/s. Load: the 1-minute load average before the run.",
         "",
         "| n | implementation | sim s | wall s | setup s | deliveries/s | control/s | "
-        "sim s / wall s | peak RSS MiB | status |",
-        "|---:|---|---:|---:|---:|---:|---:|---:|---:|---|",
+        "sim s / wall s | peak RSS MiB | load | status |",
+        "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---|",
     ]
     for run in report["runs"]:
         mm = run.get("metrics") or {}
@@ -542,13 +603,15 @@ def markdown(report: dict[str, Any]) -> str:
         label = run["impl"]
         if run["impl"] == WSNSIMPY and run.get("result"):
             label += f" ({run['result'].get('setup', '?')} setup)"
+        if run["impl"] in (OURS_MOBILE, COMPILED_REFERENCE):
+            label += f" (round {run['round']})"
         lines.append(
             f"| {run['n']} | {label} | {run['sim_seconds']:g} | "
             f"{fmt_number(mm.get('wall_s'), 2)} | {fmt_number(mm.get('setup_s'), 3)} | "
             f"{fmt_number(mm.get('deliveries_per_s'))} | {fmt_number(mm.get('control_per_s'))} | "
             f"{fmt_number(mm.get('sim_s_per_wall_s'), 3)} | "
             f"{fmt_number(mm.get('peak_rss_mib') or run.get('child_peak_rss_mib'))} | "
-            f"{status} |"
+            f"{fmt_number(run.get('load_average_before'), 2)} | {status} |"
         )
     if report["notes"]:
         lines += ["", "## Notes", ""] + [f"- {note}" for note in report["notes"]]
@@ -599,6 +662,23 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         help="n = 100, 1 s, only the peers needing no install, with the project's python",
     )
     parser.add_argument(
+        "--rounds",
+        type=int,
+        help=f"interleaved runs of ours mobile and the compiled reference each (default "
+        f"{ROUNDS}, 2 with --quick); the best of each is compared",
+    )
+    parser.add_argument(
+        "--reference-robot-steps",
+        type=float,
+        help=f"robot-steps each reference run times (default {REFERENCE_ROBOT_STEPS:g}, "
+        "2e5 with --quick)",
+    )
+    parser.add_argument(
+        "--reference-only",
+        action="store_true",
+        help="run only ours mobile and the compiled reference, interleaved (no peers)",
+    )
+    parser.add_argument(
         "--timeout", type=float, default=3600.0, help="seconds allowed per run (default 3600)"
     )
     args = parser.parse_args(argv)
@@ -609,6 +689,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         args.duration = 1.0 if args.quick else 10.0
     if args.mobile_duration is None and args.quick:
         args.mobile_duration = 1.0
+    if args.rounds is None:
+        args.rounds = 2 if args.quick else ROUNDS
+    if args.reference_robot_steps is None:
+        args.reference_robot_steps = 2e5 if args.quick else REFERENCE_ROBOT_STEPS
+    if args.rounds < 1:
+        parser.error("--rounds: at least 1")
     if args.steps is None:
         args.steps = max(1, round(1.0 / args.dt)) if args.quick else 200
     args.peers = args.peers.resolve()
@@ -622,6 +708,9 @@ def peer_interpreters(args: argparse.Namespace, ours_py: Path) -> dict[str, Path
     """Which python runs each peer (``None``: not run; the reason goes to ``peer_reasons``)."""
     impls = list(PEER_SCRIPTS)
     args.peer_reasons = {}
+    if args.reference_only:
+        args.peer_reasons = dict.fromkeys(impls, "--reference-only")
+        return dict.fromkeys(impls)
     if not args.peers.is_dir():
         log(f"peers folder {args.peers} not found: peer runs skipped (give it with --peers DIR)")
         args.peer_reasons = dict.fromkeys(impls, f"peers folder {args.peers} not found")
@@ -672,6 +761,9 @@ def main(argv: list[str] | None = None) -> int:
             mobile_durations={str(n): args.mobile_duration or mobile_duration(n) for n in args.n},
             steps=args.steps,
             dt=args.dt,
+            rounds=args.rounds,
+            reference_robot_steps=args.reference_robot_steps,
+            reference_only=args.reference_only,
             rate_hz=RATE_HZ,
             seed=SEED,
             quick=args.quick,
@@ -697,6 +789,7 @@ def main(argv: list[str] | None = None) -> int:
                 workload=job.workload,
                 n=job.n,
                 sim_seconds=job.sim_seconds,
+                round=job.round,
                 interpreter=job.interpreter,
                 command=shlex.join(job.cmd),
                 cwd=str(job.cwd),

@@ -31,6 +31,8 @@ RATIO_KEYS = [
     "radio_vs_wsnsimpy",
     "radio_scaling",
     "mobile_vs_numpy_gabriel",
+    "mobile_vs_compiled_reference",
+    "pair_load_average",
     "mobile_sim_s_per_wall_s",
     "peak_rss_mib",
     "setup_s",
@@ -67,41 +69,60 @@ def test_throughput_one(case):
         assert row["deliveries_per_s"] > 0
 
 
-def test_compare_quick(tmp_path):
-    peers = next((path for path in PEER_DIRS if path.is_dir()), None)
-    if peers is None:
-        pytest.skip("no peers folder (/work/shared/peers or ../shared/peers)")
+def run_compare(out_dir: Path, *args: str) -> dict:
+    """Run compare.py with ``args`` into ``out_dir``; its compare.json."""
     out = subprocess.run(
-        [sys.executable, str(COMPARE), "--quick", "--peers", str(peers), "--out", str(tmp_path)],
+        [sys.executable, str(COMPARE), *args, "--out", str(out_dir)],
         capture_output=True,
         text=True,
         timeout=180,
         cwd=ROOT,
     )
     assert out.returncode == 0, out.stderr[-3000:]
-    report = json.loads((tmp_path / "compare.json").read_text())
+    return json.loads((out_dir / "compare.json").read_text())
+
+
+def test_compare_quick(tmp_path):
+    peers = next((path for path in PEER_DIRS if path.is_dir()), None)
+    if peers is None:
+        pytest.skip("no peers folder (/work/shared/peers or ../shared/peers)")
+    report = run_compare(tmp_path, "--quick", "--peers", str(peers))
     table = (tmp_path / "compare.md").read_text()
     assert report["complete"] is True
     assert report["settings"]["n"] == [100]
     assert report["machine"]["nproc"] >= 1
     assert report["machine"]["python"]
     assert "cpu_model" in report["machine"]
-    ran = {run["impl"]: run for run in report["runs"]}
-    assert set(ran) == {
-        "asyncmsn radio",
-        "asyncmsn mobile",
-        "naive-simpy callback",
-        "sync-numpy gabriel",
-    }
-    assert all(run["status"] == "ok" for run in ran.values())
+    runs = report["runs"]
+    assert [(run["impl"], run["round"]) for run in runs] == [
+        ("asyncmsn radio", 1),
+        # ours mobile and the compiled reference interleaved, two rounds in quick mode
+        ("asyncmsn mobile", 1),
+        ("compiled reference", 1),
+        ("asyncmsn mobile", 2),
+        ("compiled reference", 2),
+        ("naive-simpy callback", 1),
+        ("sync-numpy gabriel", 1),
+    ]
+    assert all(run["status"] == "ok" for run in runs)
     ratios = {row["key"]: row for row in report["ratios"]}
     assert list(ratios) == RATIO_KEYS
     for key in ("radio_vs_naive_callback", "mobile_vs_numpy_gabriel", "mobile_sim_s_per_wall_s"):
         assert ratios[key]["values"]["100"] > 0, key
+    # The reference ratio is best over best, and the load beside it the highest seen.
+    pair = [run for run in runs if run["impl"] in ("asyncmsn mobile", "compiled reference")]
+    ours = max(run["metrics"]["control_per_s"] for run in pair[0::2])
+    reference = max(run["metrics"]["control_per_s"] for run in pair[1::2])
+    assert reference > 0 and pair[1]["result"]["robot_steps"] >= 2e5
+    ratio = ratios["mobile_vs_compiled_reference"]["values"]["100"]
+    assert ratio == pytest.approx(ours / reference, abs=5e-5)  # rounded to 4 places
+    load = ratios["pair_load_average"]["values"]["100"]
+    assert load == max(run["load_average_before"] for run in pair)
     assert ratios["radio_vs_wsnsimpy"]["values"]["100"] is None  # not run in quick mode
     assert ratios["radio_scaling"]["values"]["100"] == 1.0
     assert "## Ratios" in table
     assert "| metric | unit | n=100 |" in table
+    assert "| 100 | compiled reference (round 2) |" in table
     for row in ratios.values():
         assert f"| {row['label']} | {row['unit']} |" in table
     # atomic writes leave no temporary files behind
@@ -140,3 +161,15 @@ def test_throughput_refuses_a_run_that_stopped_early(monkeypatch, capsys):
     assert "stopped at t = " in message and "not reported" in message
     assert throughput.main(["--one", "mobile", "2", "200"]) == 3
     assert "not reported" in capsys.readouterr().err
+
+
+def test_compare_reference_only(tmp_path):
+    report = run_compare(
+        tmp_path,
+        *("--reference-only", "--n", "60", "--rounds", "1", "--mobile-duration", "0.5"),
+        *("--reference-robot-steps", "1000"),
+    )
+    assert [run["impl"] for run in report["runs"]] == ["asyncmsn mobile", "compiled reference"]
+    ratios = {row["key"]: row["values"]["60"] for row in report["ratios"]}
+    assert ratios["mobile_vs_compiled_reference"] > 0
+    assert ratios["radio_vs_naive_callback"] is None
