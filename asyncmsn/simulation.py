@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 import simpy
 
+from asyncmsn import engine
 from asyncmsn.config.models import (
     ConstantLatency,
     ExplicitPlacement,
@@ -490,7 +491,7 @@ class Simulation:
         # How SimPy itself ends env.run(until=...): an event whose callback raises
         # StopSimulation; nothing after this instant's urgent arrivals runs.
         halt = self.env.event()
-        halt.callbacks.append(simpy.core.StopSimulation.callback)
+        engine.stop_at(halt)
         halt.succeed()
         return True
 

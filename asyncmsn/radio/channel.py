@@ -47,16 +47,15 @@ from __future__ import annotations
 
 import heapq
 import itertools
-import math
 from collections.abc import Callable
 from enum import IntEnum
 from typing import Protocol
 
 import numpy as np
 import simpy
-from simpy.core import URGENT
 
-from asyncmsn import kernels
+from asyncmsn import engine, kernels
+from asyncmsn.engine import URGENT
 from asyncmsn.radio import compiled
 from asyncmsn.radio.calendar import COPIES, GROUP_BITS, Calendar
 from asyncmsn.radio.delay import ConstantDelay, DelayModel
@@ -194,8 +193,8 @@ class Channel:
         """Seconds added to every copy sent now (latency spikes)."""
         # Without a MAC, copies in flight wait in a calendar (radio.calendar) rather than as
         # an engine event or heap entry each; the engine holds one wake for its first copy.
-        has_engine_keys = hasattr(env, "_eid") and hasattr(env, "_queue")
-        self._calendar = Calendar() if mac is None and has_engine_keys else None
+        self._keys = engine.Keys(env) if engine.has_keys(env) else None
+        self._calendar = Calendar() if mac is None and self._keys is not None else None
         self._packets: dict[int, Packet] = {}
         """The packet of each broadcast (by eid) that may still have copies in the calendar."""
         self._wakes: set[tuple[float, int]] = set()
@@ -350,7 +349,7 @@ class Channel:
     def _hold(self, delays: np.ndarray, packet: Packet, receivers: np.ndarray) -> None:
         """Put copies into the calendar: receiver ``receivers[k]`` after ``delays[k]`` s."""
         calendar = self._calendar
-        eid = next(self.env._eid)
+        eid = self._keys.take()
         before = calendar.head() if len(calendar) else None
         calendar.add(self.env.now, eid, delays, receivers, packet[:STORED])
         self._held(eid, packet, before != calendar.head())
@@ -420,20 +419,18 @@ class Channel:
         if key in self._wakes:
             return
         self._wakes.add(key)
-        wake = _Wake(self.env)
-        wake._ok = True
-        wake._value = key
+        wake = engine.triggered(_Wake(self.env), key)
         wake.callbacks.append(self._woken)
-        heapq.heappush(self.env._queue, (arrival, URGENT, key[1], wake))
+        self._keys.push(arrival, URGENT, key[1], wake)
 
     def _woken(self, event: simpy.Event) -> None:
-        self._wakes.discard(event._value)
-        env, calendar, queue = self.env, self._calendar, self.env._queue
+        self._wakes.discard(event.value)
+        env, calendar, keys = self.env, self._calendar, self._keys
         while len(calendar):
             # The engine's next event, our own wakes aside (they only bring copies).
-            while queue and type(queue[0][3]) is _Wake:
-                self._wakes.discard(heapq.heappop(queue)[3]._value)
-            t, priority, eid = queue[0][:3] if queue else (math.inf, 0, 0)
+            while type(keys.head()) is _Wake:
+                self._wakes.discard(keys.pop().value)
+            t, priority, eid = keys.next_key()
             take = None
             if self._sink_batch is not None and self._plain:
                 take = self._sink_batch()
@@ -493,7 +490,7 @@ class Channel:
     def _broadcast_compiled(self, packet: Packet) -> None:
         """``broadcast`` in one compiled call (``radio.compiled``): same copies, same draws."""
         index, calendar, out = self.index, self._calendar, self._out
-        kin, now, eid = index.kin, self.env.now, next(self.env._eid)
+        kin, now, eid = index.kin, self.env.now, self._keys.take()
         loss, delay = self._loss_draws, self._delay_draws
         while True:
             code = compiled.broadcast(
@@ -668,14 +665,12 @@ class Channel:
             entry = (env.now + delay, next(self._order), packet, receivers, copies)
             heapq.heappush(self._pending, entry)
             return
-        event = simpy.Event(env)
-        event._ok = True
-        event._value = (packet, receivers, copies)
+        event = engine.triggered(simpy.Event(env), (packet, receivers, copies))
         event.callbacks.append(self._arrive)
         env.schedule(event, URGENT, delay)
 
     def _arrive(self, event: simpy.Event) -> None:
-        packet, receivers, copies = event._value
+        packet, receivers, copies = event.value
         self._deliver(self.env.now, packet, receivers, copies)
 
     def _deliver(

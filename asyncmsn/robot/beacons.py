@@ -9,7 +9,8 @@ do it (through ``radio.compiled.broadcast``), then the next instant as ``Robot.r
 from the robot's own stream (``UniformBlock``s).
 
 Exactness. The engine runs events in the order of ``(time, priority, eid)``, the eid taken
-from its counter when the event is scheduled. A robot's process takes one eid for its
+from its counter when the event is scheduled (the contract of ``asyncmsn.engine``, the one
+module that touches SimPy's internals). A robot's process takes one eid for its
 broadcast, then one for the timeout of its next instant; the calendar takes the same ids at
 the same moments (it draws them from the engine's counter), and runs an instant exactly when
 the engine would have resumed the process: every instant whose key ``(time, NORMAL, eid)``
@@ -27,19 +28,16 @@ link fault, for instance). The tests check every output against the processes bi
 
 from __future__ import annotations
 
-import heapq
-import itertools
 import sys
-from collections import deque
 from collections.abc import Generator
 from typing import TYPE_CHECKING
 
 import numpy as np
 import simpy
 from numba import njit
-from simpy.core import NORMAL
 
-from asyncmsn import kernel_cache, kernels
+from asyncmsn import engine, kernel_cache, kernels
+from asyncmsn.engine import NORMAL
 from asyncmsn.radio import calendar, compiled
 from asyncmsn.radio.calendar import COPIES
 from asyncmsn.radio.channel import CopyStatus
@@ -150,8 +148,10 @@ def run_beacons(
     while meta[HELD] > 0:
         i = heap[0]
         t = at[i]
-        # The instant's engine key is (t, NORMAL = 1, eid[i]).
-        if t > limit_t or (t == limit_t and (limit_p < 1 or (limit_p == 1 and eid[i] > limit_e))):
+        # The instant's engine key is (t, NORMAL, eid[i]).
+        if t > limit_t or (
+            t == limit_t and (limit_p < NORMAL or (limit_p == NORMAL and eid[i] > limit_e))
+        ):
             break
         if cmeta[COPIES] > copies_limit:
             code = FLUSH
@@ -195,13 +195,14 @@ class Beacons:
     """The beacon instants of robots that only beacon.
 
     Args:
-        env: The SimPy environment (its event counter and queue are used, see above).
+        env: The SimPy environment (with ``engine.has_keys``: its ids and queue are used).
         fleet: Shared state, clocks and settings.
         channel: The radio; it must have its compiled broadcast (``Channel._fast``).
     """
 
     def __init__(self, env: simpy.Environment, fleet: Fleet, channel: Channel):
         self.env, self.fleet, self.channel = env, fleet, channel
+        self.keys = engine.Keys(env)
         n = len(fleet.kin)
         self.at = np.zeros(n)
         """Each held robot's next instant, seconds."""
@@ -248,7 +249,7 @@ class Beacons:
                 phase = 0.0 + (period - 0.0) * self.jitter_draws[i, 0]  # rng.uniform(0, period)
                 self.jitter_used[i] += 1
             self.at[i] = env.now + phase
-            self.eid[i] = next(env._eid)
+            self.eid[i] = self.keys.take()
             hold(self.at, self.eid, self.heap, self.where, self.meta, i)
         self._started = True
         self._schedule_wake()
@@ -273,14 +274,12 @@ class Beacons:
             return
         i = int(self.heap[0])
         key = (float(self.at[i]), int(self.eid[i]))
-        if self._wake is not None and self._wake._value == key:
+        if self._wake is not None and self._wake.value == key:
             return
-        wake = _BeaconWake(self.env)
-        wake._ok = True
-        wake._value = key
+        wake = engine.triggered(_BeaconWake(self.env), key)
         wake.callbacks.append(self._woken)
         self._wake = wake
-        heapq.heappush(self.env._queue, (key[0], NORMAL, key[1], wake))
+        self.keys.push(key[0], NORMAL, key[1], wake)
 
     def suits(self) -> bool:
         """Whether the held robots may still run here (else they all get processes)."""
@@ -297,7 +296,7 @@ class Beacons:
             for robot in self.robots:
                 robot.leave_calendar()
             return
-        env, channel, fleet = self.env, self.channel, self.fleet
+        channel, fleet = self.channel, self.fleet
         index, calendar, kin = channel.index, channel._calendar, fleet.kin
         loss, delay, out, stats = (
             channel._loss_draws,
@@ -305,9 +304,9 @@ class Beacons:
             channel._out,
             self._stats,
         )
-        queue = env._queue
-        limit = queue[0][:3] if queue else (np.inf, 0, 0)
-        first = next(env._eid)
+        keys = self.keys
+        limit = keys.next_key()
+        first = keys.take()
         self.meta[NEXT_EID] = first
         stats[:] = 0
         while True:
@@ -330,8 +329,7 @@ class Beacons:
             else:
                 channel.prepare(code, float(self.at[self.heap[0]]))
         # The engine's counter goes on after the ids taken here.
-        taken = int(self.meta[NEXT_EID]) - first
-        deque(itertools.islice(env._eid, max(taken - 1, 0)), maxlen=0)
+        keys.skip(int(self.meta[NEXT_EID]) - first - 1)
         beacons, in_range, kept = stats[:3].tolist()
         channel.broadcasts += beacons
         counts = channel.counts
@@ -353,17 +351,15 @@ class Beacons:
         self._release_block(i)
         robot.seq = int(self.seq[i])
         key = (float(self.at[i]), int(self.eid[i]))
-        if self._wake is not None and self._wake._value == key:
+        if self._wake is not None and self._wake.value == key:
             # The calendar's wake is this very instant's: it becomes the robot's timeout (one
             # event per engine key).
             wake, self._wake = self._wake, None
             wake.callbacks.remove(self._woken)
-            wake._value = None
+            engine.triggered(wake, None)
         else:
-            wake = simpy.Event(env)
-            wake._ok = True
-            wake._value = None
-            heapq.heappush(env._queue, (key[0], NORMAL, key[1], wake))
+            wake = engine.triggered(simpy.Event(env))
+            self.keys.push(key[0], NORMAL, key[1], wake)
         self._schedule_wake()
         return env.process(robot.run(wake))
 
@@ -376,9 +372,9 @@ def beacon_calendar(
         return None
     if channel.log is not None or fleet.advertise is not None:
         return None
-    if not (hasattr(env, "_eid") and hasattr(env, "_queue")):
+    if not engine.has_keys(env):
         return None
     return Beacons(env, fleet, channel)
 
 
-kernel_cache.follow(sys.modules[__name__], kernels, calendar, compiled)
+kernel_cache.follow(sys.modules[__name__], engine, kernels, calendar, compiled)
