@@ -34,7 +34,7 @@ from asyncmsn.recording.replay import neighbour_graphs, split_edges
 if TYPE_CHECKING:
     from asyncmsn.config.models import ScenarioConfig
     from asyncmsn.config.world_models import WorldConfig
-    from asyncmsn.simulation import Result
+    from asyncmsn.result import Result
     from asyncmsn.world.world import World
 
 

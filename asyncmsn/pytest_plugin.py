@@ -24,7 +24,7 @@ import pytest
 
 if TYPE_CHECKING:
     from asyncmsn.config.models import ScenarioConfig
-    from asyncmsn.simulation import Result
+    from asyncmsn.result import Result
 
 RUNS = pytest.StashKey[list]()
 """The ``(result, folder)`` pairs of the runs of one test, kept on its item."""

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Generator
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +43,7 @@ from asyncmsn.radio.delay import ConstantDelay, DelayModel, ExponentialDelay, Un
 from asyncmsn.radio.index import RangeIndex
 from asyncmsn.recording.recorder import Recorder
 from asyncmsn.recovery import recovery_summary
+from asyncmsn.result import Result
 from asyncmsn.robot.beacons import beacon_calendar
 from asyncmsn.robot.fleet import Fleet, RobotSettings
 from asyncmsn.robot.neighbourhood import make_neighbourhood
@@ -205,26 +206,6 @@ def delay_model(latency: ConstantLatency | UniformLatency | ExponentialLatency) 
     if isinstance(latency, UniformLatency):
         return UniformDelay(latency.low, latency.high)
     return ExponentialDelay(latency.mean)
-
-
-@dataclass
-class Result:
-    """What a run produces: its tables as DataFrames and a JSON-ready summary.
-
-    Attributes:
-        config: The validated scenario that ran.
-        tables: ``states``, ``metrics``, ``topology`` and, when logged, ``packets``.
-        summary: Counts, final energies and the verdict.
-        final_positions: True positions at the end, (n, 2).
-        final_edges: The graph in use at the end, (m, 2).
-    """
-
-    config: ScenarioConfig
-    tables: dict[str, pd.DataFrame]
-    summary: dict
-    final_positions: np.ndarray
-    final_edges: np.ndarray
-    initial_positions: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
 
 class Simulation:

@@ -42,7 +42,8 @@ from asyncmsn.recovery import (
     result_recovery,
     samples_between,
 )
-from asyncmsn.simulation import Result, run
+from asyncmsn.result import Result
+from asyncmsn.simulation import run
 
 __all__ = [
     "FAULT_KINDS",

@@ -22,7 +22,7 @@ import pandas as pd
 import asyncmsn
 
 if TYPE_CHECKING:
-    from asyncmsn.simulation import Result
+    from asyncmsn.result import Result
 
 TEMP_PREFIX = ".tmp-"
 

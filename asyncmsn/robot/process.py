@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Generator
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 import simpy
@@ -32,7 +32,6 @@ from asyncmsn.radio.packet import Packet
 
 if TYPE_CHECKING:
     from asyncmsn.radio.channel import Channel
-    from asyncmsn.robot.beacons import Beacons
     from asyncmsn.robot.fleet import Fleet
 
 
@@ -49,6 +48,23 @@ class BeaconTrigger:
 
     distance: float
     max_interval: float
+
+
+class BeaconCalendar(Protocol):
+    """What a robot asks of a calendar holding its beacon instants (``robot.beacons.Beacons``).
+
+    Injected, so that this module, the slow path, does not depend on the fast path that
+    reproduces it.
+    """
+
+    seq: np.ndarray
+    """Each held robot's next sequence number."""
+
+    def add(self, robot: Robot) -> None:
+        """Take ``robot`` (created now, in id order) instead of a process of its own."""
+
+    def give_process(self, robot: Robot) -> simpy.Process:
+        """Hand ``robot``, out of the calendar, a process waiting for its pending instant."""
 
 
 class Robot:
@@ -73,7 +89,7 @@ class Robot:
         channel: Channel,
         rng: np.random.Generator,
         trigger: BeaconTrigger | None = None,
-        beacons: Beacons | None = None,
+        beacons: BeaconCalendar | None = None,
     ):
         self.id = robot_id
         self.env = env
