@@ -50,15 +50,33 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
 from asyncmsn.radio.packet import Packet, listed_bytes
 
 if TYPE_CHECKING:
-    from asyncmsn.radio.channel import Channel
+    import simpy
+
     from asyncmsn.radio.reception import SinrMedium, SinrReception
+
+
+class Channel(Protocol):
+    """What an access policy uses of the radio: ``radio.channel.Channel``, seen through this.
+
+    The channel imports this module, so the policies depend on the protocol, not on it.
+    """
+
+    env: simpy.Environment
+    medium: Medium | SinrMedium
+
+    def transmit(self, packet: Packet) -> None:
+        """Put ``packet`` on the air now."""
+
+    def after(self, delay: float, callback: Callable[..., Any], *args: Any) -> None:
+        """Call ``callback(*args)`` after ``delay`` seconds (a normal-priority timeout)."""
+
 
 SPEED_OF_LIGHT = 299_792_458.0
 """Propagation speed of radio waves in m/s."""
