@@ -1,8 +1,13 @@
 """Compiled inner loops of a robot update (numba), one small kernel per concept.
 
 Each kernel mirrors a reference in plain numpy elsewhere in the package (named in its
-docstring) with the same floating-point operations in the same order; the tests check that
-they agree. They are compiled on first use and cached on disk.
+docstring) with the same floating-point operations in the same order. They are compiled on
+first use and cached on disk.
+
+Proved against their references by ``tests/test_kernels.py``,
+``tests/test_controllers.py::test_compiled_cell_agrees_with_the_numpy_references`` and, as the
+fleet's compiled update against its generic one, by
+``tests/test_simulation.py::test_compiled_update_equals_generic_path_bit_for_bit``.
 """
 
 from __future__ import annotations

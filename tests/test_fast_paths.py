@@ -3,7 +3,9 @@
 The beacon calendar (``robot.beacons``) against a SimPy process per robot; the compiled
 broadcast (``radio.compiled``) against the generic one; copies taken in batches ahead of their
 instants (``Fleet.receive_batch``) against one engine instant at a time; early flushes of
-deferred copies against flushes by readers only.
+deferred copies against flushes by readers only; the radio calendar (``radio.calendar``, and
+with it every path that uses SimPy's internals, ``asyncmsn.engine``) against an engine event
+per arrival scheduled through SimPy's public API.
 """
 
 import json
@@ -12,16 +14,27 @@ import numpy as np
 import pytest
 
 import asyncmsn.simulation as simulation_module
+from asyncmsn import engine
 from asyncmsn.simulation import Simulation
 from tests.helpers import scenario
 
 
 def run_with(
-    cfg, monkeypatch, beacons=True, broadcast=True, batch=True, many=True, early_flush=None
+    cfg,
+    monkeypatch,
+    beacons=True,
+    broadcast=True,
+    batch=True,
+    many=True,
+    early_flush=None,
+    engine_keys=True,
 ):
     with monkeypatch.context() as patch:
         if not beacons:
             patch.setattr(simulation_module, "beacon_calendar", lambda *args: None)
+        if not engine_keys:
+            # As if SimPy kept its queue and ids to itself: no calendar, no fast path on it.
+            patch.setattr(engine, "has_keys", lambda env: False)
         sim = Simulation(cfg)
     if not broadcast:
         sim.channel._fast = None
@@ -176,3 +189,19 @@ def test_compiled_broadcast_equals_the_generic_one(cfg, monkeypatch):
     _, slow = run_with(cfg, monkeypatch, beacons=False, broadcast=False)
     assert_same(fast, slow)
     assert np.isfinite(fast.final_positions).all()
+
+
+@pytest.mark.parametrize(
+    "cfg",
+    [static(), static(latency=0.002, loss=0.0), static(FAULTS["crash"]), mobile(), MOBILE["deaf"]],
+    ids=["static", "constant", "crash", "mobile", "mobile-deaf"],
+)
+def test_the_calendar_equals_an_engine_event_per_arrival(cfg, monkeypatch):
+    """Without SimPy's internals a copy is an engine event (deferred: in the channel's heap)."""
+    sim, fast = run_with(cfg, monkeypatch)
+    assert sim.channel._calendar is not None
+    slow_sim, slow = run_with(cfg, monkeypatch, engine_keys=False)
+    assert slow_sim.channel._calendar is None and slow_sim.channel._fast is None
+    assert not slow_sim.robots[0].in_calendar
+    assert fast.summary["packets"]["delivered"] > 1000
+    assert_same(fast, slow)

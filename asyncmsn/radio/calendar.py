@@ -22,6 +22,13 @@ every copy due before anything else happens in one go.
 run, groups in the run)``. The arena is used from the bottom up and compacted when its top
 reaches the end. The functions work on caller-owned arrays in compiled code; ``Calendar``
 owns them and grows them by doubling.
+
+Reproduces: an engine event per group of copies (``Channel._schedule`` through
+``env.schedule``, delivered by ``Channel._arrive``), or, for deferred arrivals, the channel's
+heap ``Channel._pending``; the keys rest on ``asyncmsn.engine``'s contract. Proved by
+``tests/test_calendar.py`` (order through growth against sorted keys, ``pop_before`` against
+brute force) and, whole runs bit for bit, by
+``tests/test_fast_paths.py::test_the_calendar_equals_an_engine_event_per_arrival``.
 """
 
 from __future__ import annotations

@@ -41,6 +41,25 @@ With a MAC (``mac``), ``broadcast`` hands the beacon to the access policy, which
 timeouts); range, loss and positions are then those at transmit time. ``broadcasts`` counts
 transmissions, and ``mac_counts`` the beacons by fate (transmitted, dropped, abandoned,
 waiting) and the busy assessments. Without a MAC the path is the original one.
+
+Fast paths, each with the slow path it reproduces and the tests that prove it bit for bit:
+
+* the calendar (``_hold``, ``_woken``; ``radio.calendar``) reproduces an engine event per
+  arrival (``_schedule``, ``_arrive``): ``tests/test_fast_paths.py::``
+  ``test_the_calendar_equals_an_engine_event_per_arrival``;
+* ``_broadcast_compiled`` (``radio.compiled``) reproduces ``broadcast``'s generic path:
+  ``tests/test_fast_paths.py::test_compiled_broadcast_equals_the_generic_one``;
+* copies taken in one batch at a wake (``sink_batch``) reproduce one engine event's worth at
+  a time: ``tests/test_fast_paths.py::test_copies_taken_in_batches_equal_one_instant_at_a_time``;
+* deferred arrivals (``flush``) reproduce event-driven delivery:
+  ``tests/test_radio.py::test_deferred_arrivals_equal_event_driven_delivery`` (with a MAC,
+  ``tests/test_radio_models.py``; under SINR, ``tests/test_reception.py``, both
+  ``test_deferred_arrivals_equal_event_driven_delivery...``); applied together
+  (``sink_many``: ``_flush_batch``, ``_flush_sinr``, the calendar's ``take_due``) they
+  reproduce one ``sink`` call per arrival:
+  ``tests/test_fast_paths.py::test_deferred_copies_applied_together_equal_one_instant_at_a_time``;
+* ``flush_early`` reproduces flushes by readers only:
+  ``tests/test_fast_paths.py::test_early_flushes_apply_deferred_copies_in_the_same_order``.
 """
 
 from __future__ import annotations

@@ -8,7 +8,12 @@ per receiver in range (kept when ``u < 1 - p``, as ``IndependentLoss.keep``), on
 copy (``low + (high - low) u`` as ``numpy.random.Generator.uniform``, plus the extra delay when
 there is one) and every kept copy into the calendar (``calendar.push_copies``). The draws come
 from ``UniformBlock``s of the channel's loss and delay streams, so they are the very numbers
-the generic path draws (tested).
+the generic path draws.
+
+Reproduces: ``Channel.broadcast``'s generic path (``RangeIndex.within_range``, the loss and
+delay models, ``Channel._schedule_all``). Proved bit for bit by
+``tests/test_fast_paths.py::test_compiled_broadcast_equals_the_generic_one`` (and, as the
+beacon calendar's broadcast, by its tests there).
 """
 
 from __future__ import annotations

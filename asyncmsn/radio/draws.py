@@ -10,7 +10,11 @@ exactly the doubles that as many ``random()`` calls would, and a uniform on ``[l
 Whoever else draws from the stream must ``release`` the block first: the generator then steps
 back over the draws not used (a PCG64 double is one step of its state, and ``advance`` by
 ``2**128 - k`` goes back ``k`` steps), so every draw, buffered or not, is the one the stream
-would have given without the buffer (tested).
+would have given without the buffer.
+
+Reproduces: ``rng.random()`` (and ``rng.uniform(low, high)``) one call per draw. Proved by
+``tests/test_calendar.py::test_a_block_serves_the_stream_and_gives_back_what_it_did_not_use``
+and ``::test_a_uniform_is_low_plus_span_times_one_draw_as_numpy_computes_it``.
 """
 
 from __future__ import annotations

@@ -4,6 +4,10 @@ The channel's calendar (``asyncmsn.radio.calendar``) may hand the fleet every co
 the engine's next event at once (``Fleet.receive_batch``); ``receive_copies`` takes them in
 order, each as ``kernels.receive_and_update`` takes a copy at its instant. It calls kernels of
 another file, so its cache follows that file (``asyncmsn.kernel_cache``).
+
+Reproduces: one engine instant at a time (``Channel._woken`` taking one group, then
+``Fleet.receive`` at its arrival time). Proved bit for bit by
+``tests/test_fast_paths.py::test_copies_taken_in_batches_equal_one_instant_at_a_time``.
 """
 
 from __future__ import annotations

@@ -23,7 +23,14 @@ started where the first robot's would have been.
 A robot leaves the calendar for a SimPy process of its own, waiting for its pending instant
 under the same key, as soon as anything asks for its process (a fault, a crash,
 ``robot.process``); all leave at once when the scenario no longer suits the compiled path (a
-link fault, for instance). The tests check every output against the processes bit for bit.
+link fault, for instance).
+
+Reproduces: a SimPy process per robot (``Robot.run``, ``Robot.beacon``, ``Channel.broadcast``).
+Proved bit for bit, every output, by ``tests/test_fast_paths.py``:
+``test_beacon_calendar_equals_a_process_per_robot``, ``test_beacon_calendar_with_drifting_clocks``,
+``test_robots_asked_for_their_process_before_the_start_keep_their_turn``,
+``test_robots_leave_the_calendar_for_faults_exactly`` and
+``test_early_flushes_apply_deferred_copies_in_the_same_order``.
 """
 
 from __future__ import annotations
@@ -192,7 +199,7 @@ class _BeaconWake(simpy.Event):
 
 
 class Beacons:
-    """The beacon instants of robots that only beacon.
+    """The beacon instants of robots that only beacon (the fast path of the module docstring).
 
     Args:
         env: The SimPy environment (with ``engine.has_keys``: its ids and queue are used).

@@ -20,9 +20,18 @@ the sender's clock put in the packet.
 For the built-in spring law over ``pdt``/``pdt_knn`` the whole update of every receiver of an
 arrival runs in one compiled call (``kernels.receive_and_update``, ``kernels.update_robots``);
 any other strategy or law, and any kinematics with more state than ``p, v`` (unicycles, see
-``Kinematics.compiled_advance``), runs the generic path below, which computes the same numbers
-(tested bit for bit). The compiled calls advance each robot they update themselves, adding
-its segment to its odometer as ``Kinematics.advance`` does (``kernels.advance``).
+``Kinematics.compiled_advance``), runs the generic path below, which computes the same numbers.
+The compiled calls advance each robot they update themselves, adding its segment to its
+odometer as ``Kinematics.advance`` does (``kernels.advance``).
+
+Fast paths here, each with the slow path it reproduces and the tests that prove it bit for bit:
+
+* the compiled update (``kernels.receive_and_update``, ``kernels.update_robots``) reproduces
+  the generic one (``TableStore.deliver``, ``Fleet._generic_update``):
+  ``tests/test_simulation.py::test_compiled_update_equals_generic_path_bit_for_bit``,
+  ``tests/test_limits.py::test_limits_give_the_same_numbers_on_the_generic_path``;
+* ``Fleet.receive_batch`` (``robot.arrivals``) reproduces ``Fleet.receive`` one engine instant
+  at a time: ``tests/test_fast_paths.py::test_copies_taken_in_batches_equal_one_instant_at_a_time``.
 """
 
 from __future__ import annotations
@@ -254,7 +263,8 @@ class Fleet:
 
         ``fields[k]`` is ``Packet[:STORED]``. The copies are taken in order, each as
         ``receive`` takes it at its own time (``robot.arrivals``); only for the
-        fleets ``batch_receiver`` says may.
+        fleets ``batch_receiver`` says may. Reproduces ``receive`` at each copy's instant
+        (``tests/test_fast_paths.py::test_copies_taken_in_batches_equal_one_instant_at_a_time``).
         """
         kin, index, tables = self.kin, self.index, self.tables
         start, total = 0, len(receivers)

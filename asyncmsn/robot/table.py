@@ -74,6 +74,9 @@ class TableStore:
 
         Packet ``k``'s stored fields (``Packet[:STORED]`` as floats) are ``fields[k]`` and its
         receivers ``receivers[offsets[k]:offsets[k+1]]`` (``kernels.store_packets``).
+        Reproduces ``deliver`` packet by packet (``tests/test_table.py``:
+        ``test_batched_delivery_equals_one_packet_at_a_time``,
+        ``test_applying_copies_robot_by_robot_gives_the_same_tables``).
         """
         # Copies to different robots commute: a large batch is applied robot by robot, each
         # table then fetched once for all its copies rather than once per copy.
