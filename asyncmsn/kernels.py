@@ -45,14 +45,17 @@ def table_positions(data, now, predict):  # pragma: no cover - compiled
     m = data.shape[0]
     pos = np.empty((m, 2))
     for r in range(m):
-        if predict:
-            age = now - data[r, 0]
-            pos[r, 0] = data[r, 1] + age * data[r, 3]
-            pos[r, 1] = data[r, 2] + age * data[r, 4]
-        else:
-            pos[r, 0] = data[r, 1]
-            pos[r, 1] = data[r, 2]
+        pos[r, 0], pos[r, 1] = row_position(data, r, now, predict)
     return pos
+
+
+@njit(cache=True)
+def row_position(data, r, now, predict):  # pragma: no cover - compiled
+    """Where table row ``r`` says its sender is (``table_positions`` of one row), metres."""
+    if predict:
+        age = now - data[r, 0]
+        return data[r, 1] + age * data[r, 3], data[r, 2] + age * data[r, 4]
+    return data[r, 1], data[r, 2]
 
 
 @njit(cache=True)
@@ -88,9 +91,16 @@ def gabriel_keep(cx, cy, pos):  # pragma: no cover - compiled
 
     Entry j is True iff no other row k has ``(P_k - c)·(P_k - P_j) < -RTOL |P_j - c|²``.
     """
-    m = pos.shape[0]
-    keep = np.ones(m, dtype=np.bool_)
+    keep = np.empty(pos.shape[0], dtype=np.bool_)
+    gabriel_keep_into(cx, cy, pos, pos.shape[0], keep)
+    return keep
+
+
+@njit(cache=True)
+def gabriel_keep_into(cx, cy, pos, m, keep):  # pragma: no cover - compiled
+    """``gabriel_keep`` of the first ``m`` rows of ``pos`` into ``keep[:m]`` (no allocation)."""
     for j in range(m):
+        keep[j] = True
         ajx = pos[j, 0] - cx
         ajy = pos[j, 1] - cy
         limit = -GABRIEL_RTOL * (ajx * ajx + ajy * ajy)
@@ -103,7 +113,6 @@ def gabriel_keep(cx, cy, pos):  # pragma: no cover - compiled
             if depth < limit:
                 keep[j] = False
                 break
-    return keep
 
 
 @njit(cache=True)
@@ -453,9 +462,24 @@ def remove_rows(i, rows, ids, seq, data, size):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def update_scratch(data):  # pragma: no cover - compiled
+    """Work arrays ``(pos, chosen, rows, keep)`` of ``spring_update`` for ``data``'s tables.
+
+    One set serves any number of updates (an update allocates nothing).
+    """
+    capacity = data.shape[1]
+    return (
+        np.empty((capacity, 2)),
+        np.empty(capacity, dtype=np.int64),
+        np.empty(capacity, dtype=np.int64),
+        np.empty(capacity, dtype=np.bool_),
+    )
+
+
+@njit(cache=True)
 def spring_update(
     i, t, p, v, u, stamp, odometer, snapshot, bounds, ids, seq, data, size, clock, drops,
-    times, timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax,
+    times, timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax, pos, chosen, rows, keep,
 ):  # pragma: no cover - compiled  # fmt: skip
     """One whole robot update of the spring law over a (partial) Delaunay neighbourhood.
 
@@ -465,42 +489,70 @@ def spring_update(
     Gabriel-tests them (``gabriel``), sets the held input ``u_i`` of eq. 4, raises the range
     index's motion bounds and drops the stale rows, noting each dropped sender in ``drops``
     (see ``note_drops``). It composes the kernels above in the order of the generic path of
-    ``Fleet.update``, so both give the same numbers.
+    ``Fleet.update``, so both give the same numbers; ``pos, chosen, rows, keep`` are work
+    arrays of the table capacity (``update_scratch``), so an update allocates nothing.
 
     Returns:
-        The chosen neighbour ids, sorted.
+        ``m``: the chosen neighbour ids are ``chosen[:m]``, sorted.
     """
     advance(i, t, p, v, u, stamp, odometer)
     ox = p[i, 0]
     oy = p[i, 1]
-    m = size[i]
-    table = data[i, :m]
+    table = data[i]
     now = local_time(i, t, clock)
-    # Without dead reckoning the positions are the table's own columns: no copy.
-    everywhere = table_positions(table, now, True) if predict else table[:, 1:3]
-    fresh, usable = usable_rows(table, everywhere, now, timeout, ox, oy, range2)
-    rows = np.flatnonzero(usable)
-    pos = everywhere[rows]
-    chosen = ids[i, :m][rows]
-    if knn > 0 and rows.shape[0] > knn:
-        pick = nearest(ox, oy, pos, chosen, knn)
-        pos = pos[pick]
-        chosen = chosen[pick]
-    if gabriel and chosen.shape[0] > 1:
-        keep = gabriel_keep(ox, oy, pos)
-        pos = pos[keep]
-        chosen = chosen[keep]
-    fx, fy = spring_force(i, ox, oy, chosen, pos, k, c)
+    used = 0
+    stale = 0
+    # usable_rows over table_positions, keeping the usable rows' positions and ids in order.
+    for r in range(size[i]):
+        fresh = now - table[r, 0] <= timeout
+        x, y = row_position(table, r, now, predict)
+        dx = x - ox
+        dy = y - oy
+        if fresh and dx * dx + dy * dy <= range2:
+            pos[used, 0] = x
+            pos[used, 1] = y
+            chosen[used] = ids[i, r]
+            used += 1
+        elif not fresh:
+            rows[stale] = r
+            stale += 1
+    if knn > 0 and used > knn:
+        pick = nearest(ox, oy, pos[:used], chosen[:used], knn)
+        for a in range(pick.shape[0]):  # pick is ascending: moving rows down is safe
+            pos[a, 0], pos[a, 1], chosen[a] = pos[pick[a], 0], pos[pick[a], 1], chosen[pick[a]]
+        used = pick.shape[0]
+    if gabriel and used > 1:
+        gabriel_keep_into(ox, oy, pos, used, keep)
+        kept = 0
+        for a in range(used):
+            if keep[a]:
+                pos[kept, 0], pos[kept, 1], chosen[kept] = pos[a, 0], pos[a, 1], chosen[a]
+                kept += 1
+        used = kept
+    fx, fy = spring_force(i, ox, oy, chosen[:used], pos[:used], k, c)
     u[i, 0] = -fx - kv * v[i, 0]
     u[i, 1] = -fy - kv * v[i, 1]
     times[i, 0] = t
     times[i, 1] = limit_input(i, v, u, amax, vmax)
     note_change(i, p, v, u, snapshot, bounds)
-    stale = np.flatnonzero(~fresh)
-    if stale.shape[0]:
-        note_drops(i, ids[i, stale], table[stale, 0], drops)
-        remove_rows(i, stale, ids, seq, data, size)
-    return np.sort(chosen)
+    if stale:
+        gone = rows[:stale]
+        note_drops(i, ids[i, gone], table[gone, 0], drops)
+        remove_rows(i, gone, ids, seq, data, size)
+    sort_ids(chosen, used)
+    return used
+
+
+@njit(cache=True)
+def sort_ids(ids, m):  # pragma: no cover - compiled
+    """Sort ``ids[:m]`` (distinct) in place by insertion: what ``np.sort`` gives, for short m."""
+    for a in range(1, m):
+        x = ids[a]
+        b = a - 1
+        while b >= 0 and ids[b] > x:
+            ids[b + 1] = ids[b]
+            b -= 1
+        ids[b + 1] = x
 
 
 @njit(cache=True)
@@ -578,14 +630,16 @@ def update_robots(
         The number of robots whose neighbour set changed.
     """
     timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax = update_params(params)
+    pos, chosen, rows, keep = update_scratch(data)
     count = 0
     for q in range(robots.shape[0]):
         i = robots[q]
-        chosen = spring_update(
+        m = spring_update(
             i, t, p, v, u, stamp, odometer, snapshot, bounds, ids, seq, data, size, clock,
-            drops, times, timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax,
+            drops, times, timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax, pos,
+            chosen, rows, keep,
         )  # fmt: skip
-        count += note_set(i, chosen, nbr, nbr_count, out_int, out_sets, count)
+        count += note_set(i, chosen[:m], nbr, nbr_count, out_int, out_sets, count)
     return count
 
 

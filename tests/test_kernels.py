@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -55,3 +56,13 @@ def test_usable_rows_filters_age_and_range():
     fresh, usable = kernels.usable_rows(data, data[:, 1:3], 1.0, 0.5, 0.0, 0.0, 100.0**2)
     np.testing.assert_array_equal(fresh, [False, True, True])
     np.testing.assert_array_equal(usable, [False, True, False])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_sort_ids_sorts_a_prefix_in_place_as_numpy_does(seed):
+    rng = np.random.default_rng(seed)
+    ids = rng.permutation(1000)[:40].astype(np.int64)
+    m = int(rng.integers(0, 41))
+    expected = np.concatenate([np.sort(ids[:m]), ids[m:]])
+    kernels.sort_ids(ids, m)
+    np.testing.assert_array_equal(ids, expected)

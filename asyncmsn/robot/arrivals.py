@@ -42,6 +42,7 @@ def receive_copies(
         store and call again from ``stop``).
     """
     timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax = kernels.update_params(params)
+    pos, chosen, rows, keep = kernels.update_scratch(data)  # one set for the whole batch
     count = 0
     for q in range(start, receivers.shape[0]):
         if count == out_int.shape[1]:
@@ -53,11 +54,12 @@ def receive_copies(
         ):
             return q, count, True
         t = times[q]
-        chosen = kernels.spring_update(
+        m = kernels.spring_update(
             i, t, p, v, u, stamp, odometer, snapshot, bounds, ids, seq, data, size, clock,
-            drops, tms, timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax,
+            drops, tms, timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax, pos,
+            chosen, rows, keep,
         )  # fmt: skip
-        if kernels.note_set(i, chosen, nbr, nbr_count, out_int, out_sets, count):
+        if kernels.note_set(i, chosen[:m], nbr, nbr_count, out_int, out_sets, count):
             out_time[count] = t
             count += 1
         if drops[0, 0] > 0:
