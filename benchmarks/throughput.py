@@ -9,6 +9,8 @@ Workload: n robots uniform in a square sized so that each has about 12 others wi
   [0.5, 1.5] ms: control updates per second and simulated seconds per wall second.
 
 Each (case, n) runs in its own subprocess so that peak memory (``ru_maxrss``) is its own.
+Rates are per wall second of the run; ``cpu_s`` and ``control_updates_per_cpu_s`` give the
+run's CPU time (``time.process_time``), which a shared machine's load moves less.
 
     python benchmarks/throughput.py                      # all cases, n = 100, 1000, 10000
     python benchmarks/throughput.py --n 100 1000 --case radio --duration 5
@@ -92,9 +94,11 @@ def measure(case: str, n: int, duration: float) -> dict:
     start = time.perf_counter()
     sim = Simulation(cfg)
     setup = time.perf_counter() - start
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     result = sim.run()
     wall = time.perf_counter() - start
+    # CPU time of the run too: on a shared machine it moves less with the load than wall time.
+    cpu = time.process_time() - cpu_start
     summary = result.summary
     simulated = summary["end_time"]
     peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
@@ -105,10 +109,12 @@ def measure(case: str, n: int, duration: float) -> dict:
         stopped_early=summary["stopped_early"],
         setup_s=round(setup, 3),
         wall_s=round(wall, 3),
+        cpu_s=round(cpu, 3),
         deliveries=summary["packets"]["delivered"],
         deliveries_per_s=round(summary["packets"]["delivered"] / wall),
         broadcasts_per_s=round(summary["broadcasts"] / wall),
         control_updates_per_s=round(summary["control_updates"] / wall),
+        control_updates_per_cpu_s=round(summary["control_updates"] / cpu) if cpu > 0 else None,
         sim_s_per_wall_s=round(simulated / wall, 4),
         peak_rss_mib=round(peak_mib, 1),
     )

@@ -20,6 +20,7 @@ FIELDS = [
     "sim_seconds",
     "setup_s",
     "wall_s",
+    "cpu_s",
     "deliveries_per_s",
     "broadcasts_per_s",
     "control_updates_per_s",
@@ -59,13 +60,14 @@ def test_throughput_one(case):
     assert row["n"] == 60
     assert row["sim_seconds"] == 0.5 and not row["stopped_early"]
     assert row["setup_s"] >= 0
-    for key in ("wall_s", "broadcasts_per_s", "sim_s_per_wall_s", "peak_rss_mib"):
+    for key in ("wall_s", "cpu_s", "broadcasts_per_s", "sim_s_per_wall_s", "peak_rss_mib"):
         assert row[key] > 0, key
     if case == "radio":
         assert row["deliveries_per_s"] > 0
         assert row["control_updates_per_s"] == 0
     else:
         assert row["control_updates_per_s"] > 0
+        assert row["control_updates_per_cpu_s"] > 0
         assert row["deliveries_per_s"] > 0
 
 
