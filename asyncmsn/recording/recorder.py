@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from asyncmsn.kernels import sorted_difference
+from asyncmsn.kernels import set_changes, sorted_difference
 from asyncmsn.radio.channel import STATUS_NAMES, PacketLog
 
 TOPOLOGY_EVENTS = ["gained", "lost"]
@@ -83,6 +83,25 @@ class Recorder:
                 self._topology.append((t, robot, gained, 0))
             if len(lost):
                 self._topology.append((t, robot, lost, 1))
+
+    def topology_changes(
+        self, times: list[float], robots: list[int], sizes: np.ndarray, sets: np.ndarray
+    ) -> None:
+        """``topology_change`` for many changes in order, their differences in one call.
+
+        Change q: robot ``robots[q]`` at ``times[q]``, seconds, its set going from
+        ``sets[0, q, :sizes[0, q]]`` to ``sets[1, q, :sizes[1, q]]`` (sorted int64 ids).
+        Records exactly what ``topology_change`` would, change by change.
+        """
+        flat, bounds = set_changes(sizes, sets, len(robots))
+        self.topology_events += int(bounds[-1, 2]) if len(robots) else 0
+        if self.log_topology:
+            append = self._topology.append
+            for t, robot, (first, middle, last) in zip(times, robots, bounds.tolist(), strict=True):
+                if middle > first:
+                    append((t, robot, flat[first:middle], 0))
+                if last > middle:
+                    append((t, robot, flat[middle:last], 1))
 
     def fault(
         self,

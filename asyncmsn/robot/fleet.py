@@ -288,10 +288,8 @@ class Fleet:
     def _record_changes(self, t: float | np.ndarray, changed: int) -> None:
         # t: the time of every change, or each change's time (``receive_batch``).
         ids, sizes, sets = self._out_int[0], self._out_int[1:], self._out_sets
-        record = self.recorder.topology_change
         times = t[:changed].tolist() if isinstance(t, np.ndarray) else [t] * changed
-        for q, (before, after) in enumerate(sizes[:, :changed].T.tolist()):
-            record(times[q], int(ids[q]), sets[0, q, :before].copy(), sets[1, q, :after].copy())
+        self.recorder.topology_changes(times, ids[:changed].tolist(), sizes, sets)
 
     def _fit_neighbour_store(self, size: int) -> None:
         width = self._nbr.shape[1]

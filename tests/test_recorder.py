@@ -1,0 +1,39 @@
+"""Recorder.topology_changes (one compiled call for a batch) against topology_change."""
+
+import numpy as np
+import pytest
+
+from asyncmsn.recording.recorder import Recorder
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_batched_changes_record_what_one_by_one_records(seed):
+    rng = np.random.default_rng(seed)
+    count, width = 40, 12
+    sizes = np.zeros((2, count + 3), dtype=np.int64)  # buffers wider than the changes
+    sets = np.full((2, count + 3, width), -1, dtype=np.int64)
+    for q in range(count):
+        for side in range(2):
+            m = int(rng.integers(0, width + 1))
+            sizes[side, q] = m
+            sets[side, q, :m] = np.sort(rng.choice(30, size=m, replace=False))
+    times = np.sort(rng.uniform(0, 5, count)).tolist()
+    robots = rng.integers(0, 50, count).tolist()
+    one, many = Recorder(), Recorder()
+    for q in range(count):
+        old, new = sets[0, q, : sizes[0, q]], sets[1, q, : sizes[1, q]]
+        one.topology_change(times[q], robots[q], old.copy(), new.copy())
+    many.topology_changes(times, robots, sizes, sets)
+    assert many.topology_events == one.topology_events > 0
+    assert many.topology_table().equals(one.topology_table())
+    assert len(one.topology_table()) == one.topology_events
+
+
+def test_no_changes_and_no_log():
+    empty = np.zeros((2, 4), dtype=np.int64), np.zeros((2, 4, 3), dtype=np.int64)
+    recorder = Recorder(log_topology=False)
+    recorder.topology_changes([], [], *empty)
+    sizes = np.array([[2], [1]], dtype=np.int64)
+    sets = np.array([[[1, 4, 0]], [[4, 0, 0]]], dtype=np.int64)
+    recorder.topology_changes([1.0], [3], sizes, sets)
+    assert recorder.topology_events == 1 and len(recorder.topology_table()) == 0
