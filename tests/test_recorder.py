@@ -6,10 +6,10 @@ import pytest
 from asyncmsn.recording.recorder import Recorder
 
 
-@pytest.mark.parametrize("seed", range(5))
-def test_batched_changes_record_what_one_by_one_records(seed):
+@pytest.mark.parametrize("seed, count", [(0, 40), (1, 40), (2, 40), (3, 1), (4, 2), (5, 1)])
+def test_batched_changes_record_what_one_by_one_records(seed, count):
     rng = np.random.default_rng(seed)
-    count, width = 40, 12
+    width = 12
     sizes = np.zeros((2, count + 3), dtype=np.int64)  # buffers wider than the changes
     sets = np.full((2, count + 3, width), -1, dtype=np.int64)
     for q in range(count):
@@ -24,7 +24,8 @@ def test_batched_changes_record_what_one_by_one_records(seed):
         old, new = sets[0, q, : sizes[0, q]], sets[1, q, : sizes[1, q]]
         one.topology_change(times[q], robots[q], old.copy(), new.copy())
     many.topology_changes(times, robots, sizes, sets)
-    assert many.topology_events == one.topology_events > 0
+    assert many.topology_events == one.topology_events
+    assert one.topology_events > 0 or count == 1
     assert many.topology_table().equals(one.topology_table())
     assert len(one.topology_table()) == one.topology_events
 

@@ -93,6 +93,11 @@ class Recorder:
         ``sets[0, q, :sizes[0, q]]`` to ``sets[1, q, :sizes[1, q]]`` (sorted int64 ids).
         Records exactly what ``topology_change`` would, change by change.
         """
+        if len(robots) == 1:
+            # Half the batches bring one change, for which the compiled pair costs more.
+            old, new = sets[0, 0, : sizes[0, 0]], sets[1, 0, : sizes[1, 0]]
+            self.topology_change(times[0], robots[0], old, new)
+            return
         flat, bounds = set_changes(sizes, sets, len(robots))
         self.topology_events += int(bounds[-1, 2]) if len(robots) else 0
         if self.log_topology:
