@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Generator
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import simpy
 
+from asyncmsn import engine
 from asyncmsn.config.models import (
     ConstantLatency,
     ExplicitPlacement,
@@ -43,6 +44,7 @@ from asyncmsn.radio.index import RangeIndex
 from asyncmsn.radio.ns3.sync import Ns3Environment
 from asyncmsn.recording.recorder import Recorder
 from asyncmsn.recovery import recovery_summary
+from asyncmsn.result import Result
 from asyncmsn.robot.beacons import beacon_calendar
 from asyncmsn.robot.fleet import Fleet, RobotSettings
 from asyncmsn.robot.neighbourhood import make_neighbourhood
@@ -51,7 +53,7 @@ from asyncmsn.robot.sensing import ObstacleSensing
 from asyncmsn.robot.unicycle import build_kinematics, point_speed_limit
 from asyncmsn.robot.walls import WallContacts
 from asyncmsn.streams import Component, Streams
-from asyncmsn.verdict import VerdictRule
+from asyncmsn.verdict import VerdictRule, split_caution
 from asyncmsn.world.shapes import arena_polygon
 from asyncmsn.world.world import World
 
@@ -205,26 +207,6 @@ def delay_model(latency: ConstantLatency | UniformLatency | ExponentialLatency) 
     if isinstance(latency, UniformLatency):
         return UniformDelay(latency.low, latency.high)
     return ExponentialDelay(latency.mean)
-
-
-@dataclass
-class Result:
-    """What a run produces: its tables as DataFrames and a JSON-ready summary.
-
-    Attributes:
-        config: The validated scenario that ran.
-        tables: ``states``, ``metrics``, ``topology`` and, when logged, ``packets``.
-        summary: Counts, final energies and the verdict.
-        final_positions: True positions at the end, (n, 2).
-        final_edges: The graph in use at the end, (m, 2).
-    """
-
-    config: ScenarioConfig
-    tables: dict[str, pd.DataFrame]
-    summary: dict
-    final_positions: np.ndarray
-    final_edges: np.ndarray
-    initial_positions: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
 
 class Simulation:
@@ -508,7 +490,7 @@ class Simulation:
         # How SimPy itself ends env.run(until=...): an event whose callback raises
         # StopSimulation; nothing after this instant's urgent arrivals runs.
         halt = self.env.event()
-        halt.callbacks.append(simpy.core.StopSimulation.callback)
+        engine.stop_at(halt)
         halt.succeed()
         return True
 
@@ -574,6 +556,8 @@ class Simulation:
         end_time = float(last["t"])
         judged = self.verdict_rule.judge(self.watch, end_time)
         verdict, reason = judged.verdict, judged.reason
+        if verdict == "converged":
+            reason += split_caution(metrics)
         if self.stopped is not None:
             reason = f"{self.stopped[1]}; run stopped at t = {self.stopped[0]:g} s"
         return dict(

@@ -41,22 +41,40 @@ With a MAC (``mac``), ``broadcast`` hands the beacon to the access policy, which
 timeouts); range, loss and positions are then those at transmit time. ``broadcasts`` counts
 transmissions, and ``mac_counts`` the beacons by fate (transmitted, dropped, abandoned,
 waiting) and the busy assessments. Without a MAC the path is the original one.
+
+Fast paths, each with the slow path it reproduces and the tests that prove it bit for bit:
+
+* the calendar (``_hold``, ``_woken``; ``radio.calendar``) reproduces an engine event per
+  arrival (``_schedule``, ``_arrive``): ``tests/test_fast_paths.py::``
+  ``test_the_calendar_equals_an_engine_event_per_arrival``;
+* ``_broadcast_compiled`` (``radio.compiled``) reproduces ``broadcast``'s generic path:
+  ``tests/test_fast_paths.py::test_compiled_broadcast_equals_the_generic_one``;
+* copies taken in one batch at a wake (``sink_batch``) reproduce one engine event's worth at
+  a time: ``tests/test_fast_paths.py::test_copies_taken_in_batches_equal_one_instant_at_a_time``;
+* deferred arrivals (``flush``) reproduce event-driven delivery:
+  ``tests/test_radio.py::test_deferred_arrivals_equal_event_driven_delivery`` (with a MAC,
+  ``tests/test_radio_models.py``; under SINR, ``tests/test_reception.py``, both
+  ``test_deferred_arrivals_equal_event_driven_delivery...``); applied together
+  (``sink_many``: ``_flush_batch``, ``_flush_sinr``, the calendar's ``take_due``) they
+  reproduce one ``sink`` call per arrival:
+  ``tests/test_fast_paths.py::test_deferred_copies_applied_together_equal_one_instant_at_a_time``;
+* ``flush_early`` reproduces flushes by readers only:
+  ``tests/test_fast_paths.py::test_early_flushes_apply_deferred_copies_in_the_same_order``.
 """
 
 from __future__ import annotations
 
 import heapq
 import itertools
-import math
 from collections.abc import Callable
 from enum import IntEnum
 from typing import Protocol
 
 import numpy as np
 import simpy
-from simpy.core import URGENT
 
-from asyncmsn import kernels
+from asyncmsn import engine, kernels
+from asyncmsn.engine import URGENT
 from asyncmsn.radio import compiled
 from asyncmsn.radio.calendar import COPIES, GROUP_BITS, Calendar
 from asyncmsn.radio.delay import ConstantDelay, DelayModel
@@ -194,8 +212,8 @@ class Channel:
         """Seconds added to every copy sent now (latency spikes)."""
         # Without a MAC, copies in flight wait in a calendar (radio.calendar) rather than as
         # an engine event or heap entry each; the engine holds one wake for its first copy.
-        has_engine_keys = hasattr(env, "_eid") and hasattr(env, "_queue")
-        self._calendar = Calendar() if mac is None and has_engine_keys else None
+        self._keys = engine.Keys(env) if engine.has_keys(env) else None
+        self._calendar = Calendar() if mac is None and self._keys is not None else None
         self._packets: dict[int, Packet] = {}
         """The packet of each broadcast (by eid) that may still have copies in the calendar."""
         self._wakes: set[tuple[float, int]] = set()
@@ -350,7 +368,7 @@ class Channel:
     def _hold(self, delays: np.ndarray, packet: Packet, receivers: np.ndarray) -> None:
         """Put copies into the calendar: receiver ``receivers[k]`` after ``delays[k]`` s."""
         calendar = self._calendar
-        eid = next(self.env._eid)
+        eid = self._keys.take()
         before = calendar.head() if len(calendar) else None
         calendar.add(self.env.now, eid, delays, receivers, packet[:STORED])
         self._held(eid, packet, before != calendar.head())
@@ -420,20 +438,18 @@ class Channel:
         if key in self._wakes:
             return
         self._wakes.add(key)
-        wake = _Wake(self.env)
-        wake._ok = True
-        wake._value = key
+        wake = engine.triggered(_Wake(self.env), key)
         wake.callbacks.append(self._woken)
-        heapq.heappush(self.env._queue, (arrival, URGENT, key[1], wake))
+        self._keys.push(arrival, URGENT, key[1], wake)
 
     def _woken(self, event: simpy.Event) -> None:
-        self._wakes.discard(event._value)
-        env, calendar, queue = self.env, self._calendar, self.env._queue
+        self._wakes.discard(event.value)
+        env, calendar, keys = self.env, self._calendar, self._keys
         while len(calendar):
             # The engine's next event, our own wakes aside (they only bring copies).
-            while queue and type(queue[0][3]) is _Wake:
-                self._wakes.discard(heapq.heappop(queue)[3]._value)
-            t, priority, eid = queue[0][:3] if queue else (math.inf, 0, 0)
+            while type(keys.head()) is _Wake:
+                self._wakes.discard(keys.pop().value)
+            t, priority, eid = keys.next_key()
             take = None
             if self._sink_batch is not None and self._plain:
                 take = self._sink_batch()
@@ -493,7 +509,7 @@ class Channel:
     def _broadcast_compiled(self, packet: Packet) -> None:
         """``broadcast`` in one compiled call (``radio.compiled``): same copies, same draws."""
         index, calendar, out = self.index, self._calendar, self._out
-        kin, now, eid = index.kin, self.env.now, next(self.env._eid)
+        kin, now, eid = index.kin, self.env.now, self._keys.take()
         loss, delay = self._loss_draws, self._delay_draws
         while True:
             code = compiled.broadcast(
@@ -668,14 +684,12 @@ class Channel:
             entry = (env.now + delay, next(self._order), packet, receivers, copies)
             heapq.heappush(self._pending, entry)
             return
-        event = simpy.Event(env)
-        event._ok = True
-        event._value = (packet, receivers, copies)
+        event = engine.triggered(simpy.Event(env), (packet, receivers, copies))
         event.callbacks.append(self._arrive)
         env.schedule(event, URGENT, delay)
 
     def _arrive(self, event: simpy.Event) -> None:
-        packet, receivers, copies = event._value
+        packet, receivers, copies = event.value
         self._deliver(self.env.now, packet, receivers, copies)
 
     def _deliver(

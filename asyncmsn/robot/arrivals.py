@@ -4,6 +4,10 @@ The channel's calendar (``asyncmsn.radio.calendar``) may hand the fleet every co
 the engine's next event at once (``Fleet.receive_batch``); ``receive_copies`` takes them in
 order, each as ``kernels.receive_and_update`` takes a copy at its instant. It calls kernels of
 another file, so its cache follows that file (``asyncmsn.kernel_cache``).
+
+Reproduces: one engine instant at a time (``Channel._woken`` taking one group, then
+``Fleet.receive`` at its arrival time). Proved bit for bit by
+``tests/test_fast_paths.py::test_copies_taken_in_batches_equal_one_instant_at_a_time``.
 """
 
 from __future__ import annotations
@@ -38,6 +42,7 @@ def receive_copies(
         store and call again from ``stop``).
     """
     timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax = kernels.update_params(params)
+    pos, chosen, rows, keep = kernels.update_scratch(data)  # one set for the whole batch
     count = 0
     for q in range(start, receivers.shape[0]):
         if count == out_int.shape[1]:
@@ -49,11 +54,12 @@ def receive_copies(
         ):
             return q, count, True
         t = times[q]
-        chosen = kernels.spring_update(
+        m = kernels.spring_update(
             i, t, p, v, u, stamp, odometer, snapshot, bounds, ids, seq, data, size, clock,
-            drops, tms, timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax,
+            drops, tms, timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax, pos,
+            chosen, rows, keep,
         )  # fmt: skip
-        if kernels.note_set(i, chosen, nbr, nbr_count, out_int, out_sets, count):
+        if kernels.note_set(i, chosen[:m], nbr, nbr_count, out_int, out_sets, count):
             out_time[count] = t
             count += 1
         if drops[0, 0] > 0:

@@ -23,13 +23,12 @@ process or several.
 
 from __future__ import annotations
 
-import heapq
 import itertools
 
 import numpy as np
 import simpy
-from simpy.core import URGENT
 
+from asyncmsn import engine
 from asyncmsn.config.ns3_models import Ns3Config
 from asyncmsn.config.radio_models import FixedRssConfig
 from asyncmsn.radio.channel import STATUS_NAMES, CopyStatus, PacketLog
@@ -116,6 +115,7 @@ class Ns3Channel:
         self.impairments = _LinkFaults(self)
         self.extra_delay = 0.0
         """Latency spikes are not modelled under ns-3 (the config refuses them)."""
+        self._keys = engine.Keys(env)
         env.radio = self
 
     # --- what robots, faults and the simulation call ------------------------------------
@@ -230,14 +230,13 @@ class Ns3Channel:
             cut = np.flatnonzero((times[1:] != times[:-1]) | (frames[1:] != frames[:-1])) + 1
             edges = [0, *cut.tolist(), len(times)]
             bounds = list(itertools.pairwise(edges))
-        env, queue = self.env, self.env._queue
+        env, keys = self.env, self._keys
         for start, stop in bounds:
             at = max(int(times[start]) / 1e9, env.now)
-            event = simpy.Event(env)
-            event._ok = True
-            event._value = (self.frames[frames[start]], receivers[start:stop])
+            packet = self.frames[frames[start]]
+            event = engine.triggered(simpy.Event(env), (packet, receivers[start:stop]))
             event.callbacks.append(self._arrive)
-            heapq.heappush(queue, (at, URGENT, next(env._eid), event))
+            keys.push(at, engine.URGENT, keys.take(), event)
 
     def _arrive(self, event: simpy.Event) -> None:
         packet, receivers = event._value
