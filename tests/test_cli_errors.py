@@ -314,6 +314,20 @@ def test_an_empty_file_is_an_error_pointing_to_the_embedded_default(tmp_path, ca
             "faults:\n  - {kind: crash, robots: [1], at: '3'}\n",
             'f.yaml:2: faults.0.at: Input should be a valid number (got "3")',
         ),
+        # radio.loss is validated by hand (radio_models._validate_loss), outside the models.
+        ("radio:\n  loss: true\n", "f.yaml:2: radio.loss: Input should be a valid number (got true)"),  # noqa: E501
+        (
+            "radio:\n  loss: [0.1, true]\n",
+            "f.yaml:2: radio.loss.1: Input should be a valid number (got true)",
+        ),
+        (
+            "radio:\n  loss: {kind: shadowing, sigma_db: true}\n",
+            "f.yaml:2: radio.loss.sigma_db: Input should be a valid number (got true)",
+        ),
+        (
+            "radio:\n  loss: [{kind: shadowing, sigma_db: '3'}]\n",
+            'f.yaml:2: radio.loss.0.sigma_db: Input should be a valid number (got "3")',
+        ),
     ],
 )  # fmt: skip
 def test_numbers_are_strict_no_booleans_no_strings(tmp_path, capsys, text, expected):

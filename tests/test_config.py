@@ -394,11 +394,13 @@ def _all_models():
 
 
 def test_every_config_field_documents_its_default():
+    from asyncmsn.config.base import field_docs
+
     missing = [
         f"{model.__name__}.{name}"
         for model in _all_models()
-        for name, field in model.model_fields.items()
-        if not field.description or "default" not in field.description.lower()
+        for name in model.model_fields
+        if "default" not in field_docs(model).get(name, "").lower()
     ]
     assert missing == []
 
@@ -407,6 +409,7 @@ def test_every_radio_model_field_documents_its_unit_and_default():
     from pydantic import BaseModel
 
     import asyncmsn.config.radio_models as radio_models
+    from asyncmsn.config.base import field_docs
 
     models = [
         obj
@@ -419,8 +422,8 @@ def test_every_radio_model_field_documents_its_unit_and_default():
     missing = [
         f"{model.__name__}.{name}"
         for model in models
-        for name, field in model.model_fields.items()
-        if not field.description or "default" not in field.description.lower()
+        for name in model.model_fields
+        if "default" not in field_docs(model).get(name, "").lower()
     ]
     assert missing == []
 

@@ -382,7 +382,9 @@ def test_bad_unicycle_values_name_their_keys(tmp_path):
 
 
 def test_unicycle_fields_document_unit_and_default():
+    from asyncmsn.config.base import field_docs
     from asyncmsn.config.unicycle_models import UnicycleConfig
 
-    for name, field in UnicycleConfig.model_fields.items():
-        assert "default" in field.description.lower(), name
+    docs = field_docs(UnicycleConfig)
+    for name in UnicycleConfig.model_fields:
+        assert "default" in docs.get(name, "").lower(), name

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Discriminator
+from pydantic import BaseModel, ConfigDict, Discriminator, TypeAdapter
 from pydantic_core import PydanticCustomError, SchemaValidator
 
 
@@ -82,9 +82,15 @@ class Strict(BaseModel):
 
     Numbers are strict (see ``_strict_numbers``): a boolean or a string where a number is
     expected is an error, not a silent conversion; an int is a fine float.
+
+    Validators are built on first use (``defer_build``): a run validates one
+    ``ScenarioConfig``, whose validator holds its sections', so building each section's own
+    at import would be wasted start-up. Field descriptions come from the attribute docstrings
+    on demand (``field_docs``) rather than pydantic's ``use_attribute_docstrings``, which
+    parses every class's source at import for text only the documentation reads.
     """
 
-    model_config = ConfigDict(extra="forbid", use_attribute_docstrings=True, frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, defer_build=True)
 
     @classmethod
     def __pydantic_on_complete__(cls) -> None:
@@ -98,3 +104,49 @@ class Strict(BaseModel):
             cls.__pydantic_validator__ = SchemaValidator(cls.__pydantic_core_schema__)
         finally:
             cls.__pydantic_complete__ = True
+
+
+class StrictAdapter:
+    """``TypeAdapter(annotation).validate_python`` with numbers as strict as the models'.
+
+    Built on first use, as the models are (``defer_build``): the models it holds are then
+    generated inline, without their own ``__pydantic_on_complete__``, so its whole schema is
+    made strict here.
+
+    Args:
+        annotation: The type to validate, e.g. an ``Annotated`` union of models.
+    """
+
+    def __init__(self, annotation: Any):
+        self.annotation = annotation
+        self._validator: SchemaValidator | None = None
+
+    def validate_python(self, value: Any) -> Any:
+        """Validate ``value`` (raises ``pydantic.ValidationError``)."""
+        if self._validator is None:
+            schema = TypeAdapter(self.annotation).core_schema
+            _strict_numbers(schema)
+            self._validator = SchemaValidator(schema)
+        return self._validator.validate_python(value)
+
+
+def field_docs(model: type[BaseModel]) -> dict[str, str]:
+    """Each field's attribute docstring (the string literal under it), inherited ones included.
+
+    The text pydantic's ``use_attribute_docstrings`` would make the field's ``description``:
+    the unit and default of every config key, for the configuration reference.
+
+    Args:
+        model: A config model.
+
+    Returns:
+        Field name to cleaned docstring, for the fields that have one.
+    """
+    # pydantic's own extraction, the one use_attribute_docstrings runs (by source, not frames).
+    from pydantic._internal._docs_extraction import extract_docstrings_from_cls
+
+    docs: dict[str, str] = {}
+    for klass in reversed(model.__mro__):
+        if issubclass(klass, BaseModel) and klass is not BaseModel:
+            docs.update(extract_docstrings_from_cls(klass, use_inspect=True))
+    return {name: docs[name] for name in model.model_fields if name in docs}

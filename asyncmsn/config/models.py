@@ -1,8 +1,8 @@
 """Pydantic models of a scenario file.
 
-Every field carries its unit and default in its attribute docstring; pydantic turns those
-docstrings into field descriptions (``use_attribute_docstrings``), so ``asyncmsn validate``
-and the JSON schema show them too. Unknown keys are errors (``extra="forbid"``).
+Every field carries its unit and default in its attribute docstring, which the generated
+configuration reference shows (``base.field_docs``, ``reference.py``). Unknown keys are errors
+(``extra="forbid"``).
 """
 
 from __future__ import annotations

@@ -17,14 +17,13 @@ from pydantic import (
     BeforeValidator,
     Field,
     Tag,
-    TypeAdapter,
     ValidationError,
     WrapValidator,
     model_validator,
 )
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
-from asyncmsn.config.base import FieldError, Strict, kind_or
+from asyncmsn.config.base import FieldError, Strict, StrictAdapter, kind_or
 
 # --- loss -------------------------------------------------------------------------------
 
@@ -107,7 +106,7 @@ _MODELS = {
     "walls": WallLossConfig,
 }
 _LOSS_KINDS = tuple(_MODELS)
-_one_loss = TypeAdapter(
+_one_loss = StrictAdapter(
     Annotated[
         Annotated[IndependentLossConfig, Tag("independent")]
         | Annotated[ShadowingLossConfig, Tag("shadowing")]
@@ -116,7 +115,7 @@ _one_loss = TypeAdapter(
         kind_or("independent"),
     ]
 )
-_probability = TypeAdapter(Annotated[float, Field(ge=0, le=1)])
+_probability = StrictAdapter(Annotated[float, Field(ge=0, le=1)])
 
 
 def _validate_loss(value: Any, handler) -> Any:

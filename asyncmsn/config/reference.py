@@ -1,7 +1,7 @@
 """The configuration reference, rendered as Markdown from the pydantic models themselves.
 
 Every key of a scenario file appears once, under the dotted path a user writes, with its
-type, default, constraints and the field's docstring (which states the unit). The
+type, default, constraints and the field's attribute docstring (which states the unit). The
 documentation site inserts this text into ``docs/configuration.md`` at build time
 (``docs/hooks.py``), so the reference cannot drift from the code.
 ``python -m asyncmsn.config.reference`` prints it.
@@ -20,6 +20,7 @@ from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 from pydantic_core import PydanticUndefined
 
+from asyncmsn.config.base import field_docs
 from asyncmsn.config.models import ScenarioConfig
 
 _BOUNDS = ((at.Gt, "gt", ">"), (at.Ge, "ge", "≥"), (at.Lt, "lt", "<"), (at.Le, "le", "≤"))
@@ -226,6 +227,7 @@ def render(root: type[BaseModel] = ScenarioConfig) -> str:
         if section.also:
             out += ["Also accepted at " + ", ".join(f"`{p}`" for p in section.also) + ".", ""]
         out += ["| key | type | default | constraints | description |", "|---|---|---|---|---|"]
+        docs = field_docs(section.model)
         for name, info in section.model.model_fields.items():
             key = f"{section.path}.{name}".lstrip(".")
             cells = [
@@ -233,7 +235,7 @@ def render(root: type[BaseModel] = ScenarioConfig) -> str:
                 f"`{_cell(type_name(info.annotation))}`",
                 f"`{_cell(default_text(info))}`",
                 _cell(constraints_text(info)),
-                _cell(info.description or ""),
+                _cell(docs.get(name, "")),
             ]
             out.append("| " + " | ".join(cells) + " |")
         out.append("")
