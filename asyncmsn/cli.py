@@ -12,13 +12,16 @@ import math
 import os
 import sys
 from collections.abc import Iterator, Mapping, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from asyncmsn import __version__
 from asyncmsn.config import ConfigError, load_config
 from asyncmsn.config.loader import top_level_keys
+
+if TYPE_CHECKING:
+    # For the annotation only: batch alone imports the process pool (start-up of run).
+    from concurrent.futures import Executor
 
 __all__ = ["main"]
 
@@ -354,6 +357,8 @@ def _executor(args: argparse.Namespace) -> Iterator[Executor | None]:
     elif args.workers == 0:
         yield None
     else:
+        from concurrent.futures import ProcessPoolExecutor
+
         with ProcessPoolExecutor(args.workers or os.cpu_count()) as pool:
             yield pool
 

@@ -22,10 +22,11 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection, PolyCollection
+from matplotlib.figure import Figure
 
 from asyncmsn.geometry import delaunay_edges, voronoi_cells
 from asyncmsn.metrics import time_to_converge
@@ -52,6 +53,17 @@ ENERGY_FLOOR = 1e-12
 """Smallest energy drawn on the log axis, m²/s² (an exact 0 is drawn there)."""
 WALL_COLOUR = "0.25"
 """Colour of walls and obstacles."""
+
+
+def new_figure(**kwargs) -> Figure:
+    """A figure drawn by Agg, outside pyplot (``Figure`` keywords: ``figsize``, ``dpi``, ...).
+
+    pyplot is not needed to draw into files, and importing it is part of every run's start-up;
+    nothing keeps the figure alive but the caller, so it needs no ``close``.
+    """
+    figure = Figure(**kwargs)
+    FigureCanvasAgg(figure)
+    return figure
 
 
 def as_world(world: World | WorldConfig | None) -> World | None:
@@ -291,7 +303,8 @@ def edge_legend(fig, edges: str | None = "used", **kwargs) -> None:
 
 def save_final_deployment(result: Result, path: Path) -> None:
     """The final deployment of a run with the graph in use and the Voronoi diagram."""
-    fig, ax = plt.subplots(figsize=(6, 6.3), dpi=110)
+    fig = new_figure(figsize=(6, 6.3), dpi=110)
+    ax = fig.subplots()
     states = result.tables["states"]
     graph = UsedGraph.of_run(result.config, result.tables.get("topology"))
     draw_snapshot(
@@ -306,7 +319,6 @@ def save_final_deployment(result: Result, path: Path) -> None:
     edge_legend(fig, graph.drawn)
     fig.tight_layout(rect=(0.0, 0.04, 1.0, 0.96))
     fig.savefig(path, format="png")
-    plt.close(fig)
 
 
 def informative(metrics: pd.DataFrame) -> pd.DataFrame:
@@ -420,7 +432,8 @@ def plot_run(run_dir: str | Path) -> list[Path]:
     box = world_box(world) or extent(states[["x", "y"]].to_numpy(), minimum=20.0)
     # Two panels of that box side by side: the figure's height follows its aspect.
     aspect = (box[3] - box[1]) / (box[2] - box[0])
-    fig, axes = plt.subplots(1, 2, figsize=(11, min(max(5.2 * aspect + 1.4, 3.0), 7.0)), dpi=110)
+    fig = new_figure(figsize=(11, min(max(5.2 * aspect + 1.4, 3.0), 7.0)), dpi=110)
+    axes = fig.subplots(1, 2)
     for ax, t, label in (
         (axes[0], graph.start(times), "initial"),
         (axes[1], float(times.max()), "final"),
@@ -431,18 +444,16 @@ def plot_run(run_dir: str | Path) -> list[Path]:
     fig.tight_layout(rect=(0.0, 0.04, 1.0, 0.96))
     written = [run_dir / "deployment.png"]
     fig.savefig(written[-1])
-    plt.close(fig)
-    fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
+    fig = new_figure(figsize=(7, 4), dpi=110)
+    ax = fig.subplots()
     draw_energy(ax, metrics, faults)
     fig.tight_layout()
     written.append(run_dir / "energy.png")
     fig.savefig(written[-1])
-    plt.close(fig)
     if cfg is not None and cfg.controller.reference is not None:
         fig = formation_figure(cfg, states, metrics, graph)
         written.append(run_dir / "formation.png")
         fig.savefig(written[-1])
-        plt.close(fig)
     return written
 
 
@@ -518,7 +529,7 @@ def formation_figure(
     the formation error against time.
     """
     raster = swept_raster(states, cfg.coverage.sensing_radius, cfg.coverage.swept_cell)
-    fig = plt.figure(figsize=(12, 5), dpi=100)
+    fig = new_figure(figsize=(12, 5), dpi=100)
     grid = fig.add_gridspec(2, 3)
     ax = fig.add_subplot(grid[:, :2])
     draw_swept(ax, raster)
@@ -775,13 +786,13 @@ def paper_figure(
     if corridor:
         strip = 12 * (box[3] - box[1]) / (box[2] - box[0]) + 0.9
         heights = [strip] * (len(times) + 1) + [3.2]
-        fig = plt.figure(figsize=(12, sum(heights) + 0.4), dpi=100)
+        fig = new_figure(figsize=(12, sum(heights) + 0.4), dpi=100)
         grid = fig.add_gridspec(len(heights), 2, height_ratios=heights)
         maps = [fig.add_subplot(grid[row, :]) for row in range(len(times) + 1)]
         series = [fig.add_subplot(grid[-1, 0]), fig.add_subplot(grid[-1, 1])]
     else:
         columns = len(times) + 1
-        fig = plt.figure(figsize=(3.6 * max(columns, 3), 7.8), dpi=100)
+        fig = new_figure(figsize=(3.6 * max(columns, 3), 7.8), dpi=100)
         grid = fig.add_gridspec(2, 2 * columns)
         maps = [fig.add_subplot(grid[0, 2 * i : 2 * i + 2]) for i in range(columns)]
         series = [fig.add_subplot(grid[1, :columns]), fig.add_subplot(grid[1, columns:])]
