@@ -10,6 +10,7 @@ import math
 from collections.abc import Callable, Generator
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -23,10 +24,7 @@ from asyncmsn.config.models import (
     UniformLatency,
 )
 from asyncmsn.control import make_law
-from asyncmsn.control.obstacles import ObstacleSprings, WithObstacles
-from asyncmsn.control.reference import PathReference, WithReference
 from asyncmsn.faults import FaultInjector
-from asyncmsn.formation import SweepObserver
 from asyncmsn.geometry import GeometryError, as_points
 from asyncmsn.geometry.coverage import Region, as_region
 from asyncmsn.metrics import (
@@ -46,13 +44,16 @@ from asyncmsn.robot.beacons import beacon_calendar
 from asyncmsn.robot.fleet import Fleet, RobotSettings
 from asyncmsn.robot.neighbourhood import make_neighbourhood
 from asyncmsn.robot.process import BeaconTrigger, ControlLoop, Robot
-from asyncmsn.robot.sensing import ObstacleSensing
 from asyncmsn.robot.unicycle import build_kinematics, point_speed_limit
-from asyncmsn.robot.walls import WallContacts
 from asyncmsn.streams import Component, Streams
 from asyncmsn.verdict import VerdictRule
 from asyncmsn.world.shapes import arena_polygon
-from asyncmsn.world.world import World
+
+if TYPE_CHECKING:
+    from asyncmsn.world.world import World
+
+# Walls, obstacles and references are imported where a scenario has them: a run in open
+# space does not pay for their modules (and their compiled kernels) at start-up.
 
 PLACEMENT_ROUNDS = 1000
 """Rounds of redrawing robots that landed on obstacles before a placement is refused."""
@@ -256,7 +257,11 @@ class Simulation:
         """``(time, reason)`` when the run ended early on divergence, else ``None``."""
         self.env = simpy.Environment()
         streams = Streams(cfg.seed)
-        self.world = None if cfg.world is None else World.from_config(cfg.world)
+        self.world = None
+        if cfg.world is not None:
+            from asyncmsn.world.world import World
+
+            self.world = World.from_config(cfg.world)
         """The arena and obstacles, ``None`` in open space."""
         self.initial_positions = initial_positions(cfg, streams, self.world)
         self.coverage_region = coverage_region(cfg, self.initial_positions)
@@ -285,6 +290,9 @@ class Simulation:
         readings = [np.zeros((0, 2))] * len(self.kin)
         self.walls = None
         if cfg.world is not None:
+            from asyncmsn.control.obstacles import ObstacleSprings, WithObstacles
+            from asyncmsn.robot.walls import WallContacts
+
             wcfg = cfg.world
             # Eq. 9's links for the springs; a law with its own obstacle field uses that.
             term = getattr(self.law, "obstacle_accel", None)
@@ -295,6 +303,9 @@ class Simulation:
             self.walls = WallContacts(self.env, self.kin, self.world)
         self.reference = self.sweep = None
         if ctl.reference is not None:
+            from asyncmsn.control.reference import PathReference, WithReference
+            from asyncmsn.formation import SweepObserver
+
             ref = ctl.reference
             self.reference = PathReference(ref.waypoints, ref.speed, ref.start)
             # Outermost, so that every term inside sees the velocity in the moving frame.
@@ -350,6 +361,8 @@ class Simulation:
             self.env.process(self._watcher(watch_interval))
         self.sensing = None
         if cfg.world is not None:
+            from asyncmsn.robot.sensing import ObstacleSensing
+
             self.sensing = ObstacleSensing(
                 self.env,
                 self.fleet,

@@ -1,5 +1,10 @@
+import io
+import json
 import os
+from contextlib import redirect_stdout
+from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, settings
 
 settings.register_profile(
@@ -21,3 +26,49 @@ settings.register_profile(
 settings.load_profile(
     os.environ.get("HYPOTHESIS_PROFILE") or ("ci" if os.environ.get("CI") else "default")
 )
+
+
+HEX_PATH = Path(__file__).resolve().parents[1] / "configs" / "stability" / "hex_patch.yaml"
+
+
+def computed_once(tmp_path_factory, name: str, produce) -> str:
+    """``produce()`` (a str) computed by the first xdist worker to ask, read by the others.
+
+    A session fixture alone runs once per worker: with ``-n 2`` a costly one would run twice.
+    The text is kept in the run's shared base temporary folder, under an exclusive lock.
+    """
+    if not os.environ.get("PYTEST_XDIST_WORKER"):
+        return produce()
+    import fcntl
+
+    path = tmp_path_factory.getbasetemp().parent / name
+    with open(f"{path}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not path.is_file():
+            path.write_text(produce())
+        return path.read_text()
+
+
+@pytest.fixture(scope="session")
+def hex_stability_text(tmp_path_factory) -> str:
+    """``asyncmsn stability --json`` of the hexagonal patch, computed once for the session.
+
+    Several tests read this one report (its critical-rate scan takes seconds); each parses its
+    own copy (``hex_stability``), so none can see another's edits.
+    """
+
+    def produce() -> str:
+        from asyncmsn.cli import main
+
+        out = io.StringIO()
+        with redirect_stdout(out):
+            assert main(["stability", str(HEX_PATH), "--json"]) == 0
+        return out.getvalue()
+
+    return computed_once(tmp_path_factory, "hex_stability.json", produce)
+
+
+@pytest.fixture
+def hex_stability(hex_stability_text) -> dict:
+    """The shared report of ``hex_stability_text``, parsed afresh for the test."""
+    return json.loads(hex_stability_text)

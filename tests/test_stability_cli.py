@@ -45,8 +45,8 @@ def write_positions(tmp_path, positions, **radio) -> Path:
     return path
 
 
-def test_json_has_every_field():
-    out = report(HEX_PATH)
+def test_json_has_every_field(hex_stability):
+    out = hex_stability
     for key in ("model", "critical_rate", "critical_period", "factor_per_period", "verdict"):
         assert key in out
     assert set(out["model"]) >= {"hold", "inner_loop_rate", "latency", "synchrony", "loss"}
@@ -88,14 +88,14 @@ def test_a_perturbed_stressed_equilibrium_is_relaxed_first(tmp_path):
     assert out["verdict"] == "stable"
 
 
-def test_an_equilibrium_with_rounding_error_forces_is_an_equilibrium(tmp_path):
+def test_an_equilibrium_with_rounding_error_forces_is_an_equilibrium(tmp_path, hex_stability):
     rotated = LATTICE @ np.array([[np.cos(0.3), -np.sin(0.3)], [np.sin(0.3), np.cos(0.3)]])
     forces = np.abs(spring_forces(rotated, EDGES, CTL.k, CTL.c)).max()
     assert 0 < forces < 1e-12  # rounding: of the order of the 8e-14 of issue 14
     out = report(write_positions(tmp_path, rotated))
     assert out["verdict"] == "stable" and out["warnings"] == []
     assert out["equilibrium"]["moved"] < 1e-9
-    assert out["critical_rate"] == pytest.approx(report(HEX_PATH)["critical_rate"], rel=1e-9)
+    assert out["critical_rate"] == pytest.approx(hex_stability["critical_rate"], rel=1e-9)
 
 
 def test_far_from_equilibrium_the_reason_is_in_the_caveats_not_the_verdict(tmp_path):

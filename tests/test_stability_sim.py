@@ -252,8 +252,8 @@ def stability_json(path, *overrides: str) -> dict:
     return json.loads(out.getvalue())
 
 
-def test_stability_command_prints_the_theorys_critical_rate():
-    report = stability_json(HEX_PATH)
+def test_stability_command_prints_the_theorys_critical_rate(hex_stability):
+    report = hex_stability
     assert report["critical_rate"] == pytest.approx(1 / H_STAR, rel=1e-5)
     assert report["critical_period"] == pytest.approx(H_STAR, rel=1e-5)
     assert report["equilibrium"]["lambda_max"] == pytest.approx(PRED.lambda_max, rel=1e-9)
