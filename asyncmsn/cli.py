@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
 import math
 import os
 import sys
@@ -255,6 +256,24 @@ def _output_folder(path: Path, create: bool = True) -> Path:
     return path
 
 
+@contextlib.contextmanager
+def _collector_paused() -> Iterator[None]:
+    """Pause Python's cyclic garbage collector over imports, then freeze what they made.
+
+    Importing numpy's, scipy's, numba's and matplotlib's modules creates some 200 000 objects
+    that live as long as the process; as they pile up the collector scans them again and
+    again, finding no garbage (about a fifth of a 10-robot run's CPU time). Frozen
+    (``gc.freeze``), they are left out of later collections; new objects are collected as
+    before.
+    """
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.freeze()
+        gc.enable()
+
+
 def _run(args: argparse.Namespace) -> int:
     # Load first: a bad scenario must fail before anything is written.
     cfg = load_config(args.config, args.overrides, args.seed)
@@ -263,9 +282,12 @@ def _run(args: argparse.Namespace) -> int:
     out_dir = args.out or Path("results") / (Path(args.config).stem if args.config else "default")
     _output_folder(Path(out_dir))
 
-    # Imported here so that 'validate' works without the simulation stack.
-    from asyncmsn.progress import RunProgress
-    from asyncmsn.simulation import run_to_folder
+    # Imported here so that 'validate' works without the simulation stack; the plotting stack
+    # too, as every run draws its picture, while the cyclic collector is paused.
+    with _collector_paused():
+        import asyncmsn.plots  # noqa: F401
+        from asyncmsn.progress import RunProgress
+        from asyncmsn.simulation import run_to_folder
 
     progress = RunProgress(cfg.duration, label)
     try:
