@@ -3,7 +3,8 @@
 Each measurement is a fresh interpreter (``subprocess``), repeated; wall and CPU (user + sys)
 times are reported as medians, and the ratio the first-contact target is stated in (run ÷
 bare import of numpy, scipy, pandas and simpy). ``--phases`` also times, in one process, what
-the run spends where (imports, kernel loading, simulating, tables, picture). Prints JSON.
+the run spends where (imports, kernel loading, simulating, tables, picture), in the order and
+with the garbage collector as ``asyncmsn run`` has them. Prints JSON.
 
     .venv/bin/python benchmarks/startup.py [--repeat 5] [--phases]
 """
@@ -24,7 +25,7 @@ BARE = [sys.executable, "-c", "import numpy, scipy, pandas, simpy"]
 RUN = [sys.executable, "-m", "asyncmsn", "run", "--set", "robots.count=10", "--set", "duration=1"]
 
 PHASES = """
-import sys, time
+import gc, sys, time
 from pathlib import Path
 last = [time.process_time(), time.perf_counter()]
 rows = {}
@@ -35,15 +36,17 @@ def mark(label):
 import numpy, scipy, pandas, simpy; mark("numpy scipy pandas simpy")
 from asyncmsn.config import load_config; mark("asyncmsn.config (pydantic models)")
 cfg = load_config(None, ["robots.count=10", "duration=1"]); mark("load_config")
+gc.disable()  # as `asyncmsn run` imports its stacks (cli._collector_paused)
 import scipy.spatial, scipy.sparse.csgraph; mark("scipy.spatial, csgraph")
 import numba; mark("numba")
 from asyncmsn.simulation import Simulation; mark("asyncmsn.simulation")
+from asyncmsn.plots import save_final_deployment; mark("matplotlib (asyncmsn.plots)")
+gc.freeze(); gc.enable()
 sim = Simulation(cfg); mark("Simulation() (cached kernels load)")
 result = sim.run(); mark("simulate")
 from asyncmsn.recording.writer import write_run
 out = Path(sys.argv[1])
 write_run(result, out, picture=False); mark("tables, manifest, summary")
-from asyncmsn.plots import save_final_deployment; mark("matplotlib")
 save_final_deployment(result, out / "final_deployment.png"); mark("draw the picture")
 print(__import__("json").dumps(rows))
 """
