@@ -264,8 +264,9 @@ def _collector_paused() -> Iterator[None]:
     that live as long as the process; as they pile up the collector scans them again and
     again, finding no garbage (about a fifth of a 10-robot run's CPU time). Frozen
     (``gc.freeze``), they are left out of later collections; new objects are collected as
-    before.
+    before. Garbage already there is collected first (about 10 ms): frozen, it would never be.
     """
+    gc.collect()
     gc.disable()
     try:
         yield
