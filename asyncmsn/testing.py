@@ -24,10 +24,9 @@ import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
+import networkx as nx
 import numpy as np
 import pandas as pd
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from asyncmsn.config.loader import validate_data
@@ -257,17 +256,11 @@ def _last_states(result: Result) -> pd.DataFrame:
 def components_at_end(result: Result) -> list[list[int]]:
     """The running robots' components at the end, by the graph in use, largest first."""
     last = _last_states(result)
-    alive = np.unique(last.loc[last["alive"].astype(bool), "robot"].to_numpy(int))
-    if not len(alive):
-        return []
-    edges = result.final_edges.reshape(-1, 2).astype(int)
-    edges = edges[np.isin(edges, alive).all(axis=1)]
-    ends = np.searchsorted(alive, edges)
-    graph = coo_matrix(
-        (np.ones(len(ends)), (ends[:, 0], ends[:, 1])), shape=(len(alive), len(alive))
-    )
-    _, label = connected_components(graph, directed=False)
-    parts = [alive[label == k].tolist() for k in np.unique(label)]
+    alive = last.loc[last["alive"].astype(bool), "robot"].astype(int).tolist()
+    graph = nx.Graph()
+    graph.add_nodes_from(alive)
+    graph.add_edges_from(e for e in result.final_edges.tolist() if set(e) <= set(alive))
+    parts = [sorted(part) for part in nx.connected_components(graph)]
     return sorted(parts, key=lambda part: (-len(part), part))
 
 

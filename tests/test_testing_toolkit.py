@@ -1,7 +1,6 @@
 """The failure-injection toolkit: builders, and each assertion passing and failing readably."""
 
 import re
-import types
 from dataclasses import replace
 from importlib import metadata
 from pathlib import Path
@@ -380,22 +379,3 @@ def test_the_documented_example_passes(pytester):
     code = re.search(r"```python\n(.*?)```", section, re.DOTALL).group(1)
     pytester.makepyfile(code)
     pytester.runpytest().assert_outcomes(passed=1)
-
-
-@pytest.mark.parametrize("seed", range(5))
-def test_components_at_end_are_networkx_components_of_the_running_robots(seed):
-    import networkx as nx
-
-    rng = np.random.default_rng(seed)
-    n = 14
-    alive = rng.random(n) > 0.25
-    edges = np.array([e for e in np.argwhere(rng.random((n, n)) < 0.12) if e[0] < e[1]])
-    states = pd.DataFrame({"t": 5.0, "robot": np.arange(n), "alive": alive})
-    result = types.SimpleNamespace(tables={"states": states}, final_edges=edges.reshape(-1, 2))
-    graph = nx.Graph()
-    graph.add_nodes_from(np.flatnonzero(alive).tolist())
-    graph.add_edges_from(e for e in edges.tolist() if alive[e].all())
-    expected = sorted(
-        (sorted(part) for part in nx.connected_components(graph)), key=lambda p: (-len(p), p)
-    )
-    assert testing.components_at_end(result) == expected

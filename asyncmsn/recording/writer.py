@@ -95,7 +95,7 @@ def git_commit() -> str | None:
 def manifest(result: Result) -> dict:
     """What produced a run: config, seed, versions, commit."""
     versions = {}
-    for name in ("numpy", "scipy", "simpy", "pandas", "pyarrow", "pydantic"):
+    for name in ("numpy", "scipy", "simpy", "pandas", "pyarrow", "networkx", "pydantic"):
         try:
             versions[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
