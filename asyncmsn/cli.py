@@ -265,7 +265,12 @@ def _collector_paused() -> Iterator[None]:
     again, finding no garbage (about a fifth of a 10-robot run's CPU time). Frozen
     (``gc.freeze``), they are left out of later collections; new objects are collected as
     before. Garbage already there is collected first (about 10 ms): frozen, it would never be.
+    Only the first call, the one that imports, pauses and freezes: an in-process caller
+    running many scenarios (tests, notebooks) must not freeze each run's leftovers.
     """
+    if "asyncmsn.simulation" in sys.modules:
+        yield
+        return
     gc.collect()
     gc.disable()
     try:

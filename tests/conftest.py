@@ -4,6 +4,11 @@ import os
 from contextlib import redirect_stdout
 from pathlib import Path
 
+# pytester's in-process runs (tests/test_testing_toolkit.py) drop from sys.modules what they
+# imported; pandas' Arrow extension types, imported on a first to_parquet there, would then be
+# imported again by the next write and refused by pyarrow ("already defined"). Import them once
+# before any test.
+import pandas.core.arrays.arrow.extension_types  # noqa: F401
 import pytest
 from hypothesis import HealthCheck, settings
 
