@@ -57,7 +57,7 @@ import simpy
 from simpy.core import URGENT
 
 from asyncmsn import kernels
-from asyncmsn.radio import compiled
+from asyncmsn.radio import compiled, contention
 from asyncmsn.radio.calendar import COPIES, GROUP_BITS, Calendar
 from asyncmsn.radio.delay import ConstantDelay, DelayModel
 from asyncmsn.radio.draws import UniformBlock
@@ -210,6 +210,53 @@ class Channel:
                 self._fast = compiled.params_of(loss, delay)
         self._out = np.zeros(3, dtype=np.int64)
         self._early_flush = self.flush_at = EARLY_FLUSH
+        self.contention = contention.for_channel(self) if mac is not None else None
+        """The MAC in compiled code (``radio.contention``) while robots only beacon from a
+        calendar (``robot.beacons``), else None; any beacon through ``broadcast`` ends it."""
+
+    def next_order(self) -> int:
+        """The scheduling order the next deferred arrival takes (not consumed)."""
+        order = next(self._order)
+        self._order = itertools.count(order)
+        return order
+
+    @property
+    def batch_fates(self) -> bool:
+        """Whether deferred copies under SINR reception are settled all at once (``sink_many``)."""
+        return self._batch_fates
+
+    def add_contention_counts(self, stats: np.ndarray) -> None:
+        """Add the compiled MAC's counts (``radio.contention.S_*``) to the channel's and MAC's."""
+        beacons, sent, out_of_range, lost, in_flight, busy, dropped, abandoned = stats[:8].tolist()
+        self.beacons += beacons
+        self.broadcasts += sent
+        self.abandoned += abandoned
+        self.mac.busy += busy
+        self.mac.dropped += dropped
+        counts = self.counts
+        counts[CopyStatus.OUT_OF_RANGE] += out_of_range
+        counts[CopyStatus.LOST] += lost
+        counts[CopyStatus.IN_FLIGHT] += in_flight
+
+    def end_contention(self) -> None:
+        """Leave the compiled MAC for the slow path: its copies in flight join ``_pending``.
+
+        Each group becomes the entry ``transmit`` would have queued (same arrival, order,
+        receivers and medium codes); the draws taken ahead go back to their streams. The
+        waiting MAC steps are the caller's (``robot.beacons.Beacons``).
+        """
+        state, self.contention = self.contention, None
+        if state is None:
+            return
+        state.release()
+        cal = state.calendar
+        while len(cal):
+            arrival, order, fields, packed = cal.take_group()
+            receivers, codes = contention.unpack(packed)
+            src, seq, *rest = fields.tolist()
+            entry = (arrival, order, Packet(int(src), int(seq), *rest), receivers, codes)
+            heapq.heappush(self._pending, entry)
+        self._order = itertools.count(int(state.meta[contention.ORDER]))
 
     def set_listening(self, robot_id: int, listening: bool) -> None:
         """Let robot ``robot_id`` take copies or not (failures, deaf receivers)."""
@@ -252,6 +299,10 @@ class Channel:
         if self._calendar is not None:
             if self.deferred:
                 self._flush_calendar(t, inclusive)
+            return
+        if self.contention is not None:
+            # Nothing is in _pending: any transmit from Python has ended the compiled MAC.
+            self._flush_contended(t, inclusive)
             return
         pending = self._pending
         if not pending:
@@ -299,19 +350,47 @@ class Channel:
             return
         sizes = np.array([len(entry[3]) for entry in batch], dtype=np.int64)
         receivers = np.concatenate([entry[3] for entry in batch])
-        spoiled, faded = self.medium.fates(np.concatenate([entry[4] for entry in batch]))
+        codes = np.concatenate([entry[4] for entry in batch])
+        fields = np.array([entry[2][:STORED] for entry in batch], dtype=float)
+        self._settle_due(fields, receivers, sizes, codes)
+
+    def _flush_contended(self, t: float, inclusive: bool) -> None:
+        """``_flush_sinr`` of the compiled MAC's copies (``radio.contention``).
+
+        The same groups in the same order, from its calendar.
+        """
+        cal = self.contention.calendar
+        first = cal.first_arrival()
+        if first > t or (first == t and not inclusive):
+            return
+        fields, packed, offsets = cal.take_due(t, inclusive)
+        receivers, codes = contention.unpack(packed)
+        self._settle_due(fields, receivers, np.diff(offsets), codes)
+
+    def _settle_due(
+        self, fields: np.ndarray, receivers: np.ndarray, sizes: np.ndarray, codes: np.ndarray
+    ) -> None:
+        """Settle due groups under SINR reception and hand the survivors to ``sink_many``.
+
+        Group k has packet fields ``fields[k]`` and the next ``sizes[k]`` of ``receivers``
+        and medium ``codes``. Copies to a robot that does not listen, among those the medium
+        lets through, end ``receiver_down`` (as ``_deliver``).
+        """
+        spoiled, faded = self.medium.fates(codes)
         counts = self.counts
         counts[CopyStatus.IN_FLIGHT] -= len(receivers)
-        collided, lost = int(np.count_nonzero(spoiled)), int(np.count_nonzero(faded))
-        counts[CopyStatus.COLLIDED] += collided
-        counts[CopyStatus.LOST] += lost
-        counts[CopyStatus.DELIVERED] += len(receivers) - collided - lost
+        counts[CopyStatus.COLLIDED] += int(np.count_nonzero(spoiled))
+        counts[CopyStatus.LOST] += int(np.count_nonzero(faded))
         keep = ~(spoiled | faded)
+        if not self._all_listening:
+            listening = self.listening[receivers]
+            counts[CopyStatus.RECEIVER_DOWN] += int(np.count_nonzero(keep & ~listening))
+            keep &= listening
+        counts[CopyStatus.DELIVERED] += int(np.count_nonzero(keep))
         per_group = np.add.reduceat(
             keep.astype(np.int64), np.concatenate(([0], np.cumsum(sizes)[:-1]))
         )
         offsets = np.concatenate(([0], np.cumsum(per_group)))
-        fields = np.array([entry[2][:STORED] for entry in batch], dtype=float)
         self._sink_many(fields, receivers[keep], offsets)
 
     def _flush_calendar(self, t: float, inclusive: bool) -> None:
@@ -409,6 +488,10 @@ class Channel:
         which copies are applied is unchanged; done only with the fast flush (nothing else is
         read). ``flush_at`` is then twice the copies still held, at least ``early_flush``.
         """
+        if self.contention is not None:
+            self._flush_contended(t, inclusive=False)
+            self.flush_at = max(self._early_flush, 2 * self.contention.calendar.copies)
+            return
         if self.fast_flush:
             self._flush_calendar(t, inclusive=False)
         self.flush_at = max(self._early_flush, 2 * self._calendar.copies)
@@ -461,6 +544,7 @@ class Channel:
     def broadcast(self, packet: Packet) -> None:
         """Offer ``packet`` to every other robot at the current time (through the MAC if any)."""
         if self.mac is not None:
+            self.end_contention()
             self.beacons += 1
             self.mac.access(self, packet)
             return

@@ -65,3 +65,52 @@ class UniformBlock:
         if unused:
             self.rng.bit_generator.advance(PERIOD - unused)
         self.position[0] = self.size
+
+
+class BackoffBlock:
+    """Draws of ``rng.integers(2**k)`` (0 <= k <= 32) served from a block of 32-bit words.
+
+    numpy draws ``integers(2**k)`` (k >= 1) from one 32-bit word w of the stream (the
+    generator's ``next_uint32``, which halves a 64-bit output and keeps the other half for
+    the next call) by Lemire's method, which never rejects for a power of two: the draw is
+    ``w >> (32 - k)``; ``integers(1)`` draws nothing and is 0. ``integers(0, 2**32, size,
+    dtype=uint32)`` yields the very words as many calls would take, the halving included.
+
+    The block remembers the stream's state at its first word (``bit_generator.state``), so
+    giving unused words back is exact whatever the generator's halving state: restore it and
+    draw again the words used (tested against ``integers`` one call at a time).
+
+    Args:
+        rng: The stream (any numpy ``Generator``).
+        size: Words per block. Default 4096.
+    """
+
+    def __init__(self, rng: np.random.Generator, size: int = 4096):
+        self.rng = rng
+        self.size = int(size)
+        self.values = np.zeros(self.size, dtype=np.int64)
+        """The block; words ``values[position[0]:]`` are not used yet."""
+        self.position = np.full(1, self.size, dtype=np.int64)
+        self._base: dict | None = None
+
+    def _words(self, count: int) -> np.ndarray:
+        return self.rng.integers(0, 1 << 32, size=count, dtype=np.uint32)
+
+    def _rewind(self) -> None:
+        # Back to the block's first word, then forward over the words used.
+        if self._base is not None:
+            self.rng.bit_generator.state = self._base
+            self._words(int(self.position[0]))
+
+    def refill(self) -> None:
+        """Draw ahead: a block starting at the first word not used yet."""
+        self._rewind()
+        self._base = self.rng.bit_generator.state
+        self.values[:] = self._words(self.size)
+        self.position[0] = 0
+
+    def release(self) -> None:
+        """Give the unused words back: the stream continues after the last one used."""
+        self._rewind()
+        self._base = None
+        self.position[0] = self.size

@@ -119,11 +119,28 @@ def _transmit(
     Returns -1 when done, else the receiver whose table is full (the caller grows it and
     calls again: nothing was changed) or -2 when the record ring needs to grow.
     """
+    # Check room first, so that a retry after growth sees an untouched state.
+    full = _room(receivers, arrive, receivers.shape[0], starts, ends, count, rec, rec_next)
+    if full != -1:
+        return full
+    _put(
+        src, t, airtime, receivers, arrive, powers, codes, receivers.shape[0], rx, lock,
+        lock_slot, starts, ends, slot_power, count, rec, rec_next, noise, threshold, turnaround,
+        bitrate,
+    )  # fmt: skip
+    return -1
+
+
+@njit(cache=True)
+def _room(receivers, arrive, m, starts, ends, count, rec, rec_next):  # pragma: no cover
+    """Whether the copies ``receivers[:m]`` starting at ``arrive[:m]`` fit (``_transmit``'s codes).
+
+    Returns -1 if they do, else the receiver whose table is full, or -2 when the ring of
+    lock records is.
+    """
     capacity = rec.shape[0]
     width = starts.shape[1]
-    # Check room first, so that a retry after growth sees an untouched state.
-    needed = 0
-    for k in range(receivers.shape[0]):
+    for k in range(m):
         j = receivers[k]
         live = 0
         for q in range(count[j]):
@@ -131,12 +148,21 @@ def _transmit(
                 live += 1
         if live + 1 > width:
             return j
-        needed += 1
-    if needed > capacity:
+    if m > capacity:
         return -2
-    for q in range(needed):
+    for q in range(m):
         if int(rec[(rec_next[0] + q) % capacity, R_FLAGS]) & F_LIVE:
             return -2
+    return -1
+
+
+@njit(cache=True)
+def _put(
+    src, t, airtime, receivers, arrive, powers, codes, m, rx, lock, lock_slot, starts, ends,
+    slot_power, count, rec, rec_next, noise, threshold, turnaround, bitrate,
+):  # pragma: no cover - compiled  # fmt: skip
+    """``_transmit`` of the copies ``[:m]`` once ``_room`` has found room for them."""
+    capacity = rec.shape[0]
     end = t + airtime
     # The sender's own transmission: a copy it is locked on is lost (half duplex).
     r = lock[src]
@@ -149,7 +175,7 @@ def _transmit(
     else:
         rx[src, TX_START] = t
         rx[src, TX_END] = end
-    for k in range(receivers.shape[0]):
+    for k in range(m):
         j = receivers[k]
         s = arrive[k]
         e = s + airtime
@@ -202,7 +228,6 @@ def _transmit(
         ends[j, n_live] = e
         slot_power[j, n_live] = p
         count[j] = n_live + 1
-    return -1
 
 
 @njit(cache=True)

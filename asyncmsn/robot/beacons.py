@@ -40,10 +40,11 @@ from numba import njit
 from simpy.core import NORMAL
 
 from asyncmsn import kernel_cache, kernels
-from asyncmsn.radio import calendar, compiled
+from asyncmsn.radio import calendar, compiled, contention, reception
 from asyncmsn.radio.calendar import COPIES
 from asyncmsn.radio.channel import CopyStatus
 from asyncmsn.radio.draws import UniformBlock
+from asyncmsn.radio.packet import Packet
 
 if TYPE_CHECKING:
     from asyncmsn.radio.channel import Channel
@@ -160,8 +161,7 @@ def run_beacons(
             stats[3] = i
             code = MORE_JITTER
             break
-        x, y, vx, vy = kernels.state_at(i, t, p, v, u, tstamp)
-        stamp = t if ideal else clock[i, 0] + clock[i, 1] * t
+        x, y, vx, vy, stamp = _beacon_state(i, t, p, v, u, tstamp, clock, ideal)
         code = compiled.broadcast(
             i, seq[i], t, x, y, vx, vy, stamp, t, next_eid, extra, params, t_ref, margin, bounds,
             indptr, indices, p, v, u, tstamp, range2, ids, pos, work, rows, ints, links, arena,
@@ -174,15 +174,114 @@ def run_beacons(
         stats[1] += out[0]
         stats[2] += out[1]
         seq[i] += 1
-        period = base_period / clock[i, 1]
-        wait = period
-        if jitter > 0.0:
-            wait *= 1.0 + jitter * (ju[i, jat[i]] - 0.5)
-            jat[i] += 1
-        at[i] = t + wait
+        at[i] = t + _next_wait(i, base_period, jitter, clock, ju, jat)
         eid[i] = next_eid + 1
         next_eid += 2
         _sift_down(at, eid, heap, where, meta[HELD], 0)
+    meta[NEXT_EID] = next_eid
+    return code
+
+
+@njit(cache=True)
+def _beacon_state(i, t, p, v, u, tstamp, clock, ideal):  # pragma: no cover - compiled
+    """``(x, y, vx, vy, stamp)`` of robot ``i``'s beacon at ``t``, as ``Robot.beacon``."""
+    x, y, vx, vy = kernels.state_at(i, t, p, v, u, tstamp)
+    stamp = t if ideal else clock[i, 0] + clock[i, 1] * t
+    return x, y, vx, vy, stamp
+
+
+@njit(cache=True)
+def _next_wait(i, base_period, jitter, clock, ju, jat):  # pragma: no cover - compiled
+    """Robot ``i``'s wait until its next instant, as ``Robot.run`` draws it."""
+    wait = base_period / clock[i, 1]
+    if jitter > 0.0:
+        wait *= 1.0 + jitter * (ju[i, jat[i]] - 0.5)
+        jat[i] += 1
+    return wait
+
+
+@njit(cache=True)
+def run_contended(
+    at, eid, heap, where, meta, seq, ju, jat, base_period, jitter, clock, ideal, limit_t,
+    limit_p, limit_e, copies_limit, mac, params, medium, index, kin, draws, cal, slots,
+    scratch, stats, sched, packet,
+):  # pragma: no cover - compiled  # fmt: skip
+    """``run_beacons`` with a MAC: beacon instants and the MAC's steps, in key order.
+
+    Heap entries below n are robots, as in ``run_beacons``; entry ``n + s`` is step slot s
+    of ``radio.contention`` (a beacon waiting for a backoff or the turnaround), keyed by the
+    engine id its timeout would take: at an instant, the MAC's timeout is taken before the
+    robot's next one, as ``Robot.run`` does. ``mac`` .. ``scratch`` are
+    ``Contention.args()``, ``stats`` its counts (``S_*``), ``sched`` and ``packet`` scratch.
+
+    Returns:
+        As ``run_beacons``, the robot short of jitter draws in ``stats[S_ROBOT]``, with
+        ``radio.contention.ready``'s codes besides.
+    """
+    n = seq.shape[0]
+    fields, kinds, free, smeta = slots
+    p, v, u, tstamp = kin[0], kin[1], kin[2], kin[3]
+    cmeta = cal[4]
+    code = DONE
+    next_eid = meta[NEXT_EID]
+    while meta[HELD] > 0:
+        q = heap[0]
+        t = at[q]
+        if t > limit_t or (t == limit_t and (limit_p < 1 or (limit_p == 1 and eid[q] > limit_e))):
+            break
+        if cmeta[COPIES] > copies_limit:
+            code = FLUSH
+            break
+        robot = q < n
+        if robot and jitter > 0.0 and jat[q] >= ju.shape[1]:
+            stats[contention.S_ROBOT] = q
+            code = MORE_JITTER
+            break
+        src = q if robot else int(fields[q - n, 0])
+        m = contention.ready(src, t, mac, params, medium, index, kin, draws, cal, slots)
+        if m < 0:
+            code = m
+            break
+        code = DONE
+        if robot:
+            x, y, vx, vy, stamp = _beacon_state(q, t, p, v, u, tstamp, clock, ideal)
+            packet[0] = q
+            packet[1] = seq[q]
+            packet[2] = t
+            packet[3] = x
+            packet[4] = y
+            packet[5] = vx
+            packet[6] = vy
+            packet[7] = stamp
+            stats[contention.S_BEACONS] += 1
+            seq[q] += 1
+            waits = contention.step(
+                contention.START, 0, packet, t, m, mac, params, medium, index, kin, draws,
+                cal, slots, scratch, stats, sched,
+            )  # fmt: skip
+            at[q] = t + _next_wait(q, base_period, jitter, clock, ju, jat)
+            eid[q] = next_eid + waits
+            _sift_down(at, eid, heap, where, meta[HELD], 0)
+        else:
+            s = q - n
+            packet[:] = fields[s]
+            release(at, eid, heap, where, meta, q)
+            free[smeta[contention.FREE]] = s
+            smeta[contention.FREE] += 1
+            waits = contention.step(
+                kinds[s, 0], kinds[s, 1], packet, t, m, mac, params, medium, index, kin,
+                draws, cal, slots, scratch, stats, sched,
+            )  # fmt: skip
+        if waits:
+            smeta[contention.FREE] -= 1
+            s = free[smeta[contention.FREE]]
+            fields[s] = packet
+            kinds[s, 0] = int(sched[1])
+            kinds[s, 1] = int(sched[2])
+            at[n + s] = sched[0]
+            eid[n + s] = next_eid
+            hold(at, eid, heap, where, meta, n + s)
+        next_eid += waits + (1 if robot else 0)
     meta[NEXT_EID] = next_eid
     return code
 
@@ -197,18 +296,22 @@ class Beacons:
     Args:
         env: The SimPy environment (its event counter and queue are used, see above).
         fleet: Shared state, clocks and settings.
-        channel: The radio; it must have its compiled broadcast (``Channel._fast``).
+        channel: The radio; it must have its compiled broadcast (``Channel._fast``) or its
+            compiled MAC (``Channel.contention``, whose steps then share the heap).
     """
 
     def __init__(self, env: simpy.Environment, fleet: Fleet, channel: Channel):
         self.env, self.fleet, self.channel = env, fleet, channel
         n = len(fleet.kin)
-        self.at = np.zeros(n)
+        self.n = n
+        # Entries n.. of the heap are the compiled MAC's step slots (run_contended).
+        size = n + (0 if channel.contention is None else channel.contention.capacity)
+        self.at = np.zeros(size)
         """Each held robot's next instant, seconds."""
-        self.eid = np.zeros(n, dtype=np.int64)
+        self.eid = np.zeros(size, dtype=np.int64)
         """The engine id of each held robot's pending timeout."""
-        self.heap = np.zeros(n, dtype=np.int64)
-        self.where = np.full(n, -1, dtype=np.int64)
+        self.heap = np.zeros(size, dtype=np.int64)
+        self.where = np.full(size, -1, dtype=np.int64)
         self.meta = np.zeros(2, dtype=np.int64)
         self.seq = np.zeros(n, dtype=np.int64)
         """Each held robot's next sequence number."""
@@ -285,7 +388,11 @@ class Beacons:
     def suits(self) -> bool:
         """Whether the held robots may still run here (else they all get processes)."""
         channel, fleet = self.channel, self.fleet
-        if channel._fast is None or channel.log is not None or channel.impairments:
+        if channel._fast is None and channel.contention is None:
+            return False
+        if channel.log is not None or channel.impairments:
+            return False
+        if channel.contention is not None and not channel.batch_fates:
             return False
         return channel.deferred and fleet.advertise is None and not fleet.settings.controller_on
 
@@ -296,6 +403,9 @@ class Beacons:
         if not self.suits():
             for robot in self.robots:
                 robot.leave_calendar()
+            return
+        if self.channel.contention is not None:
+            self._run_contended()
             return
         env, channel, fleet = self.env, self.channel, self.fleet
         index, calendar, kin = channel.index, channel._calendar, fleet.kin
@@ -340,11 +450,100 @@ class Beacons:
         counts[CopyStatus.IN_FLIGHT] += kept
         self._schedule_wake()
 
+    def _run_contended(self) -> None:
+        """``_woken`` with the compiled MAC: instants and MAC steps by ``run_contended``."""
+        env, channel, fleet = self.env, self.channel, self.fleet
+        mac = channel.contention
+        queue = env._queue
+        limit = queue[0][:3] if queue else (np.inf, 0, 0)
+        first = next(env._eid)
+        self.meta[NEXT_EID] = first
+        while True:
+            code = run_contended(
+                self.at, self.eid, self.heap, self.where, self.meta, self.seq, self.jitter_draws,
+                self.jitter_used, fleet.settings.period, fleet.settings.jitter, fleet.clock,
+                fleet.ideal_clocks, *limit, channel.flush_at, *mac.args(), mac.stats,
+                mac.sched, mac.packet,
+            )  # fmt: skip
+            if code == DONE:
+                break
+            t = float(self.at[self.heap[0]])
+            if code == FLUSH:
+                channel.flush_early(t)
+            elif code == MORE_JITTER:
+                self._refill(int(mac.stats[contention.S_ROBOT]))
+            elif code == contention.MORE_SLOTS:
+                self._more_slots()
+            else:
+                mac.prepare(code, t)
+        taken = int(self.meta[NEXT_EID]) - first
+        deque(itertools.islice(env._eid, max(taken - 1, 0)), maxlen=0)
+        channel.add_contention_counts(mac.take_stats())
+        self._schedule_wake()
+
+    def _more_slots(self) -> None:
+        """Double the compiled MAC's step slots and the heap's room for them."""
+        mac = self.channel.contention
+        old = mac.capacity
+        mac.grow()
+        self.at = np.concatenate([self.at, np.zeros(old)])
+        self.eid = np.concatenate([self.eid, np.zeros(old, dtype=np.int64)])
+        self.heap = np.concatenate([self.heap, np.zeros(old, dtype=np.int64)])
+        self.where = np.concatenate([self.where, np.full(old, -1, dtype=np.int64)])
+
+    def _end_contention(self) -> None:
+        """Hand the compiled MAC's state to the slow path, and every robot a process.
+
+        Each waiting step becomes the engine event its timeout would have been, under the
+        same key (``Csma._assess`` or ``Channel.transmit`` of its packet); the copies in
+        flight go to the channel's queue (``Channel.end_contention``).
+        """
+        channel, n = self.channel, self.n
+        mac = channel.mac
+        state = channel.contention
+        held = self.heap[: self.meta[HELD]]
+        for q in [int(q) for q in held if q >= n]:
+            s = q - n
+            key = (float(self.at[q]), int(self.eid[q]))
+            release(self.at, self.eid, self.heap, self.where, self.meta, q)
+            state.free[state.meta[contention.FREE]] = s
+            state.meta[contention.FREE] += 1
+            src, seq, *rest = state.fields[s].tolist()
+            packet = Packet(int(src), int(seq), *rest)
+            kind, nb = state.kinds[s].tolist()
+            if kind == contention.ASSESS:
+                act = lambda _, p=packet, b=nb: mac._assess(channel, p, b)  # noqa: E731
+            else:
+                act = lambda _, p=packet: channel.transmit(p)  # noqa: E731
+            self._event_at(key, act)
+        channel.end_contention()
+        for other in self.robots:
+            other.leave_calendar()
+
+    def _event_at(self, key: tuple[float, int], callback) -> simpy.Event:
+        """An engine event under ``key`` calling ``callback`` (the wake, if it has that key)."""
+        if self._wake is not None and self._wake._value == key:
+            # One event per engine key: the calendar's wake becomes this one.
+            wake, self._wake = self._wake, None
+            wake.callbacks.remove(self._woken)
+            wake._value = None
+        else:
+            wake = simpy.Event(self.env)
+            wake._ok = True
+            wake._value = None
+            heapq.heappush(self.env._queue, (key[0], NORMAL, key[1], wake))
+        if callback is not None:
+            wake.callbacks.append(callback)
+        return wake
+
     def give_process(self, robot: Robot) -> simpy.Process:
         """Hand ``robot`` a process of its own, waiting for its pending instant (see above).
 
-        The robot must have left the calendar (``robot.in_calendar`` false).
+        The robot must have left the calendar (``robot.in_calendar`` false). Under the
+        compiled MAC every other robot leaves too (``_end_contention``).
         """
+        if self.channel.contention is not None:
+            self._end_contention()
         i, env = robot.id, self.env
         if not self._started:
             # Its start is still to come: the starting process does it in turn.
@@ -352,18 +551,7 @@ class Beacons:
         release(self.at, self.eid, self.heap, self.where, self.meta, i)
         self._release_block(i)
         robot.seq = int(self.seq[i])
-        key = (float(self.at[i]), int(self.eid[i]))
-        if self._wake is not None and self._wake._value == key:
-            # The calendar's wake is this very instant's: it becomes the robot's timeout (one
-            # event per engine key).
-            wake, self._wake = self._wake, None
-            wake.callbacks.remove(self._woken)
-            wake._value = None
-        else:
-            wake = simpy.Event(env)
-            wake._ok = True
-            wake._value = None
-            heapq.heappush(env._queue, (key[0], NORMAL, key[1], wake))
+        wake = self._event_at((float(self.at[i]), int(self.eid[i])), None)
         self._schedule_wake()
         return env.process(robot.run(wake))
 
@@ -372,7 +560,9 @@ def beacon_calendar(
     env: simpy.Environment, fleet: Fleet, channel: Channel, trigger: BeaconTrigger | None
 ) -> Beacons | None:
     """A ``Beacons`` for a scenario whose robots only beacon, or None (robots get processes)."""
-    if trigger is not None or fleet.settings.controller_on or channel._fast is None:
+    if trigger is not None or fleet.settings.controller_on:
+        return None
+    if channel._fast is None and channel.contention is None:
         return None
     if channel.log is not None or fleet.advertise is not None:
         return None
@@ -381,4 +571,4 @@ def beacon_calendar(
     return Beacons(env, fleet, channel)
 
 
-kernel_cache.follow(sys.modules[__name__], kernels, calendar, compiled)
+kernel_cache.follow(sys.modules[__name__], kernels, calendar, compiled, contention, reception)
