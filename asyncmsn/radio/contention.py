@@ -50,7 +50,7 @@ from asyncmsn.radio.draws import BackoffBlock
 from asyncmsn.radio.mac import SPEED_OF_LIGHT, Aloha, Csma
 from asyncmsn.radio.packet import STORED
 from asyncmsn.radio.propagation import FixedRss, LogDistance
-from asyncmsn.radio.reception import SinrMedium, _busy, _put, _room
+from asyncmsn.radio.reception import MEMO, SinrMedium, _busy, _put, _room
 
 START, ASSESS, TRANSMIT = 0, 1, 2
 """Kinds of ``step``: a fresh beacon, the end of a backoff, the end of the turnaround."""
@@ -84,17 +84,27 @@ def unpack(packed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return packed & ((1 << CODE_SHIFT) - 1), (packed >> CODE_SHIFT) - 2
 
 
-@njit(cache=True)
-def ready(src, t, mac, params, medium, index, kin, draws, cal, slots):  # pragma: no cover
-    """Check that a step of ``src``'s beacon at ``t`` has all it may need; query its range.
+@njit(cache=True, inline="always")
+def ready(kind, src, t, mac, params, medium, index, kin, draws, cal, slots):  # pragma: no cover
+    """Check that a step of ``kind`` of ``src``'s beacon at ``t`` has all it may need.
 
-    Returns the number of robots in range (``index``'s scratch holds them) or a negative code
+    A step that may transmit (``TRANSMIT``; any under ALOHA or a zero turnaround) queries the
+    robots in range (``index``'s scratch then holds them).
+
+    Returns the number of robots in range (0 if not queried) or a negative code
     (``radio.compiled``'s, or ``WIDEN`` .. ``MORE_SLOTS``); nothing but scratch has changed.
     """
+    backoff_u, backoff_at = draws[4], draws[5]
+    if backoff_at[0] + int(mac[M_MAX_NB]) + 1 > backoff_u.shape[0]:
+        return MORE_BACKOFF_DRAWS
+    if slots[3][FREE] < 1:
+        return MORE_SLOTS
+    if kind != TRANSMIT and mac[M_CSMA] != 0.0 and mac[M_TURNAROUND] > 0.0:
+        return 0
     t_ref, margin, bounds, indptr, indices, range2, ids, pos, arrive = index
     p, v, u, tstamp = kin[0], kin[1], kin[2], kin[3]
     starts, ends, count, rec, rec_next = medium[3], medium[4], medium[6], medium[7], medium[8]
-    loss_u, loss_at, delay_u, delay_at, backoff_u, backoff_at = draws
+    loss_u, loss_at, delay_u, delay_at = draws[0], draws[1], draws[2], draws[3]
     ints, links, arena, cmeta = cal[1], cal[2], cal[3], cal[4]
     m = kernels.query_range(
         src, t, t_ref, margin, bounds, indptr, indices, p, v, u, tstamp, range2, ids, pos
@@ -115,22 +125,18 @@ def ready(src, t, mac, params, medium, index, kin, draws, cal, slots):  # pragma
         return WIDEN
     if full == -2:
         return MORE_RECORDS
-    if backoff_at[0] + int(mac[M_MAX_NB]) + 1 > backoff_u.shape[0]:
-        return MORE_BACKOFF_DRAWS
-    if slots[3][FREE] < 1:
-        return MORE_SLOTS
     return m
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def transmit(fields, t, m, mac, params, medium, index, kin, draws, cal, slots, scratch, stats):
     # pragma: no cover - compiled
     """``Channel.transmit`` of the packet ``fields`` at ``t``, ``m`` robots in range (``ready``)."""
     ids, pos, arrive = index[6], index[7], index[8]
     p, v, u, tstamp, alive = kin
-    rx, lock, lock_slot, starts, ends, slot_power, count, rec, rec_next = medium
+    rx, lock, lock_slot, starts, ends, slot_power, count, rec, rec_next, memo = medium
     loss_u, loss_at, delay_u, delay_at = draws[0], draws[1], draws[2], draws[3]
-    codes, mw, delays, packed, work = scratch
+    codes, mw, delays, packed, work, power_memo = scratch
     src = int(fields[0])
     if not alive[src]:
         stats[S_ABANDONED] += 1
@@ -155,18 +161,26 @@ def transmit(fields, t, m, mac, params, medium, index, kin, draws, cal, slots, s
     for k in range(kept):
         d = math.hypot(pos[k, 0] - x, pos[k, 1] - y)
         prop = d / SPEED_OF_LIGHT if propagation else 0.0
-        if mac[M_FIXED] != 0.0:
-            dbm = mac[M_RSS]
+        # The power in mW is a pure function of d: memoised (robots that do not move send
+        # to the same receivers at the same distances at every beacon).
+        row = int(d * 1e4) & (power_memo.shape[0] - 1)
+        if power_memo[row, 0] == d:
+            mw[k] = power_memo[row, 1]
         else:
-            ratio = max(d, mac[M_REF_D]) / mac[M_REF_D]
-            dbm = mac[M_TX] - mac[M_REF_LOSS] - 10.0 * mac[M_EXPONENT] * math.log10(ratio)
-        mw[k] = 10.0 ** (dbm / 10.0)
+            if mac[M_FIXED] != 0.0:
+                dbm = mac[M_RSS]
+            else:
+                ratio = max(d, mac[M_REF_D]) / mac[M_REF_D]
+                dbm = mac[M_TX] - mac[M_REF_LOSS] - 10.0 * mac[M_EXPONENT] * math.log10(ratio)
+            mw[k] = 10.0 ** (dbm / 10.0)  # reception.dbm_to_mw
+            power_memo[row, 0] = d
+            power_memo[row, 1] = mw[k]
         arrive[k] = t + prop
         delays[k] = prop + airtime
     _put(
         src, t, airtime, ids, arrive, mw, codes, kept, rx, lock, lock_slot, starts, ends,
         slot_power, count, rec, rec_next, mac[M_NOISE], mac[M_LOCK], mac[M_RX_TURNAROUND],
-        mac[M_BITRATE],
+        mac[M_BITRATE], memo,
     )  # fmt: skip
     if kept == 0:
         return
@@ -204,7 +218,7 @@ def transmit(fields, t, m, mac, params, medium, index, kin, draws, cal, slots, s
             lo = q
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _push(cal, arrival, order, fields, packed, rank, lo, hi):  # pragma: no cover - compiled
     rows, ints, links, arena, cmeta = cal
     push(
@@ -213,7 +227,7 @@ def _push(cal, arrival, order, fields, packed, rank, lo, hi):  # pragma: no cove
     )  # fmt: skip
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def step(kind, nb, fields, t, m, mac, params, medium, index, kin, draws, cal, slots, scratch,
          stats, sched):  # fmt: skip
     # pragma: no cover - compiled
@@ -326,6 +340,7 @@ class Contention:
             np.zeros(n),  # delays
             np.zeros(n, dtype=np.int64),  # packed receivers
             np.zeros(n, dtype=np.int64),  # rank of the delays
+            np.full((MEMO, 2), np.nan),  # memo of the power in mW by distance
         )
         self.arrive = np.zeros(n)
         self.stats = np.zeros(9, dtype=np.int64)
@@ -349,7 +364,7 @@ class Contention:
             self.mac,
             self.params,
             (medium.rx, medium.lock, medium.lock_slot, medium.starts, medium.ends,
-             medium.slot_power, medium.count, medium.rec, medium.rec_next),
+             medium.slot_power, medium.count, medium.rec, medium.rec_next, medium.memo),
             (index.t_ref, index.margin, index.bounds, index.indptr, index.indices, index.range2,
              index.scratch_ids, index.scratch_pos, self.arrive),
             (kin.p, kin.v, kin.u, kin.t, kin.alive),

@@ -63,13 +63,40 @@ R_POWER, R_TIME, R_LOG, R_RX, R_FLAGS = 0, 1, 2, 3, 4
 F_LIVE, F_DEAF, F_OVERLAP, F_FINAL = 1, 2, 4, 8
 
 
+MEMO = 1 << 16
+"""Rows of the medium's memo of ``_ber`` (``_ber_memo``)."""
+ALL_ZERO = 75.0
+"""Linear SINR above which every term of the BER sum underflows to exactly 0 (the largest
+exponent is −10 γ, and exp(x) is 0 in double precision below x = −745.13)."""
+
+
 @njit(cache=True)
 def _ber(sinr):  # pragma: no cover - compiled
+    if sinr > ALL_ZERO:
+        return 0.0  # what the sum gives: every exp is 0
     total = 0.0
     for k in range(_COEFFICIENTS.shape[0]):
         total += _COEFFICIENTS[k] * math.exp(_EXPONENTS[k] * sinr)
     ber = total * (8.0 / 15.0 / 16.0)
     return min(max(ber, 0.0), 0.5)
+
+
+@njit(cache=True)
+def _ber_memo(sinr, memo):  # pragma: no cover - compiled
+    """``_ber(sinr)`` through a direct-mapped memo (rows ``(sinr, ber)``, NaN when empty).
+
+    BER is a pure function of the double ``sinr``, so a hit is the very value: with robots
+    that do not move, a receiver's lone chunks repeat the same SINR at every beacon.
+    """
+    if sinr > ALL_ZERO:
+        return 0.0
+    row = int(sinr * 1e6) & (memo.shape[0] - 1)
+    if memo[row, 0] == sinr:
+        return memo[row, 1]
+    ber = _ber(sinr)
+    memo[row, 0] = sinr
+    memo[row, 1] = ber
+    return ber
 
 
 @njit(cache=True)
@@ -83,7 +110,7 @@ def _interference(j, t, skip, starts, ends, powers, count):  # pragma: no cover 
 
 
 @njit(cache=True)
-def _advance(j, r, t, rec, slot, starts, ends, powers, count, noise, bitrate):
+def _advance(j, r, t, rec, slot, starts, ends, powers, count, noise, bitrate, memo):
     # pragma: no cover - compiled
     """Account the locked record ``r`` at ``j`` from its time up to ``t``, chunk by chunk."""
     u = rec[r, R_TIME]
@@ -102,7 +129,7 @@ def _advance(j, r, t, rec, slot, starts, ends, powers, count, noise, bitrate):
             if u < ends[j, k] < nxt:
                 nxt = ends[j, k]
         interference = _interference(j, u, own, starts, ends, powers, count)
-        ber = _ber(signal / (noise + interference))
+        ber = _ber_memo(signal / (noise + interference), memo)
         if ber > 0.0:
             rec[r, R_LOG] += (nxt - u) * bitrate * math.log1p(-ber)
         u = nxt
@@ -112,7 +139,7 @@ def _advance(j, r, t, rec, slot, starts, ends, powers, count, noise, bitrate):
 @njit(cache=True)
 def _transmit(
     src, t, airtime, receivers, arrive, powers, codes, rx, lock, lock_slot, starts, ends,
-    slot_power, count, rec, rec_next, noise, threshold, turnaround, bitrate,
+    slot_power, count, rec, rec_next, noise, threshold, turnaround, bitrate, memo,
 ):  # pragma: no cover - compiled  # fmt: skip
     """Put one broadcast on the air; ``codes[k]`` gets the record of copy k or a failure code.
 
@@ -126,7 +153,7 @@ def _transmit(
     _put(
         src, t, airtime, receivers, arrive, powers, codes, receivers.shape[0], rx, lock,
         lock_slot, starts, ends, slot_power, count, rec, rec_next, noise, threshold, turnaround,
-        bitrate,
+        bitrate, memo,
     )  # fmt: skip
     return -1
 
@@ -159,7 +186,7 @@ def _room(receivers, arrive, m, starts, ends, count, rec, rec_next):  # pragma: 
 @njit(cache=True)
 def _put(
     src, t, airtime, receivers, arrive, powers, codes, m, rx, lock, lock_slot, starts, ends,
-    slot_power, count, rec, rec_next, noise, threshold, turnaround, bitrate,
+    slot_power, count, rec, rec_next, noise, threshold, turnaround, bitrate, memo,
 ):  # pragma: no cover - compiled  # fmt: skip
     """``_transmit`` of the copies ``[:m]`` once ``_room`` has found room for them."""
     capacity = rec.shape[0]
@@ -167,7 +194,9 @@ def _put(
     # The sender's own transmission: a copy it is locked on is lost (half duplex).
     r = lock[src]
     if r >= 0 and rx[src, LOCK_END] > t:
-        _advance(src, r, t, rec, lock_slot[src], starts, ends, slot_power, count, noise, bitrate)
+        _advance(
+            src, r, t, rec, lock_slot[src], starts, ends, slot_power, count, noise, bitrate, memo
+        )
         rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | F_DEAF | F_FINAL)
         lock[src] = -1
     if t < rx[src, TX_END]:
@@ -185,13 +214,13 @@ def _put(
             if rx[j, LOCK_END] <= s:
                 # The lock ended before this copy: account it to its end and free the receiver.
                 _advance(j, r, rx[j, LOCK_END], rec, lock_slot[j], starts, ends, slot_power,
-                         count, noise, bitrate)  # fmt: skip
+                         count, noise, bitrate, memo)  # fmt: skip
                 rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | F_FINAL)
                 lock[j] = -1
                 r = -1
             else:
                 _advance(j, r, s, rec, lock_slot[j], starts, ends, slot_power, count, noise,
-                         bitrate)  # fmt: skip
+                         bitrate, memo)  # fmt: skip
                 rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | F_OVERLAP)
         # Drop the copies over at j by s, keeping the locked one's slot index current.
         n_live = 0
@@ -231,7 +260,7 @@ def _put(
 
 
 @njit(cache=True)
-def _settle(codes, rec, lock, lock_slot, rx, starts, ends, slot_power, count, noise, bitrate):
+def _settle(codes, rec, lock, lock_slot, rx, starts, ends, slot_power, count, noise, bitrate, memo):
     # pragma: no cover - compiled
     """Account every locked copy among ``codes`` to its end (all its interferers are known)."""
     for k in range(codes.shape[0]):
@@ -240,7 +269,7 @@ def _settle(codes, rec, lock, lock_slot, rx, starts, ends, slot_power, count, no
             continue
         j = int(rec[r, R_RX])
         _advance(j, r, rx[j, LOCK_END], rec, lock_slot[j], starts, ends, slot_power, count,
-                 noise, bitrate)  # fmt: skip
+                 noise, bitrate, memo)  # fmt: skip
         rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | F_FINAL)
         lock[j] = -1
 
@@ -328,6 +357,8 @@ class SinrMedium:
         self.slot_power = np.zeros((n, 8))
         self.rec = np.zeros((1024, 5))
         self.rec_next = np.zeros(1, dtype=np.int64)
+        self.memo = np.full((MEMO, 2), np.nan)
+        """Memo of BER by SINR (``_ber_memo``): speed only, the values are ``_ber``'s."""
 
     def _widen(self) -> None:
         """Double the room for copies on the air at one receiver."""
@@ -382,7 +413,7 @@ class SinrMedium:
                 src, t, airtime, receivers, arrive, mw, codes, self.rx, self.lock,
                 self.lock_slot, self.starts, self.ends, self.slot_power, self.count, self.rec,
                 self.rec_next, self.noise, self.lock_threshold_db, self.rx_turnaround,
-                self.bitrate,
+                self.bitrate, self.memo,
             )  # fmt: skip
             if code == -1:
                 return codes
@@ -399,7 +430,7 @@ class SinrMedium:
         codes = np.asarray(copies, dtype=np.int64)
         _settle(
             codes, self.rec, self.lock, self.lock_slot, self.rx, self.starts, self.ends,
-            self.slot_power, self.count, self.noise, self.bitrate,
+            self.slot_power, self.count, self.noise, self.bitrate, self.memo,
         )  # fmt: skip
         prob = np.zeros(len(codes))
         locked = codes >= 0
@@ -416,7 +447,7 @@ class SinrMedium:
         codes = np.asarray(copies, dtype=np.int64)
         _settle(
             codes, self.rec, self.lock, self.lock_slot, self.rx, self.starts, self.ends,
-            self.slot_power, self.count, self.noise, self.bitrate,
+            self.slot_power, self.count, self.noise, self.bitrate, self.memo,
         )  # fmt: skip
         draws = self.rng.random(int(np.count_nonzero(codes >= 0)))
         out = np.empty(len(codes), dtype=np.int64)

@@ -238,7 +238,8 @@ def run_contended(
             code = MORE_JITTER
             break
         src = q if robot else int(fields[q - n, 0])
-        m = contention.ready(src, t, mac, params, medium, index, kin, draws, cal, slots)
+        kind = contention.START if robot else kinds[q - n, 0]
+        m = contention.ready(kind, src, t, mac, params, medium, index, kin, draws, cal, slots)
         if m < 0:
             code = m
             break
@@ -269,7 +270,7 @@ def run_contended(
             free[smeta[contention.FREE]] = s
             smeta[contention.FREE] += 1
             waits = contention.step(
-                kinds[s, 0], kinds[s, 1], packet, t, m, mac, params, medium, index, kin,
+                kind, kinds[s, 1], packet, t, m, mac, params, medium, index, kin,
                 draws, cal, slots, scratch, stats, sched,
             )  # fmt: skip
         if waits:
@@ -471,7 +472,13 @@ class Beacons:
             if code == FLUSH:
                 channel.flush_early(t)
             elif code == MORE_JITTER:
-                self._refill(int(mac.stats[contention.S_ROBOT]))
+                # Every held robot past half its block too: one return instead of one each
+                # (a block gives the stream's draws whenever it is refilled).
+                low = self.jitter_used[: self.n] >= JITTER_DRAWS // 2
+                low &= self.where[: self.n] >= 0
+                low[int(mac.stats[contention.S_ROBOT])] = True
+                for i in np.flatnonzero(low).tolist():
+                    self._refill(i)
             elif code == contention.MORE_SLOTS:
                 self._more_slots()
             else:
