@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import asyncmsn.simulation as simulation_module
+from asyncmsn.radio.draws import BackoffBlock
 from asyncmsn.simulation import Simulation
 from tests.helpers import scenario
 
@@ -176,3 +177,106 @@ def test_compiled_broadcast_equals_the_generic_one(cfg, monkeypatch):
     _, slow = run_with(cfg, monkeypatch, beacons=False, broadcast=False)
     assert_same(fast, slow)
     assert np.isfinite(fast.final_positions).all()
+
+
+# --- the compiled MAC (radio.contention) --------------------------------------------------
+
+MACS = {
+    "csma": {"mac": {"kind": "csma"}},  # loss and uniform latency
+    "csma-dense": {"mac": {"kind": "csma"}, "rate": 40.0, "latency": 0.001, "loss": 0.0},
+    "csma-propagation-fixed-rss": {
+        "mac": {"kind": "csma", "propagation": True,
+                "path_loss": {"kind": "fixed_rss", "rss_dbm": -75.0}},
+    },
+    "csma-no-waits": {"mac": {"kind": "csma", "min_exponent": 0, "max_exponent": 2,
+                              "turnaround": 0.0}, "rate": 30.0},
+    "aloha": {"mac": {"kind": "aloha"}, "rate": 30.0, "latency": 0.002},
+    # Every robot beacons at the same instants: backoffs end together, engine ids decide.
+    "csma-synchronous": {"mac": {"kind": "csma"}, "jitter": 0.0, "latency": 0.001},
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("radio", MACS.values(), ids=MACS.keys())
+def test_compiled_mac_equals_the_engine_timeouts(radio, monkeypatch):
+    """``radio.contention`` against ``mac.Csma``/``Aloha`` on SimPy timeouts, bit for bit."""
+    sim, fast = run_with(static(duration=2.0, **radio), monkeypatch)
+    assert sim.channel.contention is not None and sim.robots[0].in_calendar
+    sim_slow, slow = run_with(static(duration=2.0, **radio), monkeypatch, beacons=False)
+    assert sim_slow.channel.contention is None  # the first beacon through Python ended it
+    assert fast.summary["packets"]["collided"] > 0
+    if radio["mac"]["kind"] == "csma":
+        assert fast.summary["mac"]["busy"] > 0
+    assert_same(fast, slow)
+
+
+def test_compiled_mac_drops_beacons_after_too_many_busy_assessments(monkeypatch):
+    radio = dict(MACS["csma-dense"], mac={"kind": "csma", "max_backoffs": 0}, rate=60.0)
+    _, fast = run_with(static(duration=1.5, **radio), monkeypatch)
+    _, slow = run_with(static(duration=1.5, **radio), monkeypatch, beacons=False)
+    assert fast.summary["mac"]["dropped"] > 0
+    assert_same(fast, slow)
+
+
+MAC_FAULTS = ["crash", "deaf", "partition", "latency_spike"]
+
+
+@pytest.mark.parametrize("faults", MAC_FAULTS)
+def test_compiled_mac_hands_over_to_the_slow_path_exactly(faults, monkeypatch):
+    """Mid-run, waiting backoffs become engine events and copies in flight join the queue."""
+    cfg = static(FAULTS[faults], duration=2.0, **MACS["csma"])
+    sim, fast = run_with(cfg, monkeypatch)
+    _, slow = run_with(cfg, monkeypatch, beacons=False)
+    assert_same(fast, slow)
+    if faults == "latency_spike":  # changes the channel only: the robots stay compiled
+        assert sim.channel.contention is not None
+    else:
+        assert sim.channel.contention is None and not sim.robots[0].in_calendar
+
+
+def test_compiled_mac_early_flushes_keep_the_order(monkeypatch):
+    cfg = static(duration=2.0, **MACS["csma"])
+    _, early = run_with(cfg, monkeypatch, early_flush=25)
+    _, late = run_with(cfg, monkeypatch)
+    assert_same(early, late)
+
+
+def test_mac_with_moving_robots_is_unchanged_by_the_compiled_state(monkeypatch):
+    """Controlled robots keep their processes; the compiled MAC's draws ahead are given back."""
+    data = mobile().model_dump()
+    data["radio"]["mac"] = {"kind": "csma"}
+    data["duration"] = 2.0
+    cfg = type(mobile()).model_validate(data)
+    sim, with_state = run_with(cfg, monkeypatch)
+    assert sim.channel.contention is None and with_state.summary["mac"]["transmitted"] > 0
+    with monkeypatch.context() as patch:
+        patch.setattr("asyncmsn.radio.contention.for_channel", lambda channel: None)
+        _, without = run_with(cfg, monkeypatch)
+    assert_same(with_state, without)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_backoff_block_gives_the_streams_own_draws(seed):
+    """``BackoffBlock`` words against ``rng.integers(2**k)`` one call at a time, with other
+    draws of the stream between blocks (the generator's halved words included)."""
+    exps = np.random.default_rng(seed + 10).integers(0, 33, 3000)
+    reference = np.random.default_rng(seed)
+    expected = [int(reference.integers(1 << int(k))) for k in exps[:1000]]
+    expected.append(float(reference.random()))
+    expected += [int(reference.integers(1 << int(k))) for k in exps[1000:]]
+    rng = np.random.default_rng(seed)
+    block = BackoffBlock(rng, size=64)
+    got = []
+    for q, k in enumerate(exps.tolist()):
+        if q == 1000:
+            block.release()
+            got.append(float(rng.random()))
+        if block.position[0] >= block.size:
+            block.refill()
+        if q % 97 == 0:
+            block.refill()  # early: the words not used yet stay first
+        word = int(block.values[block.position[0]]) if k else 0
+        block.position[0] += bool(k)
+        got.append(word >> (32 - k) if k else 0)
+    block.release()
+    assert got == expected
+    assert rng.random() == reference.random()

@@ -11,7 +11,16 @@ from asyncmsn.config.models import ScenarioConfig
 from asyncmsn.radio.error_model import chunk_success, oqpsk_ber
 from asyncmsn.radio.loss import LogDistanceShadowing
 from asyncmsn.radio.propagation import FixedRss, LogDistance
-from asyncmsn.radio.reception import COLLIDED, WEAK, SinrMedium, _ber, dbm_to_mw
+from asyncmsn.radio.reception import (
+    ALL_ZERO,
+    COLLIDED,
+    MEMO,
+    WEAK,
+    SinrMedium,
+    _ber,
+    _ber_memo,
+    dbm_to_mw,
+)
 from asyncmsn.simulation import Simulation
 
 AIRTIME = 32 * 8 / 250e3
@@ -45,6 +54,19 @@ def test_ber_is_the_standards_formula(db):
     assert oqpsk_ber(g) == pytest.approx(ber_by_hand(g), rel=1e-9, abs=1e-15)
     assert _ber(g) == pytest.approx(ber_by_hand(g), rel=1e-9, abs=1e-15)
     assert chunk_success(g, 100) == pytest.approx((1 - ber_by_hand(g)) ** 100, rel=1e-9)
+
+
+def test_ber_shortcut_and_memo_give_the_sums_own_bits():
+    """Above ``ALL_ZERO`` every term of the sum is exactly 0; the memo returns what it stored."""
+    high = np.array([ALL_ZERO + 1e-9, 80.0, 1e3, 1e9])
+    assert np.all(oqpsk_ber(high) == 0.0) and all(ber_by_hand(g) == 0.0 for g in high)
+    assert all(_ber(g) == 0.0 for g in high)
+    memo = np.full((MEMO, 2), np.nan)
+    g = np.concatenate([np.random.default_rng(2).uniform(0, 80, 5000), [0.0, ALL_ZERO]])
+    first = [_ber_memo(x, memo) for x in g]
+    again = [_ber_memo(x, memo) for x in g]  # hits, or recomputed after a clash
+    assert first == again == [_ber(x) for x in g]
+    assert np.count_nonzero(memo[:, 0] == memo[:, 0]) > 1000  # it does remember
 
 
 def test_ber_limits():
