@@ -523,6 +523,26 @@ def test_mac_runs_account_for_every_copy():
     assert set(packets["status"].unique()) >= {"delivered", "lost", "collided"}
 
 
+def test_compiled_mac_accounts_for_every_copy():
+    """The compiled CSMA + SINR path (``radio.contention``) keeps the same books."""
+    cfg = scenario(
+        seed=1,
+        robots={"count": 25, "placement": {"kind": "uniform", "box": [0, 0, 200, 200]}},
+        controller={"enabled": False},
+        radio={"range": 80, "rate": 25, "jitter": 0.3, "mac": "csma", "loss": 0.1,
+               "latency": {"kind": "uniform", "high": 0.004}},
+        duration=3.0,
+    )  # fmt: skip
+    sim = Simulation(cfg)
+    summary = sim.run().summary
+    assert sim.channel.contention is not None  # it ran compiled to the end
+    counts, mac = summary["packets"], summary["mac"]
+    assert sum(counts.values()) == summary["broadcasts"] * (summary["robots"] - 1)
+    assert counts["collided"] > 0 and counts["lost"] > 0 and counts["in_flight"] > 0
+    assert mac["busy"] > 0 and mac["transmitted"] == summary["broadcasts"]
+    assert mac["beacons"] == sum(mac[k] for k in ("transmitted", "dropped", "abandoned", "waiting"))
+
+
 # --- config -----------------------------------------------------------------------------
 
 
