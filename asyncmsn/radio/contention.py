@@ -237,9 +237,22 @@ def step(kind, nb, fields, t, m, mac, params, medium, index, kin, draws, cal, sl
     ``ready`` returned for it. Returns 1 when the beacon waits for a timeout, its instant,
     kind and NB then in ``sched``, else 0 (sent, dropped or abandoned).
     """
-    if kind == TRANSMIT or (kind == START and mac[M_CSMA] == 0.0):
+    send = kind == TRANSMIT or (kind == START and mac[M_CSMA] == 0.0)
+    if not send:
+        send = _contend(kind == START, nb, fields, t, mac, medium, draws, stats, sched)
+    if send:
+        # One call site: the inlined transmit appears once in the caller.
         transmit(fields, t, m, mac, params, medium, index, kin, draws, cal, slots, scratch, stats)
-        return 0
+    return 0 if send else int(sched[3])
+
+
+@njit(cache=True, inline="always")
+def _contend(draw, nb, fields, t, mac, medium, draws, stats, sched):  # pragma: no cover
+    """CSMA-CA from a fresh beacon (``draw``) or a backoff's end with NB = ``nb``.
+
+    Returns True to transmit now; else ``sched[3]`` is 1 when a step waits (its instant,
+    kind and NB in ``sched[:3]``), 0 when the beacon was dropped.
+    """
     rx, lock, starts, ends, slot_power, count = (
         medium[0],
         medium[1],
@@ -250,35 +263,35 @@ def step(kind, nb, fields, t, m, mac, params, medium, index, kin, draws, cal, sl
     )
     backoff_u, backoff_at = draws[4], draws[5]
     src = int(fields[0])
-    draw = kind == START
+    sched[3] = 1
     while True:
         if draw:
             exponent = min(int(mac[M_MIN_BE]) + nb, int(mac[M_MAX_BE]))
-            slots_ = 0
+            slots = 0
             if exponent > 0:
                 # rng.integers(2**exponent): the top bits of one 32-bit word (draws.BackoffBlock).
-                slots_ = backoff_u[backoff_at[0]] >> (32 - exponent)
+                slots = backoff_u[backoff_at[0]] >> (32 - exponent)
                 backoff_at[0] += 1
-            if slots_:
-                sched[0] = t + slots_ * mac[M_SLOT]
+            if slots:
+                sched[0] = t + slots * mac[M_SLOT]
                 sched[1] = ASSESS
                 sched[2] = nb
-                return 1
+                return False
         draw = True
         if _busy(src, t, rx, lock, starts, ends, slot_power, count, mac[M_CCA]):
             stats[S_BUSY] += 1
             if nb >= int(mac[M_MAX_NB]):
                 stats[S_DROPPED] += 1
-                return 0
+                sched[3] = 0
+                return False
             nb += 1
             continue
         if mac[M_TURNAROUND] > 0.0:
             sched[0] = t + mac[M_TURNAROUND]
             sched[1] = TRANSMIT
             sched[2] = nb
-            return 1
-        transmit(fields, t, m, mac, params, medium, index, kin, draws, cal, slots, scratch, stats)
-        return 0
+            return False
+        return True
 
 
 class Contention:
@@ -344,7 +357,7 @@ class Contention:
         )
         self.arrive = np.zeros(n)
         self.stats = np.zeros(9, dtype=np.int64)
-        self.sched = np.zeros(3)
+        self.sched = np.zeros(4)
         self.packet = np.zeros(STORED)
         if csma:
             self.backoff.refill()

@@ -244,6 +244,7 @@ def run_contended(
             code = m
             break
         code = DONE
+        nb = 0
         if robot:
             x, y, vx, vy, stamp = _beacon_state(q, t, p, v, u, tstamp, clock, ideal)
             packet[0] = q
@@ -256,23 +257,22 @@ def run_contended(
             packet[7] = stamp
             stats[contention.S_BEACONS] += 1
             seq[q] += 1
-            waits = contention.step(
-                contention.START, 0, packet, t, m, mac, params, medium, index, kin, draws,
-                cal, slots, scratch, stats, sched,
-            )  # fmt: skip
-            at[q] = t + _next_wait(q, base_period, jitter, clock, ju, jat)
-            eid[q] = next_eid + waits
-            _sift_down(at, eid, heap, where, meta[HELD], 0)
         else:
             s = q - n
             packet[:] = fields[s]
+            nb = kinds[s, 1]
             release(at, eid, heap, where, meta, q)
             free[smeta[contention.FREE]] = s
             smeta[contention.FREE] += 1
-            waits = contention.step(
-                kind, kinds[s, 1], packet, t, m, mac, params, medium, index, kin,
-                draws, cal, slots, scratch, stats, sched,
-            )  # fmt: skip
+        waits = contention.step(
+            kind, nb, packet, t, m, mac, params, medium, index, kin, draws, cal, slots,
+            scratch, stats, sched,
+        )  # fmt: skip
+        if robot:
+            # The robot's next instant takes its engine id after the MAC's timeout.
+            at[q] = t + _next_wait(q, base_period, jitter, clock, ju, jat)
+            eid[q] = next_eid + waits
+            _sift_down(at, eid, heap, where, meta[HELD], 0)
         if waits:
             smeta[contention.FREE] -= 1
             s = free[smeta[contention.FREE]]
