@@ -40,7 +40,10 @@ With a MAC (``mac``), ``broadcast`` hands the beacon to the access policy, which
 ``transmit`` when it goes on the air (at once for ALOHA, after backoff for CSMA, through engine
 timeouts); range, loss and positions are then those at transmit time. ``broadcasts`` counts
 transmissions, and ``mac_counts`` the beacons by fate (transmitted, dropped, abandoned,
-waiting) and the busy assessments. Without a MAC the path is the original one.
+waiting) and the busy assessments. Without a MAC the path is the original one. For robots that
+only beacon from a calendar, the MAC under SINR reception runs compiled (``contention``,
+``radio.contention``): its copies wait in a calendar of their own until ``flush``, and any
+beacon through ``broadcast`` first hands its state back (``end_contention``).
 """
 
 from __future__ import annotations

@@ -337,7 +337,8 @@ class Contention:
         self.mac = values
         """``step``'s MAC, power and medium parameters (``M_*``)."""
         self.params = params
-        self.backoff = BackoffBlock(mac.rng) if csma else BackoffBlock(np.random.default_rng())
+        self.backoff = BackoffBlock(mac.rng) if csma else None
+        """The backoff draws (CSMA only)."""
         self.calendar = Calendar()
         """The copies in flight, with their medium codes (``pack``)."""
         self.fields = np.zeros((capacity, STORED))
@@ -361,6 +362,9 @@ class Contention:
         self.packet = np.zeros(STORED)
         if csma:
             self.backoff.refill()
+            self._backoff = (self.backoff.values, self.backoff.position)
+        else:  # ALOHA draws nothing: one word that is never used
+            self._backoff = (np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64))
 
     @property
     def capacity(self) -> int:
@@ -372,7 +376,7 @@ class Contention:
         ch, medium = self.channel, self.channel.medium
         index, kin, cal = ch.index, ch.index.kin, self.calendar
         self.mac[M_EXTRA] = ch.extra_delay
-        loss, delay, backoff = ch._loss_draws, ch._delay_draws, self.backoff
+        loss, delay = ch._loss_draws, ch._delay_draws
         return (
             self.mac,
             self.params,
@@ -381,8 +385,7 @@ class Contention:
             (index.t_ref, index.margin, index.bounds, index.indptr, index.indices, index.range2,
              index.scratch_ids, index.scratch_pos, self.arrive),
             (kin.p, kin.v, kin.u, kin.t, kin.alive),
-            (loss.values, loss.position, delay.values, delay.position, backoff.values,
-             backoff.position),
+            (loss.values, loss.position, delay.values, delay.position, *self._backoff),
             (cal.rows, cal.ints, cal.links, cal.arena, cal.meta),
             (self.fields, self.kinds, self.free, self.meta),
             self.scratch,
@@ -425,7 +428,8 @@ class Contention:
         ch = self.channel
         ch._loss_draws.release()
         ch._delay_draws.release()
-        self.backoff.release()
+        if self.backoff is not None:
+            self.backoff.release()
 
 
 def for_channel(channel) -> Contention | None:
@@ -448,7 +452,7 @@ def for_channel(channel) -> Contention | None:
         return None
     if not (channel._loss_draws.buffered and channel._delay_draws.buffered):
         return None
-    if not (hasattr(channel.env, "_eid") and hasattr(channel.env, "_queue")):
+    if not (hasattr(channel.env, "_eid") and hasattr(channel.env, "_queue")):  # SimPy internals
         return None
     params = compiled.params_of(channel.loss, channel.delay)
     return None if params is None else Contention(channel, params)

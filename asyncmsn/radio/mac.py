@@ -44,6 +44,8 @@ Access policies decide when a beacon goes on the air:
   that fails while its beacon waits never sends it.
 
 Waiting uses engine timeouts (normal priority) inside the channel; the robots do not change.
+Robots that only beacon from a calendar (``robot.beacons``) run both policies under SINR
+reception in compiled code instead (``radio.contention``), with the same results.
 """
 
 from __future__ import annotations

@@ -455,6 +455,8 @@ class Beacons:
         """``_woken`` with the compiled MAC: instants and MAC steps by ``run_contended``."""
         env, channel, fleet = self.env, self.channel, self.fleet
         mac = channel.contention
+        # SimPy internals (env._queue, env._eid), as in _woken: the engine's next key, and
+        # its event counter taken past the ids used here.
         queue = env._queue
         limit = queue[0][:3] if queue else (np.inf, 0, 0)
         first = next(env._eid)
