@@ -40,6 +40,8 @@ class RunProgress:
         self.duration, self.label = duration, label
         self.stream = stream or sys.stderr
         self.start = self.last = time.monotonic()
+        self.previous: tuple[float, float] | None = None
+        """``(t, wall)`` at the last plain line: the ETA's rate is measured from there."""
         if bar is None:
             bar = bool(getattr(self.stream, "isatty", lambda: False)())
         self.bar = None
@@ -67,11 +69,21 @@ class RunProgress:
         if now - self.last >= LOG_INTERVAL:
             self.last = now
             print(self.line(t, now), file=self.stream, flush=True)
+            self.previous = (t, now)
 
     def line(self, t: float, now: float | None = None) -> str:
-        """The plain progress line at simulated time ``t``."""
-        elapsed = (now or time.monotonic()) - self.start
-        eta = f"{elapsed / t * (self.duration - t):.0f} s" if t > 0 else "?"
+        """The plain progress line at simulated time ``t``.
+
+        The ETA extrapolates the rate since the previous line. The first line has none
+        ("?"): the time since the start includes one-off work (on a fresh install, minutes
+        of compiling kernels) that a rate from it would project over the whole run.
+        """
+        now = now or time.monotonic()
+        elapsed = now - self.start
+        eta = "?"
+        if self.previous is not None and t > self.previous[0]:
+            rate = (t - self.previous[0]) / (now - self.previous[1])
+            eta = f"{(self.duration - t) / rate:.0f} s"
         return (
             f"{self.label}: t = {t:.6g} of {self.duration:.6g} s simulated; "
             f"{elapsed:.0f} s elapsed, ETA {eta}"

@@ -31,11 +31,17 @@ def test_plain_lines_now_and_then_when_not_a_terminal(monkeypatch):
     bar(1.0)
     assert stream.getvalue() == ""  # less than LOG_INTERVAL since the start
     monkeypatch.setattr(progress, "LOG_INTERVAL", 0.0)
-    bar.start -= 10.0  # as if 10 s of wall time had passed
+    bar.start -= 100.0  # as if 100 s had passed, most of it before the first sample
+    bar(2.0)
+    # 18 simulated s in the next 10 wall s, 40 to go: 22 s. A rate since the start (most of
+    # it kernels compiling on a fresh install) would say 220 s.
+    bar.start -= 10.0
+    bar.previous = (bar.previous[0], bar.previous[1] - 10.0)
     bar(20.0)
     bar.close()
-    (line,) = stream.getvalue().splitlines()
-    assert line.startswith("demo.yaml: t = 20 of 60 s simulated; 10 s elapsed, ETA 20 s")
+    first, second = stream.getvalue().splitlines()
+    assert first == "demo.yaml: t = 2 of 60 s simulated; 100 s elapsed, ETA ?"
+    assert second == "demo.yaml: t = 20 of 60 s simulated; 110 s elapsed, ETA 22 s"
 
 
 def test_a_bar_with_simulated_time_and_eta_on_a_terminal(monkeypatch):
