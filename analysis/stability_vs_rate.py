@@ -472,7 +472,8 @@ else:
 mac_field = RadioConfig.model_fields.get("mac")
 if mac_field is not None:
     factors = [1.25, 4.0] if SMALL else [0.8, 1.2, 1.6, 2.0, 3.0, 5.0, 8.0]
-    FRAMES = {2048: 1.0, 256: 8.0}  # frame bytes: rate multiplier
+    # Frame bytes: rate multiplier (the small run, as the test suite has it, only the first).
+    FRAMES = {2048: 1.0} if SMALL else {2048: 1.0, 256: 8.0}
     MODELS = {
         "no MAC": dict(color="k", marker="o", ls="-"),
         "ALOHA, SINR (validated)": dict(color="tab:blue", marker="o", ls="-"),

@@ -479,6 +479,7 @@ def test_cli_without_dask_says_how_to_install_it(tmp_path, monkeypatch, capsys):
     assert "asyncmsn[dask]" in capsys.readouterr().err
 
 
+@pytest.mark.slow  # 22 s; the default suite keeps test_dask_local_cluster_gives_the_same_summary
 def test_cli_dask_local_cluster(tmp_path):
     pytest.importorskip("dask.distributed")
     path = write_sweep(tmp_path, SMALL)

@@ -84,6 +84,7 @@ def run_compare(out_dir: Path, *args: str) -> dict:
     return json.loads((out_dir / "compare.json").read_text())
 
 
+@pytest.mark.slow  # 23 s; test_compare_reference_only keeps compare.py in the default suite
 def test_compare_quick(tmp_path):
     peers = next((path for path in PEER_DIRS if path.is_dir()), None)
     if peers is None:

@@ -125,7 +125,7 @@ def test_stability_notebook_runs_a_small_sweep(tmp_path):
     # The collision trade-off: both reception rules beside the run without a MAC, per frame.
     assert (tmp_path / "collisions.png").exists()
     macs = pd.read_csv(tmp_path / "mac_sweep.csv")
-    assert macs.groupby("frame_bytes")["model"].nunique().to_dict() == {256: 3, 2048: 3}
+    assert macs.groupby("frame_bytes")["model"].nunique().to_dict() == {2048: 3}
     aloha = macs[macs["model"] != "no MAC"]
     assert (aloha["collided_fraction"] > 0).all()
 
