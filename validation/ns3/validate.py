@@ -112,6 +112,23 @@ def agrees(ours: tuple, theirs: tuple, tolerance: float) -> str:
     return ""
 
 
+def judge(group: pd.DataFrame, mac: str) -> tuple[list, str]:
+    """One cell's figures and its verdict, as :func:`table` and :func:`summary` show them.
+
+    Returns ``(metric, ours, theirs)`` per figure, each side a (mean, half-width) pair, and
+    ``pass``, ``pass*`` (some figure only inside the interval of the difference) or ``FAIL``.
+    ALOHA has no busy assessments or access failures: its delivered fraction only.
+    """
+    figures, how = [], []
+    for metric in METRICS if mac != "aloha" else METRICS[:1]:
+        ours = interval(group[group.simulator == "asyncmsn"][metric])
+        theirs = interval(group[group.simulator == "ns-3"][metric])
+        figures.append((metric, ours, theirs))
+        how.append(agrees(ours, theirs, TOLERANCE[metric]))
+    verdict = "FAIL" if not all(how) else ("pass*" if "difference" in how else "pass")
+    return figures, verdict
+
+
 def table(rows: pd.DataFrame) -> tuple[str, bool]:
     """The Markdown side-by-side table and whether every cell passes."""
     lines = [
@@ -122,18 +139,10 @@ def table(rows: pd.DataFrame) -> tuple[str, bool]:
     ]
     ok_all = True
     for (scenario, mac, rate), group in rows.groupby(["scenario", "mac", "rate"], sort=False):
-        cells_text, how = [], []
-        for metric in METRICS:
-            if mac == "aloha" and metric != "delivered_fraction":
-                cells_text += ["–", "–"]
-                continue
-            ours = interval(group[group.simulator == "asyncmsn"][metric])
-            theirs = interval(group[group.simulator == "ns-3"][metric])
-            how.append(agrees(ours, theirs, TOLERANCE[metric]))
-            cells_text += [f"{m:.4f} ± {h:.4f}" for m, h in (ours, theirs)]
-        ok = all(how)
-        ok_all &= ok
-        verdict = "FAIL" if not ok else ("pass*" if "difference" in how else "pass")
+        figures, verdict = judge(group, mac)
+        cells_text = [f"{m:.4f} ± {h:.4f}" for _, *pair in figures for m, h in pair]
+        cells_text += ["–", "–"] * (len(METRICS) - len(figures))
+        ok_all &= verdict != "FAIL"
         lines.append(
             f"| {scenario} | {mac} | {rate:g} | " + " | ".join(cells_text) + f" | {verdict} |"
         )
@@ -186,7 +195,7 @@ def summary(rows: pd.DataFrame) -> str:
     """The delivered fractions in brief: one row per scenario and MAC, one column per rate.
 
     Each cell reads ``asyncmsn / ns-3`` (replication means) and the cell's verdict from
-    :func:`table`'s criteria over all three figures: ``✓`` pass, ``✓*`` pass only inside the
+    :func:`judge`'s criteria over all three figures: ``✓`` pass, ``✓*`` pass only inside the
     interval of the difference, ``✗`` fail. README carries this one.
     """
     rates = sorted(rows["rate"].unique())
@@ -201,16 +210,9 @@ def summary(rows: pd.DataFrame) -> str:
             if here.empty:
                 cells_text.append("–")
                 continue
-            how = []
-            for metric in METRICS if mac != "aloha" else METRICS[:1]:
-                ours = interval(here[here.simulator == "asyncmsn"][metric])
-                theirs = interval(here[here.simulator == "ns-3"][metric])
-                how.append(agrees(ours, theirs, TOLERANCE[metric]))
-            mark = "✗" if not all(how) else ("✓*" if "difference" in how else "✓")
-            ours, theirs = (
-                here[here.simulator == side]["delivered_fraction"].mean()
-                for side in ("asyncmsn", "ns-3")
-            )
+            figures, verdict = judge(here, mac)
+            _, (ours, _), (theirs, _) = figures[0]  # the delivered fraction's means
+            mark = {"pass": "✓", "pass*": "✓*", "FAIL": "✗"}[verdict]
             cells_text.append(f"{ours:.3f} / {theirs:.3f} {mark}")
         lines.append(f"| {scenario} | {mac} | " + " | ".join(cells_text) + " |")
     return "\n".join(lines)
