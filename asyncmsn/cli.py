@@ -288,6 +288,12 @@ def _run(args: argparse.Namespace) -> int:
     out_dir = args.out or Path("results") / (Path(args.config).stem if args.config else "default")
     _output_folder(Path(out_dir))
 
+    # A small run costs less in interpreted kernels than in loading numba and compiled ones.
+    from asyncmsn import jit
+    from asyncmsn.config.work import estimate
+
+    if estimate(cfg).copies_bound <= jit.INTERPRET_AT_MOST:
+        jit.interpret()
     # Imported here so that 'validate' works without the simulation stack; the plotting stack
     # too, as every run draws its picture, while the cyclic collector is paused.
     with _collector_paused():

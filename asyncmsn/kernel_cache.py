@@ -5,7 +5,7 @@ another file and that file changes, the cached caller keeps the old callee compi
 and runs it silently (wrong numbers, or a crash). ``follow(module, *dependencies)``, called at
 the end of a module whose kernels call those of other files, empties that module's cache
 whenever the sources of those files differ from the ones it was compiled against; a digest of
-them is kept beside the cache.
+them is kept beside the cache. Interpreted kernels (``asyncmsn.jit``) have no cache to keep.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import hashlib
 from pathlib import Path
 from types import ModuleType
 
-from numba.core.registry import CPUDispatcher
+from asyncmsn import jit
 
 
 def digest(*modules: ModuleType) -> str:
@@ -33,6 +33,10 @@ def follow(module: ModuleType, *dependencies: ModuleType) -> None:
             end, before any of them runs).
         dependencies: Every module whose compiled functions they call, directly or not.
     """
+    if not jit.compiled():
+        return  # interpreted kernels (asyncmsn.jit): nothing is cached
+    from numba.core.registry import CPUDispatcher
+
     kernels = [
         value
         for value in vars(module).values()

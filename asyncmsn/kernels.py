@@ -13,11 +13,13 @@ fleet's compiled update against its generic one, by
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
-from numba import njit
 
+from asyncmsn import jit, kernel_cache
 from asyncmsn.geometry import GABRIEL_RTOL
+from asyncmsn.jit import hypot, njit
 
 _GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
 COINCIDENT = 1e-9
@@ -167,18 +169,19 @@ def arc_length(vx, vy, ux, uy, tau):  # pragma: no cover - compiled
         uy: Held input, y component, m/s².
         tau: Duration of the segment, seconds (non-negative).
     """
-    a = math.hypot(ux, uy)
+    a = hypot(ux, uy)
     if a == 0.0:
-        return math.hypot(vx, vy) * tau
+        return hypot(vx, vy) * tau
     w0 = (vx * ux + vy * uy) / a
     n = abs(vx * uy - vy * ux) / a
     w1 = w0 + a * tau
-    s0 = math.hypot(w0, n)
-    s1 = math.hypot(w1, n)
+    s0 = hypot(w0, n)
+    s1 = hypot(w1, n)
     total = s0 + s1
     if total == 0.0:
         return 0.0
-    length = 0.25 * tau * (total + (w0 + w1) ** 2 / total)
+    w = w0 + w1
+    length = 0.25 * tau * (total + w * w / total)
     if n == 0.0:
         return length
     if w0 > 0.0 or w1 < 0.0:
@@ -210,9 +213,9 @@ def note_change(i, p, v, u, snapshot, bounds):  # pragma: no cover - compiled
 
     Twin of ``RangeIndex.note_change``; ``p, v, u`` must be at the robot's current stamp.
     """
-    disp = math.hypot(p[i, 0] - snapshot[i, 0], p[i, 1] - snapshot[i, 1])
-    speed = math.hypot(v[i, 0], v[i, 1])
-    accel = math.hypot(u[i, 0], u[i, 1])
+    disp = hypot(p[i, 0] - snapshot[i, 0], p[i, 1] - snapshot[i, 1])
+    speed = hypot(v[i, 0], v[i, 1])
+    accel = hypot(u[i, 0], u[i, 1])
     bounds[0] = max(bounds[0], disp)
     bounds[1] = max(bounds[1], speed)
     bounds[2] = max(bounds[2], accel)
@@ -815,3 +818,7 @@ def in_range_of(i, t, p, v, u, stamp, candidates, range2, out_ids, out_pos):  # 
             out_pos[count, 1] = y
             count += 1
     return count
+
+
+# hypot is asyncmsn.jit's: numba's cache must follow that file too.
+kernel_cache.follow(sys.modules[__name__], jit)

@@ -38,11 +38,17 @@ from asyncmsn.config import load_config; mark("asyncmsn.config (pydantic models)
 cfg = load_config(None, ["robots.count=10", "duration=1"]); mark("load_config")
 gc.disable()  # as `asyncmsn run` imports its stacks (cli._collector_paused)
 import scipy.spatial, scipy.sparse.csgraph; mark("scipy.spatial, csgraph")
-import numba; mark("numba")
+from asyncmsn import jit
+from asyncmsn.config.work import estimate
+if estimate(cfg).copies_bound <= jit.INTERPRET_AT_MOST:  # as `asyncmsn run` decides
+    jit.interpret()
+else:
+    import numba
+mark("numba (none if the kernels are interpreted)")
 from asyncmsn.simulation import Simulation; mark("asyncmsn.simulation")
 from asyncmsn.plots import save_final_deployment; mark("matplotlib (asyncmsn.plots)")
 gc.freeze(); gc.enable()
-sim = Simulation(cfg); mark("Simulation() (cached kernels load)")
+sim = Simulation(cfg); mark("Simulation() (compiled kernels load from the cache)")
 result = sim.run(); mark("simulate")
 from asyncmsn.recording.writer import write_run
 out = Path(sys.argv[1])

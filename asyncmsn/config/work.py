@@ -37,6 +37,7 @@ class Work:
         sensing: Obstacle readings, robots × sensing_rate × duration (only in a world).
         heading_steps: Unicycle heading substeps, robots × duration / heading_step.
         state_rows: Rows of the states table, robots × (duration / logging.interval + 1).
+        robots: Robots in the fleet.
     """
 
     beacons: float
@@ -44,6 +45,12 @@ class Work:
     sensing: float
     heading_steps: float
     state_rows: float
+    robots: float = 0.0
+
+    @property
+    def copies_bound(self) -> float:
+        """Packet copies if every robot heard every other: beacons × (robots − 1)."""
+        return self.beacons * max(self.robots - 1.0, 0.0)
 
     @property
     def events(self) -> float:
@@ -69,6 +76,7 @@ def estimate(cfg: ScenarioConfig) -> Work:
         sensing=n * cfg.world.sensing_rate * duration if cfg.world is not None else 0.0,
         heading_steps=n * duration / cfg.robots.unicycle.heading_step if unicycle else 0.0,
         state_rows=n * (duration / cfg.logging.interval + 1.0),
+        robots=n,
     )
 
 

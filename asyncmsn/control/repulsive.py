@@ -37,10 +37,10 @@ from __future__ import annotations
 import sys
 
 import numpy as np
-from numba import njit
 
 from asyncmsn import kernel_cache, kernels
 from asyncmsn.control.spring import edge_lengths
+from asyncmsn.jit import njit
 from asyncmsn.kernels import COINCIDENT, pair_direction
 
 _NO_IDS = np.zeros(0, dtype=np.int64)
@@ -71,7 +71,8 @@ def inverse_square(own_id, ox, oy, ids, pos, gain, d_min, tie):  # pragma: no co
         d, ex, ey = pair_direction(own_id, ox, oy, other, pos[r, 0], pos[r, 1])
         if d < COINCIDENT and not tie:
             continue
-        w = gain / max(d, d_min) ** 2
+        near = max(d, d_min)
+        w = gain / (near * near)
         fx += w * ex
         fy += w * ey
     return fx, fy

@@ -29,12 +29,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from asyncmsn.geometry.coverage import Region, as_region
 from asyncmsn.geometry.delaunay import GeometryError, as_points
 from asyncmsn.geometry.voronoi import _cell_by_halfplanes
+from asyncmsn.jit import njit
 
 __all__ = ["cell_moments", "local_cell", "local_cell_centroid", "start_polygon"]
 
@@ -137,7 +137,7 @@ def _disc_moments(poly, count, radius):  # pragma: no cover - compiled
     my = 0.0
     reach2 = 0.0
     for a in range(count):
-        reach2 = max(reach2, poly[a, 0] ** 2 + poly[a, 1] ** 2)
+        reach2 = max(reach2, poly[a, 0] * poly[a, 0] + poly[a, 1] * poly[a, 1])
     inside = reach2 <= radius * radius
     r3 = radius * radius * radius / 3.0
     for a in range(count):
@@ -203,13 +203,14 @@ def cell_moments(px, py, others, start, radius):  # pragma: no cover - compiled
         poly[a, 1] = start[a, 1] - py
     gap2 = np.empty(m)
     for j in range(m):
-        gap2[j] = (others[j, 0] - px) ** 2 + (others[j, 1] - py) ** 2
+        dx, dy = others[j, 0] - px, others[j, 1] - py
+        gap2[j] = dx * dx + dy * dy
     for j in np.argsort(gap2):
         if count == 0 or gap2[j] >= 4.0 * radius * radius:
             break
         reach2 = 0.0
         for a in range(count):
-            reach2 = max(reach2, poly[a, 0] ** 2 + poly[a, 1] ** 2)
+            reach2 = max(reach2, poly[a, 0] * poly[a, 0] + poly[a, 1] * poly[a, 1])
         # This robot and every farther one bisect beyond the polygon's farthest vertex.
         if 4.0 * reach2 <= gap2[j]:
             break

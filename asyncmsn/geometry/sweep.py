@@ -32,7 +32,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from asyncmsn.jit import njit
 
 TILE = 128
 """Cells per side of a tile (one byte per cell: 16 KiB a tile)."""

@@ -34,8 +34,8 @@ brute force) and, whole runs bit for bit, by
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from asyncmsn.jit import njit
 from asyncmsn.radio.packet import STORED
 
 GROUP_BITS = 20

@@ -21,9 +21,9 @@ from __future__ import annotations
 import sys
 
 import numpy as np
-from numba import njit
 
 from asyncmsn import kernel_cache, kernels
+from asyncmsn.jit import njit
 from asyncmsn.radio import calendar
 from asyncmsn.radio.calendar import GROUP_BITS, GROUPS, first, push, room
 from asyncmsn.radio.delay import ConstantDelay, UniformDelay

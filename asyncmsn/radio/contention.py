@@ -40,9 +40,9 @@ import math
 import sys
 
 import numpy as np
-from numba import njit
 
-from asyncmsn import engine, kernel_cache, kernels
+from asyncmsn import engine, jit, kernel_cache, kernels
+from asyncmsn.jit import hypot, njit
 from asyncmsn.radio import calendar, compiled, reception
 from asyncmsn.radio.calendar import Calendar, push, room
 from asyncmsn.radio.compiled import P_KIND, P_LOW, P_SPAN, P_THRESHOLD, UNIFORM
@@ -159,7 +159,7 @@ def transmit(fields, t, m, mac, params, medium, index, kin, draws, cal, slots, s
     airtime = mac[M_AIRTIME]
     propagation = mac[M_PROPAGATION] != 0.0
     for k in range(kept):
-        d = math.hypot(pos[k, 0] - x, pos[k, 1] - y)
+        d = hypot(pos[k, 0] - x, pos[k, 1] - y)
         prop = d / SPEED_OF_LIGHT if propagation else 0.0
         # The power in mW is a pure function of d: memoised (robots that do not move send
         # to the same receivers at the same distances at every beacon).
@@ -458,4 +458,4 @@ def for_channel(channel) -> Contention | None:
     return None if params is None else Contention(channel, params)
 
 
-kernel_cache.follow(sys.modules[__name__], kernels, calendar, compiled, reception)
+kernel_cache.follow(sys.modules[__name__], jit, kernels, calendar, compiled, reception)

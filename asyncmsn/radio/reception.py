@@ -46,8 +46,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from asyncmsn.jit import njit
 from asyncmsn.radio.error_model import _COEFFICIENTS, _EXPONENTS
 from asyncmsn.radio.loss import LogDistanceShadowing
 from asyncmsn.radio.propagation import LogDistance, Propagation

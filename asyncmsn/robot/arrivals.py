@@ -15,9 +15,9 @@ from __future__ import annotations
 import sys
 
 import numpy as np
-from numba import njit
 
 from asyncmsn import kernel_cache, kernels
+from asyncmsn.jit import njit
 
 
 @njit(cache=True)

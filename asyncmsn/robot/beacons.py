@@ -41,10 +41,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import simpy
-from numba import njit
 
 from asyncmsn import engine, kernel_cache, kernels
 from asyncmsn.engine import NORMAL
+from asyncmsn.jit import njit
 from asyncmsn.radio import calendar, compiled, contention, reception
 from asyncmsn.radio.calendar import COPIES
 from asyncmsn.radio.channel import CopyStatus

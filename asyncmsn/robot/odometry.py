@@ -30,9 +30,8 @@ from __future__ import annotations
 
 import sys
 
-from numba import njit
-
 from asyncmsn import kernel_cache, kernels
+from asyncmsn.jit import njit
 from asyncmsn.kernels import advance, arc_length
 
 

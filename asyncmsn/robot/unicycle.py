@@ -46,8 +46,8 @@ import math
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numba import njit
 
+from asyncmsn.jit import njit
 from asyncmsn.robot.state import Kinematics
 from asyncmsn.streams import Component, Streams
 

@@ -12,7 +12,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from asyncmsn.jit import njit
 
 NO_WALL = 0
 SEGMENT = 1
