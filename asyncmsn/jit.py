@@ -4,15 +4,17 @@ Every kernel module decorates its functions with this module's :func:`njit` inst
 numba's. By default that is numba's ``njit``. A process that calls :func:`interpret` before
 the first kernel module is imported gets the undecorated functions instead: numba is never
 imported, which saves about 0.4 s of start-up (its import and loading the cached kernels),
-more than a run of a few hundred beacons spends in the interpreted kernels. ``asyncmsn run``
+more than a run of a few thousand packet copies spends in the interpreted kernels. ``asyncmsn run``
 does so for small scenarios (:data:`INTERPRET_AT_MOST`); the environment variable
 ``ASYNCMSN_JIT`` (``1`` compiled, ``0`` interpreted) overrides that choice for any process.
 
 The choice cannot change results: the kernels do nothing whose value depends on being
 compiled (integer overflow, fast-math, reductions whose order numba and numpy take
-differently), and :func:`hypot` is the C library's in both modes, where Python's own
-``math.hypot`` rounds differently. ``tests/test_interpreted.py`` runs scenarios covering every
-kernel family in both modes and compares their tables bit for bit.
+differently); ``hypot`` (this module's) is the C library's in both modes, where Python's own
+``math.hypot`` rounds differently; and squares are written ``x * x``, which numba makes of
+``x ** 2`` too, where Python calls ``pow`` (off by one bit about once in a thousand).
+``tests/test_interpreted.py`` runs scenarios covering every kernel file in both modes and
+compares their tables bit for bit.
 """
 
 from __future__ import annotations
