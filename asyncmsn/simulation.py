@@ -43,8 +43,8 @@ from asyncmsn.radio.ns3.sync import Ns3Environment
 from asyncmsn.recording.recorder import Recorder
 from asyncmsn.recovery import recovery_summary
 from asyncmsn.result import Result
-from asyncmsn.robot.beacons import beacon_calendar
 from asyncmsn.robot.fleet import Fleet, RobotSettings
+from asyncmsn.robot.mobile import beacon_calendar
 from asyncmsn.robot.neighbourhood import make_neighbourhood
 from asyncmsn.robot.process import BeaconTrigger, ControlLoop, Robot
 from asyncmsn.robot.unicycle import build_kinematics, point_speed_limit

@@ -32,6 +32,9 @@ class Recorder:
         self._states: list[dict[str, np.ndarray]] = []
         self._metrics: list[dict[str, float]] = []
         self._topology: list[tuple[float, int, np.ndarray, int]] = []
+        # Columns of the rows recorded before, in order: closed runs of _topology and the
+        # chunks of rows that compiled code wrote (topology_rows).
+        self._topology_parts: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
         self._faults: list[tuple[float, str, int, int, str, float, float]] = []
         self.topology_events = 0
 
@@ -108,6 +111,34 @@ class Recorder:
                 if last > middle:
                     append((t, robot, flat[middle:last], 1))
 
+    def topology_rows(
+        self, t: np.ndarray, robot: np.ndarray, neighbour: np.ndarray, event: np.ndarray
+    ) -> None:
+        """Record topology rows as they are, computed elsewhere (``robot.mobile``).
+
+        Row k: ``robot[k]`` gained (``event[k]`` 0) or lost (1) ``neighbour[k]`` at ``t[k]``,
+        seconds: the rows ``topology_change`` keeps, in its order, for the changes they stand
+        for. They count as events whether logged or not.
+        """
+        self.topology_events += len(t)
+        if not self.log_topology or not len(t):
+            return
+        if self._topology:
+            self._topology_parts.append(self._topology_columns())
+            self._topology = []
+        codes = np.asarray(event, dtype=np.int64)
+        self._topology_parts.append((t, robot, neighbour, codes))
+
+    def _topology_columns(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The rows of ``_topology`` as columns ``t, robot, neighbour, event code``."""
+        sizes = np.array([len(row[2]) for row in self._topology])
+        return (
+            np.repeat([row[0] for row in self._topology], sizes),
+            np.repeat(np.array([row[1] for row in self._topology], np.int64), sizes),
+            np.concatenate([row[2] for row in self._topology]).astype(np.int64),
+            np.repeat([row[3] for row in self._topology], sizes),
+        )
+
     def fault(
         self,
         t: float,
@@ -155,20 +186,14 @@ class Recorder:
 
     def topology_table(self) -> pd.DataFrame:
         """``t, robot, neighbour, event`` with event ``gained`` or ``lost``."""
-        if not self._topology:
+        parts = self._topology_parts + ([self._topology_columns()] if self._topology else [])
+        if not parts:
             data = dict(t=np.zeros(0), robot=np.zeros(0, np.int64), neighbour=np.zeros(0, np.int64))
             frame = pd.DataFrame(data)
             frame["event"] = pd.Categorical([], categories=TOPOLOGY_EVENTS)
             return frame
-        sizes = np.array([len(row[2]) for row in self._topology])
-        frame = pd.DataFrame(
-            dict(
-                t=np.repeat([row[0] for row in self._topology], sizes),
-                robot=np.repeat(np.array([row[1] for row in self._topology], np.int64), sizes),
-                neighbour=np.concatenate([row[2] for row in self._topology]).astype(np.int64),
-            )
-        )
-        codes = np.repeat([row[3] for row in self._topology], sizes)
+        t, robot, neighbour, codes = (np.concatenate(column) for column in zip(*parts, strict=True))
+        frame = pd.DataFrame(dict(t=t, robot=robot, neighbour=neighbour))
         frame["event"] = pd.Categorical.from_codes(codes, categories=TOPOLOGY_EVENTS)
         return frame
 

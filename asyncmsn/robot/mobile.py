@@ -1,0 +1,474 @@
+"""Controlled robots' beacon instants and the copies they hear, run together in compiled calls.
+
+The mobile case (the spring law's compiled update, ``on_receive``: every copy a robot hears
+recomputes its control, held until the next) spends its time between two kinds of engine
+event, a robot's beacon instant (``Robot.run``: the beacon, the update of a robot that has
+heard nothing for longer than the neighbour timeout, the next instant) and the arrival of a
+broadcast's copies (``Channel._woken`` taking them from the radio calendar and
+``Fleet.receive_batch`` storing each and updating its receiver). ``MobileBeacons`` keeps
+both kinds of event in arrays, the instants in ``robot.beacons``' heap and the copies in the
+radio calendar (``radio.calendar``), and runs every one of them that comes before the engine's
+next event of anyone else in one compiled call (``run_mobile``): in key order, the copies
+``(arrival, URGENT, eid)`` and the instants ``(time, NORMAL, eid)`` merged, each exactly as
+its engine event does it. A call stops at the engine's next foreign event (a sample, the
+verdict's watch, a fault, the end), so every reader finds the state it would have found.
+
+Exactness. The ids are the engine's, taken as the process path takes them (one for a
+broadcast, one for the robot's next timeout, in that order; ``asyncmsn.engine``'s contract).
+A copy is stored and its receiver updated at its own arrival time as
+``arrivals.receive_copies`` does (``kernels.store_one``, ``kernels.spring_update``); a beacon
+goes out as ``Beacons`` sends it (``beacons._beacon_state``, ``radio.compiled.broadcast``) and
+its robot updates after it when ``t - last_update > timeout``, as ``Robot.run`` does. Changes
+of neighbour set are written, row by row, into arrays (``t, robot, neighbour, gained/lost``)
+that the recorder takes as they are (``Recorder.topology_rows``); stale senders dropped are
+noted with their times and reported to ``Fleet.on_drop`` in order after the call (its one
+user, failure detection, reads only what foreign events change). The engine's counter and
+the channel's and fleet's counts are brought up to date after every call.
+
+Coverage: controller on with ``on_receive`` updates, the compiled update
+(``Fleet.compiled``: holonomic robots, the spring law over ``pdt``/``pdt_knn``/...), no MAC,
+no packet log, no link fault, every robot listening, no receiver check, listener, stuck
+actuator, wall or speed limit (``Fleet.batch_receiver``), no advertised lists, no beacon
+trigger, the compiled broadcast's loss and delay models. Anything else, from the start or as
+soon as it appears (at the next wake, or when anything asks for a robot's process: a fault),
+hands every robot its own process and the copies in flight to the channel's own wakes
+(``_hand_over``), keyed as they would have been; unicycles, periodic updates and the other
+uncovered cases never start here.
+
+Reproduces: a SimPy process per robot (``Robot.run``, ``Robot.beacon``,
+``Channel.broadcast``) with the channel's wakes delivering copies (``Channel._woken``,
+``Fleet.receive_batch``). Proved bit for bit, every table and the summary, by
+``tests/test_fast_paths.py::test_mobile_calendar_equals_a_process_per_robot`` (holonomic
+fleets; unicycles, a world with walls and obstacles, which run the process path) and
+``tests/test_fast_paths.py::test_mobile_calendar_hands_over_to_processes_exactly`` (faults
+mid-run), besides every mobile test there and in ``tests/test_simulation.py``.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import simpy
+from numba import njit
+
+from asyncmsn import engine, kernel_cache, kernels
+from asyncmsn.engine import NORMAL, URGENT
+from asyncmsn.radio import calendar, compiled
+from asyncmsn.radio import channel as channel_module
+from asyncmsn.radio.calendar import GROUP_BITS, GROUPS
+from asyncmsn.radio.channel import Channel, CopyStatus
+from asyncmsn.robot import beacons
+from asyncmsn.robot.beacons import HELD, JITTER_DRAWS, NEXT_EID, Beacons
+
+DONE, MORE_JITTER, TABLE_FULL, MORE_ROOM = 0, 2, 3, 4
+"""What ``run_mobile`` returns besides ``radio.compiled.broadcast``'s negative codes: done,
+a robot's jitter draws are used up, the first group's receiver has a full table, or the
+topology or drop buffers need room; on any but ``DONE`` the first item has not run."""
+S_BEACONS, S_IN_RANGE, S_KEPT, S_COPIES, S_UPDATES, S_AUX = range(6)
+"""Fields of ``run_mobile``'s ``stats``: counts, then the robot short of jitter draws or the
+topology rows the first item needs."""
+TOP = 0
+"""Field of ``topo_meta``: rows written."""
+TOPOLOGY_ROWS = 4096
+"""Initial rows of the topology buffer."""
+
+
+@njit(cache=True)
+def _urgent_precedes(t, eid, limit_t, limit_p, limit_e):  # pragma: no cover - compiled
+    # Whether key (t, URGENT, eid) comes before (limit_t, limit_p, limit_e).
+    if t != limit_t:
+        return t < limit_t
+    if limit_p != URGENT:
+        return True
+    return eid < limit_e
+
+
+@njit(cache=True)
+def _normal_precedes(t, eid, limit_t, limit_p, limit_e):  # pragma: no cover - compiled
+    # Whether key (t, NORMAL, eid) comes before (limit_t, limit_p, limit_e).
+    if t != limit_t:
+        return t < limit_t
+    if limit_p != NORMAL:
+        return limit_p > NORMAL
+    return eid < limit_e
+
+
+@njit(cache=True)
+def _rows_of(a, b, t, i, code, topo_t, topo_ints, top):  # pragma: no cover - compiled
+    # Rows (t, i, j, code) for each j of sorted a not in sorted b (kernels.difference_into).
+    q = 0
+    for r in range(a.shape[0]):
+        while q < b.shape[0] and b[q] < a[r]:
+            q += 1
+        if q >= b.shape[0] or b[q] != a[r]:
+            topo_t[top] = t
+            topo_ints[top, 0] = i
+            topo_ints[top, 1] = a[r]
+            topo_ints[top, 2] = code
+            top += 1
+    return top
+
+
+@njit(cache=True)
+def _note_topology(
+    i, t, chosen, m, nbr, nbr_count, topo_t, topo_ints, topo_meta
+):  # pragma: no cover - compiled  # fmt: skip
+    """Hold ``chosen[:m]`` as robot ``i``'s set; write its gains, then losses, as rows at ``t``.
+
+    The rows ``Recorder.topology_change`` keeps for the change (``note_set``'s comparison).
+    """
+    before = nbr_count[i]
+    if kernels.same_ids(chosen[:m], nbr[i, :before]):
+        return
+    top = _rows_of(chosen[:m], nbr[i, :before], t, i, 0, topo_t, topo_ints, topo_meta[TOP])
+    top = _rows_of(nbr[i, :before], chosen[:m], t, i, 1, topo_t, topo_ints, top)
+    topo_meta[TOP] = top
+    nbr[i, :m] = chosen[:m]
+    nbr_count[i] = m
+
+
+@njit(cache=True)
+def _table_full(ids, size, i, src):  # pragma: no cover - compiled
+    # Whether kernels.store_one would refuse a packet of src to robot i.
+    if size[i] < ids.shape[1]:
+        return False
+    for r in range(size[i]):
+        if ids[i, r] == src:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _update(
+    i, t, p, v, u, tstamp, odometer, snapshot, bounds, ids, tseq, data, size, clock, drops,
+    drop_times, nbr, nbr_count, times, up, work, topo_t, topo_ints, topo_meta,
+):  # pragma: no cover - compiled  # fmt: skip
+    """Robot ``i``'s whole update at ``t`` (``spring_update``), its drops and changes noted."""
+    timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax = up
+    pos, chosen, rows, keep = work
+    dropped = np.int64(drops[0, 0])
+    m = kernels.spring_update(
+        i, t, p, v, u, tstamp, odometer, snapshot, bounds, ids, tseq, data, size, clock, drops,
+        times, timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax, pos, chosen, rows,
+        keep,
+    )  # fmt: skip
+    for d in range(dropped + 1, np.int64(drops[0, 0]) + 1):
+        drop_times[d] = t
+    _note_topology(i, t, chosen, m, nbr, nbr_count, topo_t, topo_ints, topo_meta)
+
+
+@njit(cache=True)
+def run_mobile(
+    at, eid, heap, where, meta, seq, ju, jat, base_period, jitter, clock, ideal, limit_t,
+    limit_p, limit_e, extra, bparams, t_ref, margin, bounds, indptr, indices, p, v, u, tstamp,
+    odometer, range2, qids, qpos, qwork, rows, ints, links, arena, cmeta, loss_u, loss_at,
+    delay_u, delay_at, out, snapshot, ids, tseq, data, size, drops, drop_times, nbr,
+    nbr_count, times, uparams, topo_t, topo_ints, topo_meta, stats,
+):  # pragma: no cover - compiled  # fmt: skip
+    """Run, in key order, every beacon instant and copy whose key precedes the limit.
+
+    Robot instants are ``run_beacons``' (``at`` .. ``ideal``, the broadcast's arguments
+    ``extra`` .. ``out``), each followed by the robot's update when it has heard nothing for
+    longer than the timeout (``times[i, 0]`` is its last update); the calendar's groups
+    (``rows`` .. ``cmeta``) are taken first to last, each copy stored in its receiver's table
+    (``ids`` .. ``size``) and the receiver updated at the copy's arrival (``uparams``:
+    ``kernels.P_*``). Dropped senders go to ``drops`` with their times in ``drop_times``,
+    changes of neighbour set to the topology rows (``topo_*``), counts to ``stats``
+    (``S_*``).
+
+    Returns:
+        ``DONE``, ``MORE_JITTER`` (robot ``stats[S_AUX]`` needs draws), ``TABLE_FULL``,
+        ``MORE_ROOM`` (``stats[S_AUX]`` rows wanted) or a negative code of ``broadcast``; on any but
+        ``DONE`` the first item has not run: call again after seeing to it.
+    """
+    up = kernels.update_params(uparams)
+    work = kernels.update_scratch(data)
+    timeout = up[0]
+    cap = data.shape[1]
+    code = DONE
+    next_eid = meta[NEXT_EID]
+    while meta[HELD] > 0 or cmeta[GROUPS] > 0:
+        take_copy = cmeta[GROUPS] > 0
+        s = 0
+        if take_copy:
+            s = calendar.first(rows, ints, links, cmeta)
+            # At one time the copies (urgent) come before the instants.
+            take_copy = meta[HELD] == 0 or rows[s, 0] <= at[heap[0]]
+        if take_copy:
+            t = rows[s, 0]
+            if not _urgent_precedes(t, ints[s, 0] >> GROUP_BITS, limit_t, limit_p, limit_e):
+                break
+            start, count = ints[s, 1], ints[s, 2]
+            if topo_meta[TOP] + 2 * cap * count > topo_t.shape[0] or (
+                drops[0, 0] + cap * count >= drops.shape[0]
+            ):
+                stats[S_AUX] = 2 * cap * count
+                code = MORE_ROOM
+                break
+            src = np.int64(rows[s, 1])
+            full = False
+            for r in range(count):
+                if _table_full(ids, size, arena[start + r], src):
+                    full = True
+            if full:
+                code = TABLE_FULL
+                break
+            pseq = np.int64(rows[s, 2])
+            for r in range(count):
+                i = arena[start + r]
+                kernels.store_one(
+                    ids, tseq, data, size, i, src, pseq, rows[s, 4], rows[s, 5], rows[s, 6],
+                    rows[s, 7], rows[s, 8],
+                )  # fmt: skip
+                _update(
+                    i, t, p, v, u, tstamp, odometer, snapshot, bounds, ids, tseq, data, size,
+                    clock, drops, drop_times, nbr, nbr_count, times, up, work, topo_t,
+                    topo_ints, topo_meta,
+                )  # fmt: skip
+            stats[S_COPIES] += count
+            stats[S_UPDATES] += count
+            calendar.pop(rows, ints, links, cmeta)
+            continue
+        i = heap[0]
+        t = at[i]
+        if not _normal_precedes(t, eid[i], limit_t, limit_p, limit_e):
+            break
+        if topo_meta[TOP] + 2 * cap > topo_t.shape[0] or drops[0, 0] + cap >= drops.shape[0]:
+            stats[S_AUX] = 2 * cap
+            code = MORE_ROOM
+            break
+        if jitter > 0.0 and jat[i] >= ju.shape[1]:
+            stats[S_AUX] = i
+            code = MORE_JITTER
+            break
+        x, y, vx, vy, stamp = beacons._beacon_state(i, t, p, v, u, tstamp, clock, ideal)
+        code = compiled.broadcast(
+            i, seq[i], t, x, y, vx, vy, stamp, t, next_eid, extra, bparams, t_ref, margin,
+            bounds, indptr, indices, p, v, u, tstamp, range2, qids, qpos, qwork, rows, ints,
+            links, arena, cmeta, loss_u, loss_at, delay_u, delay_at, out,
+        )  # fmt: skip
+        if code < 0:
+            break
+        code = DONE
+        stats[S_BEACONS] += 1
+        stats[S_IN_RANGE] += out[0]
+        stats[S_KEPT] += out[1]
+        seq[i] += 1
+        if t - times[i, 0] > timeout:
+            # Heard nothing for longer than the timeout: it forgets the silent (Robot.run).
+            _update(
+                i, t, p, v, u, tstamp, odometer, snapshot, bounds, ids, tseq, data, size,
+                clock, drops, drop_times, nbr, nbr_count, times, up, work, topo_t, topo_ints,
+                topo_meta,
+            )  # fmt: skip
+            stats[S_UPDATES] += 1
+        at[i] = t + beacons._next_wait(i, base_period, jitter, clock, ju, jat)
+        eid[i] = next_eid + 1
+        next_eid += 2
+        beacons._sift_down(at, eid, heap, where, meta[HELD], 0)
+    meta[NEXT_EID] = next_eid
+    return code
+
+
+class _MobileWake(simpy.Event):
+    """The engine event at the first of the calendar's instants and copies, keyed as it."""
+
+
+class MobileBeacons(Beacons):
+    """Controlled robots' instants and their copies in compiled calls (the module docstring).
+
+    Args:
+        env: The SimPy environment (with ``engine.has_keys``).
+        fleet: Shared state, tables, clocks and settings.
+        channel: The radio, with its calendar and compiled broadcast (``Channel._fast``).
+    """
+
+    def __init__(self, env: simpy.Environment, fleet, channel: Channel):
+        super().__init__(env, fleet, channel)
+        self.active = True
+        """Whether the robots' instants and the copies run here (false once handed over)."""
+        self._wake_priority = NORMAL
+        self._mstats = np.zeros(S_AUX + 1, dtype=np.int64)
+        self._topo_t = np.zeros(TOPOLOGY_ROWS)
+        self._topo_ints = np.zeros((TOPOLOGY_ROWS, 3), dtype=np.int64)
+        self._topo_meta = np.zeros(1, dtype=np.int64)
+        self._drop_times = np.zeros(len(fleet._drops))
+
+    def _first_key(self) -> tuple[float, int, int] | None:
+        """The engine key of the first instant or copy held here, None if none."""
+        key = None
+        if self.meta[HELD]:
+            i = int(self.heap[0])
+            key = (float(self.at[i]), NORMAL, int(self.eid[i]))
+        cal = self.channel._calendar
+        if len(cal):
+            arrival, order = cal.head()
+            copy = (arrival, URGENT, order >> GROUP_BITS)
+            if key is None or copy < key:
+                key = copy
+        return key
+
+    def _schedule_wake(self) -> None:
+        if not self.active:
+            return
+        key = self._first_key()
+        if key is None:
+            return
+        value = (key[0], key[2])
+        if self._wake is not None and self._wake.value == value:
+            return
+        wake = engine.triggered(_MobileWake(self.env), value)
+        wake.callbacks.append(self._woken)
+        self._wake, self._wake_priority = wake, key[1]
+        self.keys.push(key[0], key[1], key[2], wake)
+
+    def suits(self) -> bool:
+        """Whether the robots and their copies may still run here (the module's coverage)."""
+        channel, fleet = self.channel, self.fleet
+        if channel._fast is None or channel.contention is not None or channel.mac is not None:
+            return False
+        if channel.log is not None or channel.impairments or channel.deferred:
+            return False
+        if not (channel._plain and channel._all_listening) or channel._sink_batch is None:
+            return False
+        if channel._sink_batch() is None or fleet.advertise is not None:
+            return False
+        return fleet.compiled and fleet.reacts
+
+    def give_process(self, robot) -> simpy.Process:
+        """Hand ``robot`` its process, and every other robot its own (``_hand_over``)."""
+        if self.active:
+            self._hand_over(robot)
+        return super().give_process(robot)
+
+    def _hand_over(self, asking=None) -> None:
+        """Leave for the process path: robots get processes, copies the channel's wakes.
+
+        A wake of ours keyed as a copy group becomes the channel's wake for it (one event
+        per engine key); one keyed as a beacon instant goes to its robot (``_event_at``).
+        """
+        self.active = False
+        channel = self.channel
+        wake = self._wake
+        if wake is not None and self._wake_priority == URGENT:
+            self._wake = None
+            wake.callbacks.remove(self._woken)
+            wake.callbacks.append(channel._woken)
+            channel._wakes.add(wake.value)
+        for robot in self.robots:
+            if robot is not asking:
+                robot.leave_calendar()
+        if len(channel._calendar):
+            channel._wake_for_head()
+
+    def _woken(self, event: simpy.Event) -> None:
+        if event is not self._wake:
+            return  # superseded
+        self._wake = None
+        if not self.suits():
+            self._hand_over()
+            return
+        channel, keys = self.channel, self.keys
+        # The channel's own wakes only bring copies, which are taken here.
+        while type(keys.head()) is channel_module._Wake:
+            channel._wakes.discard(keys.pop().value)
+        limit = keys.next_key()
+        first = keys.take()
+        self.meta[NEXT_EID] = first
+        while True:
+            code = self._run(limit)
+            self._account()
+            if code == DONE:
+                break
+            self._prepare(code)
+        # The engine's counter goes on after the ids taken here.
+        keys.skip(int(self.meta[NEXT_EID]) - first - 1)
+        self._schedule_wake()
+
+    def _run(self, limit: tuple[float, int, int]) -> int:
+        channel, fleet = self.channel, self.fleet
+        index, cal, kin, tables = channel.index, channel._calendar, fleet.kin, fleet.tables
+        loss, delay = channel._loss_draws, channel._delay_draws
+        settings = fleet.settings
+        return run_mobile(
+            self.at, self.eid, self.heap, self.where, self.meta, self.seq, self.jitter_draws,
+            self.jitter_used, settings.period, settings.jitter, fleet.clock, fleet.ideal_clocks,
+            *limit, channel.extra_delay, channel._fast, index.t_ref, index.margin,
+            index.bounds, index.indptr, index.indices, kin.p, kin.v, kin.u, kin.t,
+            kin.odometer, index.range2, index.scratch_ids, index.scratch_pos,
+            index.scratch_work, cal.rows, cal.ints, cal.links, cal.arena, cal.meta,
+            loss.values, loss.position, delay.values, delay.position, channel._out,
+            index.snapshot, tables.ids, tables.seq, tables.data, tables.size, fleet._drops,
+            self._drop_times, fleet._nbr, fleet._nbr_count, fleet._times, fleet._params,
+            self._topo_t, self._topo_ints, self._topo_meta, self._mstats,
+        )  # fmt: skip
+
+    def _account(self) -> None:
+        """Bring the counts, drops and topology rows of the last call to their owners."""
+        channel, fleet, stats = self.channel, self.fleet, self._mstats
+        beacons_sent, in_range, kept, copies, updates = stats[:S_AUX].tolist()
+        stats[:S_AUX] = 0
+        channel.broadcasts += beacons_sent
+        counts = channel.counts
+        counts[CopyStatus.OUT_OF_RANGE] += beacons_sent * (channel.n - 1) - in_range
+        counts[CopyStatus.LOST] += in_range - kept
+        counts[CopyStatus.IN_FLIGHT] += kept - copies
+        counts[CopyStatus.DELIVERED] += copies
+        fleet.updates += updates
+        top = int(self._topo_meta[TOP])
+        if top:
+            self._topo_meta[TOP] = 0
+            ints = self._topo_ints[:top]
+            fleet.recorder.topology_rows(
+                self._topo_t[:top].copy(), ints[:, 0].copy(), ints[:, 1].copy(), ints[:, 2].copy()
+            )
+        drops = fleet._drops
+        count = int(drops[0, 0])
+        if count:
+            drops[0, 0] = 0
+            if fleet.on_drop is not None:
+                rows, times = drops[1 : 1 + count].tolist(), self._drop_times[1 : 1 + count]
+                for (robot, sender, stamp), t in zip(rows, times.tolist(), strict=True):
+                    fleet.on_drop(t, int(robot), int(sender), stamp)
+
+    def _prepare(self, code: int) -> None:
+        """Do what ``run_mobile`` asked for by returning ``code``."""
+        channel, fleet = self.channel, self.fleet
+        if code == MORE_JITTER:
+            # Every held robot past half its block too: one return instead of one each.
+            low = self.jitter_used >= JITTER_DRAWS // 2
+            low &= self.where[: self.n] >= 0
+            low[int(self._mstats[S_AUX])] = True
+            for i in np.flatnonzero(low).tolist():
+                self._refill(i)
+        elif code == TABLE_FULL:
+            fleet.tables.grow()
+            fleet._fit_neighbour_store(fleet.tables.capacity)
+            self._drop_times = np.zeros(len(fleet._drops))
+        elif code == MORE_ROOM:
+            # The rows and drops of the last call are taken (_account): room unless the
+            # first item alone needs more rows than the buffer has.
+            need = int(self._mstats[S_AUX])
+            if need > len(self._topo_t):
+                size = max(2 * len(self._topo_t), need)
+                self._topo_t = np.zeros(size)
+                self._topo_ints = np.zeros((size, 3), dtype=np.int64)
+        else:
+            channel.prepare(code, float(self.at[self.heap[0]]))
+
+
+def beacon_calendar(env: simpy.Environment, fleet, channel, trigger) -> Beacons | None:
+    """The calendar for a scenario's robots: ``MobileBeacons``, ``Beacons`` or None.
+
+    ``MobileBeacons`` for controlled robots it covers (the module docstring), else what
+    ``robot.beacons.beacon_calendar`` gives (robots that only beacon), else None.
+    """
+    if trigger is None and fleet.reacts and fleet.compiled and fleet.advertise is None:
+        if getattr(channel, "_fast", None) is not None and channel.log is None:
+            if channel.mac is None and engine.has_keys(env):
+                return MobileBeacons(env, fleet, channel)
+    return beacons.beacon_calendar(env, fleet, channel, trigger)
+
+
+kernel_cache.follow(sys.modules[__name__], engine, kernels, calendar, compiled, beacons)
