@@ -50,7 +50,10 @@ import sys
 
 import numpy as np
 import simpy
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from asyncmsn import engine, kernel_cache, kernels
 from asyncmsn.engine import NORMAL, URGENT
@@ -72,6 +75,65 @@ TOP = 0
 """Field of ``topo_meta``: rows written."""
 TOPOLOGY_ROWS = 4096
 """Initial rows of the topology buffer."""
+
+
+def _prefetch_name() -> str:
+    # LLVM's name for the intrinsic on this llvmlite's pointers (typed "i8*" or opaque "ptr").
+    return "llvm.prefetch.p0i8" if str(ir.IntType(8).as_pointer()) == "i8*" else "llvm.prefetch.p0"
+
+
+PREFETCH = _prefetch_name()
+
+
+@intrinsic
+def _prefetch(typingctx, arr, i, r):  # pragma: no cover - runs while numba compiles
+    """Ask the CPU to fetch the cache line of ``arr[i, r, 0..]`` (``r`` ignored if 1-D).
+
+    A hint: nothing is read or written, so no number can change.
+    """
+
+    def codegen(context, builder, sig, args):
+        aryty = sig.args[0]
+        ary = context.make_array(aryty)(context, builder, args[0])
+        zero = context.get_constant(types.intp, 0)
+        inds = [args[1], args[2], *[zero] * (aryty.ndim - 2)][: aryty.ndim]
+        ptr = cgutils.get_item_pointer2(
+            context, builder, data=ary.data, shape=cgutils.unpack_tuple(builder, ary.shape),
+            strides=cgutils.unpack_tuple(builder, ary.strides), layout=aryty.layout, inds=inds,
+        )  # fmt: skip
+        byte_ptr, i32 = ir.IntType(8).as_pointer(), ir.IntType(32)
+        fnty = ir.FunctionType(ir.VoidType(), [byte_ptr, i32, i32, i32])
+        fn = cgutils.get_or_insert_function(builder.module, fnty, PREFETCH)
+        # Read, keep in all cache levels, data cache.
+        flags = [ir.Constant(i32, 0), ir.Constant(i32, 3), ir.Constant(i32, 1)]
+        builder.call(fn, [builder.bitcast(ptr, byte_ptr), *flags])
+        return context.get_dummy_value()
+
+    return types.none(arr, types.intp, types.intp), codegen
+
+
+@njit(cache=True)
+def _prefetch_robot(
+    j, p, v, u, tstamp, odometer, snapshot, ids, tseq, data, size, clock, nbr, nbr_count, times
+):  # pragma: no cover - compiled  # fmt: skip
+    """Fetch what robot ``j``'s next receipt reads (its rows are far apart in big fleets)."""
+    _prefetch(p, j, 0)
+    _prefetch(v, j, 0)
+    _prefetch(u, j, 0)
+    _prefetch(snapshot, j, 0)
+    _prefetch(clock, j, 0)
+    _prefetch(times, j, 0)
+    _prefetch(tstamp, j, 0)
+    _prefetch(odometer, j, 0)
+    _prefetch(size, j, 0)
+    _prefetch(nbr_count, j, 0)
+    _prefetch(nbr, j, 0)
+    last = ids.shape[1] - 1
+    for r in (0, min(8, last)):
+        _prefetch(ids, j, r)
+        _prefetch(tseq, j, r)
+    for r in range(0, min(16, data.shape[1]), 2):
+        _prefetch(data, j, r)
 
 
 @njit(cache=True)
@@ -215,12 +277,19 @@ def run_mobile(
                 code = TABLE_FULL
                 break
             pseq = np.int64(rows[s, 2])
+            x, y, vx, vy, stamp = rows[s, 4], rows[s, 5], rows[s, 6], rows[s, 7], rows[s, 8]
+            # Released first (nothing is pushed before its receivers are read), so that the
+            # next group's receiver is known: its rows are fetched while this one updates.
+            calendar.pop(rows, ints, links, cmeta)
+            if cmeta[GROUPS] > 0:
+                j = arena[ints[calendar.first(rows, ints, links, cmeta), 1]]
+                _prefetch_robot(
+                    j, p, v, u, tstamp, odometer, snapshot, ids, tseq, data, size, clock, nbr,
+                    nbr_count, times,
+                )  # fmt: skip
             for r in range(count):
                 i = arena[start + r]
-                kernels.store_one(
-                    ids, tseq, data, size, i, src, pseq, rows[s, 4], rows[s, 5], rows[s, 6],
-                    rows[s, 7], rows[s, 8],
-                )  # fmt: skip
+                kernels.store_one(ids, tseq, data, size, i, src, pseq, x, y, vx, vy, stamp)
                 _update(
                     i, t, p, v, u, tstamp, odometer, snapshot, bounds, ids, tseq, data, size,
                     clock, drops, drop_times, nbr, nbr_count, times, up, work, topo_t,
@@ -228,7 +297,6 @@ def run_mobile(
                 )  # fmt: skip
             stats[S_COPIES] += count
             stats[S_UPDATES] += count
-            calendar.pop(rows, ints, links, cmeta)
             continue
         i = heap[0]
         t = at[i]
