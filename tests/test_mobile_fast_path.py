@@ -71,6 +71,8 @@ COVERED = {
 NOT_COVERED = {
     "unicycle": mobile_cfg(robots={"dynamics": "unicycle"}, duration=2.0),
     "mutual-consistency": mobile_cfg(neighbourhood={"kind": "pdt_knn", "knn": 3}, duration=2.0),
+    "csma": mobile_cfg(radio={"mac": {"kind": "csma"}}, duration=2.0),
+    "packet-log": mobile_cfg(logging={"interval": 0.25, "packets": True}, duration=2.0),
     "walls-and-obstacles": mobile_cfg(
         duration=2.0,
         world={

@@ -26,7 +26,8 @@ user, failure detection, reads only what foreign events change). The engine's co
 the channel's and fleet's counts are brought up to date after every call.
 
 Coverage: controller on with ``on_receive`` updates, the compiled update
-(``Fleet.compiled``: holonomic robots, the spring law over ``pdt``/``pdt_knn``/...), no MAC,
+(``Fleet.compiled``: holonomic robots, the spring law over a compiled selection such as
+``pdt`` or ``pdt_knn`` without mutual consistency; any hold), no MAC,
 no packet log, no link fault, every robot listening, no receiver check, listener, stuck
 actuator, wall or speed limit (``Fleet.batch_receiver``), no advertised lists, no beacon
 trigger, the compiled broadcast's loss and delay models. Anything else, from the start or as
@@ -35,13 +36,21 @@ hands every robot its own process and the copies in flight to the channel's own 
 (``_hand_over``), keyed as they would have been; unicycles, periodic updates and the other
 uncovered cases never start here.
 
+Speed. Besides the engine's work per event, the call saves what a big fleet's memory costs:
+a copy's receiver is a random robot, its rows far from the last one's, so as soon as a copy
+is taken the next one's receiver is fetched into the cache (``_prefetch``, a hint that reads
+and writes nothing) while this one updates.
+
 Reproduces: a SimPy process per robot (``Robot.run``, ``Robot.beacon``,
 ``Channel.broadcast``) with the channel's wakes delivering copies (``Channel._woken``,
 ``Fleet.receive_batch``). Proved bit for bit, every table and the summary, by
-``tests/test_fast_paths.py::test_mobile_calendar_equals_a_process_per_robot`` (holonomic
-fleets; unicycles, a world with walls and obstacles, which run the process path) and
-``tests/test_fast_paths.py::test_mobile_calendar_hands_over_to_processes_exactly`` (faults
-mid-run), besides every mobile test there and in ``tests/test_simulation.py``.
+``tests/test_mobile_fast_path.py``: ``test_mobile_calendar_equals_a_process_per_robot``
+(holonomic fleets; tables and topology rows growing; the ``predict`` hold's control loop),
+``test_mobile_calendar_leaves_uncovered_fleets_to_the_process_path`` (unicycles, walls and
+obstacles, a MAC, the packet log), ``test_mobile_calendar_hands_over_to_processes_exactly``
+(faults mid-run), ``test_a_latency_spike_stays_in_the_calendar`` and
+``test_stale_neighbours_are_reported_at_their_own_times``; and by every mobile test of
+``tests/test_fast_paths.py`` and ``tests/test_simulation.py``, whose fast side runs here.
 """
 
 from __future__ import annotations
