@@ -59,13 +59,10 @@ import sys
 
 import numpy as np
 import simpy
-from llvmlite import ir
-from numba import njit, types
-from numba.core import cgutils
-from numba.extending import intrinsic
 
-from asyncmsn import engine, kernel_cache, kernels
+from asyncmsn import engine, jit, kernel_cache, kernels
 from asyncmsn.engine import NORMAL, URGENT
+from asyncmsn.jit import njit
 from asyncmsn.radio import calendar, compiled
 from asyncmsn.radio import channel as channel_module
 from asyncmsn.radio.calendar import GROUP_BITS, GROUPS
@@ -86,39 +83,12 @@ TOPOLOGY_ROWS = 4096
 """Initial rows of the topology buffer."""
 
 
-def _prefetch_name() -> str:
-    # LLVM's name for the intrinsic on this llvmlite's pointers (typed "i8*" or opaque "ptr").
-    return "llvm.prefetch.p0i8" if str(ir.IntType(8).as_pointer()) == "i8*" else "llvm.prefetch.p0"
+if jit.compiled():
+    from asyncmsn.robot.prefetch import prefetch as _prefetch
+else:
 
-
-PREFETCH = _prefetch_name()
-
-
-@intrinsic
-def _prefetch(typingctx, arr, i, r):  # pragma: no cover - runs while numba compiles
-    """Ask the CPU to fetch the cache line of ``arr[i, r, 0..]`` (``r`` ignored if 1-D).
-
-    A hint: nothing is read or written, so no number can change.
-    """
-
-    def codegen(context, builder, sig, args):
-        aryty = sig.args[0]
-        ary = context.make_array(aryty)(context, builder, args[0])
-        zero = context.get_constant(types.intp, 0)
-        inds = [args[1], args[2], *[zero] * (aryty.ndim - 2)][: aryty.ndim]
-        ptr = cgutils.get_item_pointer2(
-            context, builder, data=ary.data, shape=cgutils.unpack_tuple(builder, ary.shape),
-            strides=cgutils.unpack_tuple(builder, ary.strides), layout=aryty.layout, inds=inds,
-        )  # fmt: skip
-        byte_ptr, i32 = ir.IntType(8).as_pointer(), ir.IntType(32)
-        fnty = ir.FunctionType(ir.VoidType(), [byte_ptr, i32, i32, i32])
-        fn = cgutils.get_or_insert_function(builder.module, fnty, PREFETCH)
-        # Read, keep in all cache levels, data cache.
-        flags = [ir.Constant(i32, 0), ir.Constant(i32, 3), ir.Constant(i32, 1)]
-        builder.call(fn, [builder.bitcast(ptr, byte_ptr), *flags])
-        return context.get_dummy_value()
-
-    return types.none(arr, types.intp, types.intp), codegen
+    def _prefetch(arr, i, r):
+        """A cache hint, which interpreted kernels have no use for."""
 
 
 @njit(cache=True)
@@ -548,4 +518,13 @@ def beacon_calendar(env: simpy.Environment, fleet, channel, trigger) -> Beacons 
     return beacons.beacon_calendar(env, fleet, channel, trigger)
 
 
-kernel_cache.follow(sys.modules[__name__], engine, kernels, calendar, compiled, beacons)
+kernel_cache.follow(
+    sys.modules[__name__],
+    engine,
+    jit,
+    kernels,
+    calendar,
+    compiled,
+    beacons,
+    *([sys.modules["asyncmsn.robot.prefetch"]] if jit.compiled() else []),
+)
