@@ -79,6 +79,16 @@ def first(rows, ints, links, meta):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def fits(arena, meta, groups, copies):  # pragma: no cover - compiled
+    """Whether ``groups`` more groups of ``copies`` receivers in all fit as things are.
+
+    ``room`` without compacting the arena: it allocates nothing, so compiled code that runs
+    without numba's reference counting may call it (``robot.beacons.run_contended``).
+    """
+    return meta[FREE] >= groups and meta[TOP] + copies <= arena.shape[0]
+
+
+@njit(cache=True)
 def room(ints, links, arena, meta, groups, copies):  # pragma: no cover - compiled
     """Whether ``groups`` more groups of ``copies`` receivers in all fit (compacting the arena).
 

@@ -44,7 +44,7 @@ from numba import njit
 
 from asyncmsn import engine, kernel_cache, kernels
 from asyncmsn.radio import calendar, compiled, reception
-from asyncmsn.radio.calendar import Calendar, push, room
+from asyncmsn.radio.calendar import Calendar, fits, push
 from asyncmsn.radio.compiled import P_KIND, P_LOW, P_SPAN, P_THRESHOLD, UNIFORM
 from asyncmsn.radio.draws import BackoffBlock
 from asyncmsn.radio.mac import SPEED_OF_LIGHT, Aloha, Csma
@@ -105,13 +105,13 @@ def ready(kind, src, t, mac, params, medium, index, kin, draws, cal, slots):  # 
     p, v, u, tstamp = kin[0], kin[1], kin[2], kin[3]
     starts, ends, count, rec, rec_next = medium[3], medium[4], medium[6], medium[7], medium[8]
     loss_u, loss_at, delay_u, delay_at = draws[0], draws[1], draws[2], draws[3]
-    ints, links, arena, cmeta = cal[1], cal[2], cal[3], cal[4]
+    arena, cmeta = cal[3], cal[4]
     m = kernels.query_range(
         src, t, t_ref, margin, bounds, indptr, indices, p, v, u, tstamp, range2, ids, pos
     )
     if m < 0:
         return compiled.REBUILD
-    if not room(ints, links, arena, cmeta, m, m):
+    if not fits(arena, cmeta, m, m):
         return compiled.GROW
     if params[P_THRESHOLD] <= 1.0 and loss_at[0] + m > loss_u.shape[0]:
         return compiled.MORE_LOSS_DRAWS

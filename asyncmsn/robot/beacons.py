@@ -207,7 +207,12 @@ def _next_wait(i, base_period, jitter, clock, ju, jat):  # pragma: no cover - co
     return wait
 
 
-@njit(cache=True)
+# Without numba's reference counting (``_nrt=False``): with it, a third of the time went to
+# atomic increments and decrements of the arrays the inlined steps unpack, at every step.
+# Nothing reachable from here may allocate (numba then refuses to compile it): the kernels it
+# calls inherit the setting when compiled from here, which is sound for every caller of a
+# kernel that neither allocates nor returns an array (hence ``calendar.fits``, not ``room``).
+@njit(cache=True, _nrt=False)
 def run_contended(
     at, eid, heap, where, meta, seq, ju, jat, base_period, jitter, clock, ideal, limit_t,
     limit_p, limit_e, copies_limit, mac, params, medium, index, kin, draws, cal, slots,
@@ -266,7 +271,8 @@ def run_contended(
             seq[q] += 1
         else:
             s = q - n
-            packet[:] = fields[s]
+            for f in range(packet.shape[0]):
+                packet[f] = fields[s, f]
             nb = kinds[s, 1]
             release(at, eid, heap, where, meta, q)
             free[smeta[contention.FREE]] = s
@@ -283,7 +289,8 @@ def run_contended(
         if waits:
             smeta[contention.FREE] -= 1
             s = free[smeta[contention.FREE]]
-            fields[s] = packet
+            for f in range(packet.shape[0]):
+                fields[s, f] = packet[f]
             kinds[s, 0] = int(sched[1])
             kinds[s, 1] = int(sched[2])
             at[n + s] = sched[0]
