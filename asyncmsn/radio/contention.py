@@ -14,8 +14,9 @@ through a ``draws.BackoffBlock``):
   slow path's timeout would take, so every step runs in the engine's order. ALOHA's
   ``START`` transmits at once.
 * ``TRANSMIT`` (``Channel.transmit``): range query at the sender's true position now, one
-  loss draw per copy in range, power by the path-loss model, all copies of the frame on the
-  medium in one call (``reception._put``), then the kept copies into an arrival calendar
+  loss draw per copy in range, power by the path-loss model (with ``reception._alone`` of it,
+  kept per candidate pair of the range index while both ends stay put: ``PAIR_*``), all
+  copies of the frame on the medium in one call (``reception._put``), then the kept copies into an arrival calendar
   (``radio.calendar``) keyed ``(arrival, order)`` with ``order`` the channel's scheduling
   counter, one group per distinct delay, exactly the entries the slow path pushes on
   ``Channel._pending``. A copy's medium code rides in the calendar with its receiver
@@ -50,7 +51,7 @@ from asyncmsn.radio.draws import BackoffBlock
 from asyncmsn.radio.mac import SPEED_OF_LIGHT, Aloha, Csma
 from asyncmsn.radio.packet import STORED
 from asyncmsn.radio.propagation import FixedRss, LogDistance
-from asyncmsn.radio.reception import MEMO, SinrMedium, _busy, _put, _room
+from asyncmsn.radio.reception import SinrMedium, _alone, _busy, _put, _room
 
 START, ASSESS, TRANSMIT = 0, 1, 2
 """Kinds of ``step``: a fresh beacon, the end of a backoff, the end of the turnaround."""
@@ -70,6 +71,10 @@ S_ABANDONED, S_ROBOT = 7, 8
 jitter block is used up."""
 FREE, ORDER = 0, 1
 """Fields of the step slots' ``meta``: free slots, the channel's next scheduling order."""
+PAIR_X, PAIR_Y, PAIR_RX_X, PAIR_RX_Y, PAIR_D, PAIR_MW, PAIR_GAIN, PAIR_LOCKS = range(8)
+"""Columns of the pair cache (one row per candidate pair of the range index): the sender's
+and the receiver's positions it holds for (NaN: none), the distance, the power in mW, and
+``reception._alone`` of that power."""
 CODE_SHIFT = 32
 """Bits of a packed calendar entry below the medium code (``pack``)."""
 
@@ -132,11 +137,11 @@ def ready(kind, src, t, mac, params, medium, index, kin, draws, cal, slots):  # 
 def transmit(fields, t, m, mac, params, medium, index, kin, draws, cal, slots, scratch, stats):
     # pragma: no cover - compiled
     """``Channel.transmit`` of the packet ``fields`` at ``t``, ``m`` robots in range (``ready``)."""
-    ids, pos, arrive = index[6], index[7], index[8]
+    indptr, indices, ids, pos, arrive = index[3], index[4], index[6], index[7], index[8]
     p, v, u, tstamp, alive = kin
     rx, lock, lock_slot, starts, ends, slot_power, count, rec, rec_next, memo = medium
     loss_u, loss_at, delay_u, delay_at = draws[0], draws[1], draws[2], draws[3]
-    codes, mw, delays, packed, work, power_memo = scratch
+    codes, mw, delays, packed, work, gains, locks, pairs = scratch
     src = int(fields[0])
     if not alive[src]:
         stats[S_ABANDONED] += 1
@@ -158,29 +163,46 @@ def transmit(fields, t, m, mac, params, medium, index, kin, draws, cal, slots, s
         stats[S_LOST] += m - kept
     airtime = mac[M_AIRTIME]
     propagation = mac[M_PROPAGATION] != 0.0
+    # The copies' slots among the sender's candidates (the range query keeps their order).
+    slot = indptr[src]
     for k in range(kept):
-        d = math.hypot(pos[k, 0] - x, pos[k, 1] - y)
-        prop = d / SPEED_OF_LIGHT if propagation else 0.0
-        # The power in mW is a pure function of d: memoised (robots that do not move send
-        # to the same receivers at the same distances at every beacon).
-        row = int(d * 1e4) & (power_memo.shape[0] - 1)
-        if power_memo[row, 0] == d:
-            mw[k] = power_memo[row, 1]
-        else:
+        while indices[slot] != ids[k]:
+            slot += 1
+        # What a copy's power sets is a pure function of the two positions: kept per pair
+        # (``pairs``), so robots that do not move compute it once.
+        if not (
+            pairs[slot, PAIR_X] == x
+            and pairs[slot, PAIR_Y] == y
+            and pairs[slot, PAIR_RX_X] == pos[k, 0]
+            and pairs[slot, PAIR_RX_Y] == pos[k, 1]
+        ):
+            d = math.hypot(pos[k, 0] - x, pos[k, 1] - y)
             if mac[M_FIXED] != 0.0:
                 dbm = mac[M_RSS]
             else:
                 ratio = max(d, mac[M_REF_D]) / mac[M_REF_D]
                 dbm = mac[M_TX] - mac[M_REF_LOSS] - 10.0 * mac[M_EXPONENT] * math.log10(ratio)
-            mw[k] = 10.0 ** (dbm / 10.0)  # reception.dbm_to_mw
-            power_memo[row, 0] = d
-            power_memo[row, 1] = mw[k]
+            power = 10.0 ** (dbm / 10.0)  # reception.dbm_to_mw
+            gain, alone = _alone(power, mac[M_NOISE], mac[M_LOCK], memo)
+            pairs[slot, PAIR_X] = x
+            pairs[slot, PAIR_Y] = y
+            pairs[slot, PAIR_RX_X] = pos[k, 0]
+            pairs[slot, PAIR_RX_Y] = pos[k, 1]
+            pairs[slot, PAIR_D] = d
+            pairs[slot, PAIR_MW] = power
+            pairs[slot, PAIR_GAIN] = gain
+            pairs[slot, PAIR_LOCKS] = 1.0 if alone else 0.0
+        d = pairs[slot, PAIR_D]
+        mw[k] = pairs[slot, PAIR_MW]
+        gains[k] = pairs[slot, PAIR_GAIN]
+        locks[k] = pairs[slot, PAIR_LOCKS] != 0.0
+        prop = d / SPEED_OF_LIGHT if propagation else 0.0
         arrive[k] = t + prop
         delays[k] = prop + airtime
     _put(
-        src, t, airtime, ids, arrive, mw, codes, kept, rx, lock, lock_slot, starts, ends,
-        slot_power, count, rec, rec_next, mac[M_NOISE], mac[M_LOCK], mac[M_RX_TURNAROUND],
-        mac[M_BITRATE], memo,
+        src, t, airtime, ids, arrive, mw, gains, locks, codes, kept, rx, lock, lock_slot,
+        starts, ends, slot_power, count, rec, rec_next, mac[M_NOISE], mac[M_LOCK],
+        mac[M_RX_TURNAROUND], mac[M_BITRATE], memo,
     )  # fmt: skip
     if kept == 0:
         return
@@ -354,8 +376,12 @@ class Contention:
             np.zeros(n),  # delays
             np.zeros(n, dtype=np.int64),  # packed receivers
             np.zeros(n, dtype=np.int64),  # rank of the delays
-            np.full((MEMO, 2), np.nan),  # memo of the power in mW by distance
+            np.zeros(n),  # reception._alone's gains
+            np.zeros(n, dtype=np.bool_),  # and whether the copies lock alone
         )
+        self._pairs_of = None
+        self.pairs = np.zeros((0, 8))
+        """The pair cache (``PAIR_*``), rows as the range index's candidates (``pairs_for``)."""
         self.arrive = np.zeros(n)
         self.stats = np.zeros(9, dtype=np.int64)
         self.sched = np.zeros(4)
@@ -370,6 +396,13 @@ class Contention:
     def capacity(self) -> int:
         """Step slots (free or not)."""
         return len(self.fields)
+
+    def pairs_for(self, indices: np.ndarray) -> np.ndarray:
+        """The pair cache for the range index's candidates ``indices``: emptied when they change."""
+        if self._pairs_of is not indices:
+            self._pairs_of = indices
+            self.pairs = np.full((len(indices), 8), np.nan)
+        return self.pairs
 
     def args(self) -> tuple:
         """``step``'s arguments from ``mac`` to ``scratch``, current arrays."""
@@ -388,7 +421,7 @@ class Contention:
             (loss.values, loss.position, delay.values, delay.position, *self._backoff),
             (cal.rows, cal.ints, cal.links, cal.arena, cal.meta),
             (self.fields, self.kinds, self.free, self.meta),
-            self.scratch,
+            (*self.scratch, self.pairs_for(index.indices)),
         )  # fmt: skip
 
     def prepare(self, code: int, t: float) -> None:

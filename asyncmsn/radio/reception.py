@@ -37,8 +37,10 @@ frames of equal length the two differ only for an interferer that started before
 
 The bookkeeping is compiled (numba): per receiver, the copies on the air at it in a small
 table; per locked copy a record (its power, the time its error was accounted to, the log of
-its success probability so far), in a ring that grows when full. A broadcast's copies go
-through one call.
+its success probability so far, and log1p(−BER) at its SNR alone, ``_alone``, the chunk most
+copies only ever see), in a ring that grows when full. A broadcast's copies go through one
+call, with ``_alone`` of each copy's power (computed per copy on the slow path, kept per pair
+of static robots by ``radio.contention``: the same function of the same power either way).
 """
 
 from __future__ import annotations
@@ -59,7 +61,7 @@ WEAK = -2
 
 # Columns of the per-receiver state ``rx`` (float) and of the lock records ``rec`` (float).
 TX_START, TX_END, LOCK_END = 0, 1, 2
-R_POWER, R_TIME, R_LOG, R_RX, R_FLAGS = 0, 1, 2, 3, 4
+R_POWER, R_TIME, R_LOG, R_RX, R_FLAGS, R_ALONE = 0, 1, 2, 3, 4, 5
 F_LIVE, F_DEAF, F_OVERLAP, F_FINAL = 1, 2, 4, 8
 
 
@@ -100,6 +102,21 @@ def _ber_memo(sinr, memo):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def _alone(p, noise, threshold, memo):  # pragma: no cover - compiled
+    """``(gain, locks)`` of a copy at ``p`` mW with no other copy on the air at its receiver.
+
+    ``gain`` is the log of the chance that a bit survives at its SNR, log1p(−BER) (0 when BER
+    is 0), and ``locks`` whether that SNR clears ``threshold`` dB. Both are what ``_advance``
+    and ``_put`` compute for an interference of exactly 0 (``noise + 0.0`` is ``noise``), so a
+    caller may compute them once per power: robots that do not move send every beacon to the
+    same receivers at the same powers (``radio.contention`` keeps them per pair).
+    """
+    ber = _ber_memo(p / noise, memo)
+    gain = math.log1p(-ber) if ber > 0.0 else 0.0
+    return gain, 10.0 * math.log10(p / noise) > threshold
+
+
+@njit(cache=True)
 def _interference(j, t, skip, starts, ends, powers, count):  # pragma: no cover - compiled
     """Power in mW on the air at receiver ``j`` at ``t`` (half-open), slot ``skip`` aside."""
     total = 0.0
@@ -129,9 +146,14 @@ def _advance(j, r, t, rec, slot, starts, ends, powers, count, noise, bitrate, me
             if u < ends[j, k] < nxt:
                 nxt = ends[j, k]
         interference = _interference(j, u, own, starts, ends, powers, count)
-        ber = _ber_memo(signal / (noise + interference), memo)
-        if ber > 0.0:
-            rec[r, R_LOG] += (nxt - u) * bitrate * math.log1p(-ber)
+        if interference == 0.0:
+            # A lone chunk: the copy's own SNR, whose log1p(-BER) its record keeps (_alone).
+            gain = rec[r, R_ALONE]
+        else:
+            ber = _ber_memo(signal / (noise + interference), memo)
+            gain = math.log1p(-ber) if ber > 0.0 else 0.0
+        if gain != 0.0:  # log1p(-BER) < 0 for every BER > 0
+            rec[r, R_LOG] += (nxt - u) * bitrate * gain
         u = nxt
     rec[r, R_TIME] = t
 
@@ -147,11 +169,16 @@ def _transmit(
     calls again: nothing was changed) or -2 when the record ring needs to grow.
     """
     # Check room first, so that a retry after growth sees an untouched state.
-    full = _room(receivers, arrive, receivers.shape[0], starts, ends, count, rec, rec_next)
+    m = receivers.shape[0]
+    full = _room(receivers, arrive, m, starts, ends, count, rec, rec_next)
     if full != -1:
         return full
+    gains = np.empty(m)
+    locks = np.empty(m, dtype=np.bool_)
+    for k in range(m):
+        gains[k], locks[k] = _alone(powers[k], noise, threshold, memo)
     _put(
-        src, t, airtime, receivers, arrive, powers, codes, receivers.shape[0], rx, lock,
+        src, t, airtime, receivers, arrive, powers, gains, locks, codes, m, rx, lock,
         lock_slot, starts, ends, slot_power, count, rec, rec_next, noise, threshold, turnaround,
         bitrate, memo,
     )  # fmt: skip
@@ -185,10 +212,13 @@ def _room(receivers, arrive, m, starts, ends, count, rec, rec_next):  # pragma: 
 
 @njit(cache=True)
 def _put(
-    src, t, airtime, receivers, arrive, powers, codes, m, rx, lock, lock_slot, starts, ends,
-    slot_power, count, rec, rec_next, noise, threshold, turnaround, bitrate, memo,
+    src, t, airtime, receivers, arrive, powers, gains, locks, codes, m, rx, lock, lock_slot,
+    starts, ends, slot_power, count, rec, rec_next, noise, threshold, turnaround, bitrate, memo,
 ):  # pragma: no cover - compiled  # fmt: skip
-    """``_transmit`` of the copies ``[:m]`` once ``_room`` has found room for them."""
+    """``_transmit`` of the copies ``[:m]`` once ``_room`` has found room for them.
+
+    ``gains[k]`` and ``locks[k]`` are ``_alone`` of copy k's power.
+    """
     capacity = rec.shape[0]
     end = t + airtime
     # The sender's own transmission: a copy it is locked on is lost (half duplex).
@@ -238,21 +268,26 @@ def _put(
         deaf = rx[j, TX_START] < e and s < rx[j, TX_END] + turnaround
         if r >= 0 or deaf:
             codes[k] = COLLIDED
-        elif 10.0 * math.log10(p / (noise + interference)) > threshold:
+        elif (
+            locks[k]
+            if interference == 0.0
+            else 10.0 * math.log10(p / (noise + interference)) > threshold
+        ):
             r = rec_next[0]
-            rec_next[0] = (r + 1) % capacity
+            rec_next[0] = r + 1 if r + 1 < capacity else 0
             rec[r, R_POWER] = p
             rec[r, R_TIME] = s
             rec[r, R_LOG] = 0.0
             rec[r, R_RX] = j
             rec[r, R_FLAGS] = float(F_LIVE | (F_OVERLAP if overlapped else 0))
+            rec[r, R_ALONE] = gains[k]
             lock[j] = r
             lock_slot[j] = n_live
             rx[j, LOCK_END] = e
             codes[k] = r
         else:
-            weak = 10.0 * math.log10(p / noise) <= threshold
-            codes[k] = WEAK if weak else COLLIDED
+            # Too weak against noise alone: 10 log10(p / noise) <= threshold.
+            codes[k] = COLLIDED if locks[k] else WEAK
         starts[j, n_live] = s
         ends[j, n_live] = e
         slot_power[j, n_live] = p
@@ -355,7 +390,7 @@ class SinrMedium:
         self.starts = np.zeros((n, 8))
         self.ends = np.zeros((n, 8))
         self.slot_power = np.zeros((n, 8))
-        self.rec = np.zeros((1024, 5))
+        self.rec = np.zeros((1024, 6))
         self.rec_next = np.zeros(1, dtype=np.int64)
         self.memo = np.full((MEMO, 2), np.nan)
         """Memo of BER by SINR (``_ber_memo``): speed only, the values are ``_ber``'s."""
