@@ -16,11 +16,11 @@ through a ``draws.BackoffBlock``):
 * ``TRANSMIT`` (``Channel.transmit``): range query at the sender's true position now, one
   loss draw per copy in range, power by the path-loss model (with ``reception._alone`` of it,
   kept per candidate pair of the range index while both ends stay put: ``PAIR_*``), all
-  copies of the frame on the medium in one call (``reception._put``), then the kept copies into an arrival calendar
-  (``radio.calendar``) keyed ``(arrival, order)`` with ``order`` the channel's scheduling
-  counter, one group per distinct delay, exactly the entries the slow path pushes on
-  ``Channel._pending``. A copy's medium code rides in the calendar with its receiver
-  (``pack``), so no per-copy Python object exists.
+  copies of the frame on the medium in one call (``reception._put``), then the kept copies
+  into an arrival calendar (``radio.calendar``) keyed ``(arrival, order)`` with ``order``
+  the channel's scheduling counter, one group per distinct delay, exactly the entries the
+  slow path pushes on ``Channel._pending``. A copy's medium code rides in the calendar with
+  its receiver (``pack``), so no per-copy Python object exists.
 
 The deferred flush takes the due groups in order and settles them in one call
 (``Channel._settle_due``, shared with the slow path). Before any step runs, ``ready`` checks

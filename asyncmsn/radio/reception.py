@@ -116,7 +116,7 @@ def _alone(p, noise, threshold, memo):  # pragma: no cover - compiled
     return gain, 10.0 * math.log10(p / noise) > threshold
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _interference(j, t, skip, starts, ends, powers, count):  # pragma: no cover - compiled
     """Power in mW on the air at receiver ``j`` at ``t`` (half-open), slot ``skip`` aside."""
     total = 0.0
@@ -126,7 +126,7 @@ def _interference(j, t, skip, starts, ends, powers, count):  # pragma: no cover 
     return total
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _advance(j, r, t, rec, slot, starts, ends, powers, count, noise, bitrate, memo):
     # pragma: no cover - compiled
     """Account the locked record ``r`` at ``j`` from its time up to ``t``, chunk by chunk."""
@@ -241,17 +241,15 @@ def _put(
         p = powers[k]
         r = lock[j]
         if r >= 0:
-            if rx[j, LOCK_END] <= s:
-                # The lock ended before this copy: account it to its end and free the receiver.
-                _advance(j, r, rx[j, LOCK_END], rec, lock_slot[j], starts, ends, slot_power,
-                         count, noise, bitrate, memo)  # fmt: skip
-                rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | F_FINAL)
+            # A lock that ended before this copy is accounted to its end and frees the
+            # receiver; one still on is accounted up to here. (One call site: it is inlined.)
+            ended = rx[j, LOCK_END] <= s
+            _advance(j, r, rx[j, LOCK_END] if ended else s, rec, lock_slot[j], starts, ends,
+                     slot_power, count, noise, bitrate, memo)  # fmt: skip
+            rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | (F_FINAL if ended else F_OVERLAP))
+            if ended:
                 lock[j] = -1
                 r = -1
-            else:
-                _advance(j, r, s, rec, lock_slot[j], starts, ends, slot_power, count, noise,
-                         bitrate, memo)  # fmt: skip
-                rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | F_OVERLAP)
         # Drop the copies over at j by s, keeping the locked one's slot index current.
         n_live = 0
         for q in range(count[j]):
