@@ -262,6 +262,51 @@ def test_compiled_mac_hands_over_to_the_slow_path_exactly(faults, monkeypatch):
         assert sim.channel.contention is None and not sim.robots[0].in_calendar
 
 
+def test_compiled_mac_grows_its_step_slots_exactly(monkeypatch):
+    """More beacons waiting for the medium than step slots: the slots and their heap double."""
+    from asyncmsn.radio.contention import Contention
+
+    cfg = static(duration=1.5, **MACS["csma-dense"])
+    with monkeypatch.context() as patch:
+        patch.setattr(Contention.__init__, "__defaults__", (2,))
+        sim, fast = run_with(cfg, monkeypatch)
+    assert sim.channel.contention is not None and sim.channel.contention.capacity > 2
+    _, slow = run_with(cfg, monkeypatch, beacons=False)
+    assert_same(fast, slow)
+
+
+def _moving(sim, robot, at, step):
+    """Move ``robot`` by ``step`` metres at ``at`` s: less than the range index's margin (no
+    rebuild, the candidates stay), and no process to hand the compiled MAC over to."""
+    kin = sim.kin
+
+    def move():
+        yield sim.env.timeout(at)
+        kin.p[robot] += step
+        sim.index.note_change(robot, sim.env.now)
+
+    sim.env.process(move())
+
+
+def test_compiled_mac_pair_cache_follows_a_robot_that_moves(monkeypatch):
+    """The power kept per pair (``radio.contention.PAIR_*``) is recomputed for a moved robot:
+    the same tables as the slow path given the same move, which changes them."""
+    cfg = static(duration=2.0, **MACS["csma"])
+    results = []
+    for beacons, step in ((True, 6.0), (False, 6.0), (True, 0.0)):
+        with monkeypatch.context() as patch:
+            if not beacons:
+                patch.setattr(simulation_module, "beacon_calendar", lambda *args: None)
+            sim = Simulation(cfg)
+        _moving(sim, 11, 0.8, np.array([step, -step / 2]))
+        results.append(sim.run())
+        if beacons:
+            assert sim.channel.contention is not None and sim.index.rebuilds == 1
+    fast, slow, still = results
+    assert_same(fast, slow)
+    assert any(not table.equals(still.tables[name]) for name, table in fast.tables.items())
+
+
 def test_compiled_mac_early_flushes_keep_the_order(monkeypatch):
     cfg = static(duration=2.0, **MACS["csma"])
     _, early = run_with(cfg, monkeypatch, early_flush=25)

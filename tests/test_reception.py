@@ -181,7 +181,7 @@ def test_tables_and_records_grow_without_changing_outcomes():
     for width_grows in (False, True):
         m = medium(n=40)
         if width_grows:
-            m.rec = np.zeros((2, 5))  # tiny ring: forces growth
+            m.rec = np.zeros((2, m.rec.shape[1]))  # tiny ring: forces growth
         codes = [send(m, src, t, {0: -80.0 - src % 7}) for src, t in events]
         probs.append(np.concatenate([m.success_probability(c) for c in codes]))
     np.testing.assert_array_equal(probs[0], probs[1])

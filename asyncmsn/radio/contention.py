@@ -369,6 +369,16 @@ class Contention:
         """The kind and NB of each step slot's next step."""
         self.free = np.arange(capacity - 1, -1, -1, dtype=np.int64)
         self.meta = np.array([capacity, channel.next_order()], dtype=np.int64)
+        # The waiting steps, a heap of slots of their own by engine key (at, eid): a dozen or
+        # so at a time, against the beacon calendar's heap of every robot.
+        self.at = np.zeros(capacity)
+        """The instant each waiting slot's step runs, seconds."""
+        self.eid = np.zeros(capacity, dtype=np.int64)
+        """The engine id its timeout would take."""
+        self.heap = np.zeros(capacity, dtype=np.int64)
+        self.where = np.full(capacity, -1, dtype=np.int64)
+        self.held = np.zeros(1, dtype=np.int64)
+        """Slots in the heap (``robot.beacons.HELD``)."""
         n = channel.n
         self.scratch = (
             np.zeros(n, dtype=np.int64),  # medium codes
@@ -420,7 +430,8 @@ class Contention:
             (kin.p, kin.v, kin.u, kin.t, kin.alive),
             (loss.values, loss.position, delay.values, delay.position, *self._backoff),
             (cal.rows, cal.ints, cal.links, cal.arena, cal.meta),
-            (self.fields, self.kinds, self.free, self.meta),
+            (self.fields, self.kinds, self.free, self.meta, self.at, self.eid, self.heap,
+             self.where, self.held),
             (*self.scratch, self.pairs_for(index.indices)),
         )  # fmt: skip
 
@@ -438,11 +449,31 @@ class Contention:
         else:
             self.channel.prepare(code, t)
 
+    def head(self) -> tuple[float, int] | None:
+        """Engine key ``(time, eid)`` of the first waiting step, None if none waits."""
+        if not self.held[0]:
+            return None
+        s = int(self.heap[0])
+        return float(self.at[s]), int(self.eid[s])
+
+    def take_waiting(self) -> list[tuple[int, float, int]]:
+        """Every waiting step as ``(slot, time, eid)``, its slot freed (for the slow path)."""
+        waiting = []
+        for s in self.heap[: int(self.held[0])].tolist():
+            waiting.append((s, float(self.at[s]), int(self.eid[s])))
+            self.where[s] = -1
+            self.free[self.meta[FREE]] = s
+            self.meta[FREE] += 1
+        self.held[0] = 0
+        return waiting
+
     def grow(self) -> None:
         """Double the step slots."""
         old = self.capacity
-        self.fields = np.concatenate([self.fields, np.zeros_like(self.fields)])
-        self.kinds = np.concatenate([self.kinds, np.zeros_like(self.kinds)])
+        for name in ("fields", "kinds", "at", "eid", "heap"):
+            value = getattr(self, name)
+            setattr(self, name, np.concatenate([value, np.zeros_like(value)]))
+        self.where = np.concatenate([self.where, np.full(old, -1, dtype=np.int64)])
         free = int(self.meta[FREE])
         stack = np.zeros(2 * old, dtype=np.int64)
         stack[:free] = self.free[:free]

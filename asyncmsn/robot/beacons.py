@@ -220,37 +220,41 @@ def run_contended(
 ):  # pragma: no cover - compiled  # fmt: skip
     """``run_beacons`` with a MAC: beacon instants and the MAC's steps, in key order.
 
-    Heap entries below n are robots, as in ``run_beacons``; entry ``n + s`` is step slot s
-    of ``radio.contention`` (a beacon waiting for a backoff or the turnaround), keyed by the
-    engine id its timeout would take: at an instant, the MAC's timeout is taken before the
-    robot's next one, as ``Robot.run`` does. ``mac`` .. ``scratch`` are
-    ``Contention.args()``, ``stats`` its counts (``S_*``), ``sched`` and ``packet`` scratch.
+    The robots' instants are in the heap as in ``run_beacons``; the MAC's waiting steps
+    (beacons waiting for a backoff or the turnaround, ``radio.contention``'s step slots) in
+    a heap of their own (``Contention.at`` .. ``held``, in ``slots``), each keyed by the
+    engine id its timeout would take: the first of the two heads runs next. At an instant,
+    the MAC's timeout is taken before the robot's next one, as ``Robot.run`` does. ``mac`` ..
+    ``scratch`` are ``Contention.args()``, ``stats`` its counts (``S_*``), ``sched`` and
+    ``packet`` scratch.
 
     Returns:
         As ``run_beacons``, the robot short of jitter draws in ``stats[S_ROBOT]``, with
         ``radio.contention.ready``'s codes besides.
     """
-    n = seq.shape[0]
-    fields, kinds, free, smeta = slots
+    fields, kinds, free, smeta, wait_at, wait_eid, waiting, wait_where, held = slots
     p, v, u, tstamp = kin[0], kin[1], kin[2], kin[3]
     cmeta = cal[4]
     code = DONE
     next_eid = meta[NEXT_EID]
-    while meta[HELD] > 0:
+    while meta[HELD] > 0 or held[HELD] > 0:
         q = heap[0]
-        t = at[q]
-        if t > limit_t or (t == limit_t and (limit_p < 1 or (limit_p == 1 and eid[q] > limit_e))):
+        s = waiting[0]
+        robot = held[HELD] == 0 or (
+            meta[HELD] > 0 and (at[q] < wait_at[s] if at[q] != wait_at[s] else eid[q] < wait_eid[s])
+        )
+        t, e = (at[q], eid[q]) if robot else (wait_at[s], wait_eid[s])
+        if t > limit_t or (t == limit_t and (limit_p < 1 or (limit_p == 1 and e > limit_e))):
             break
         if cmeta[COPIES] > copies_limit:
             code = FLUSH
             break
-        robot = q < n
         if robot and jitter > 0.0 and jat[q] >= ju.shape[1]:
             stats[contention.S_ROBOT] = q
             code = MORE_JITTER
             break
-        src = q if robot else int(fields[q - n, 0])
-        kind = contention.START if robot else kinds[q - n, 0]
+        src = q if robot else int(fields[s, 0])
+        kind = contention.START if robot else kinds[s, 0]
         m = contention.ready(kind, src, t, mac, params, medium, index, kin, draws, cal, slots)
         if m < 0:
             code = m
@@ -270,13 +274,9 @@ def run_contended(
             stats[contention.S_BEACONS] += 1
             seq[q] += 1
         else:
-            s = q - n
             for f in range(packet.shape[0]):
                 packet[f] = fields[s, f]
             nb = kinds[s, 1]
-            release(at, eid, heap, where, meta, q)
-            free[smeta[contention.FREE]] = s
-            smeta[contention.FREE] += 1
         waits = contention.step(
             kind, nb, packet, t, m, mac, params, medium, index, kin, draws, cal, slots,
             scratch, stats, sched,
@@ -286,16 +286,25 @@ def run_contended(
             at[q] = t + _next_wait(q, base_period, jitter, clock, ju, jat)
             eid[q] = next_eid + waits
             _sift_down(at, eid, heap, where, meta[HELD], 0)
+            if waits:
+                smeta[contention.FREE] -= 1
+                s = free[smeta[contention.FREE]]
+                for f in range(packet.shape[0]):
+                    fields[s, f] = packet[f]
+        elif not waits:
+            release(wait_at, wait_eid, waiting, wait_where, held, s)
+            free[smeta[contention.FREE]] = s
+            smeta[contention.FREE] += 1
         if waits:
-            smeta[contention.FREE] -= 1
-            s = free[smeta[contention.FREE]]
-            for f in range(packet.shape[0]):
-                fields[s, f] = packet[f]
+            # A step that waits again keeps its slot, re-keyed where it is in the heap.
             kinds[s, 0] = int(sched[1])
             kinds[s, 1] = int(sched[2])
-            at[n + s] = sched[0]
-            eid[n + s] = next_eid
-            hold(at, eid, heap, where, meta, n + s)
+            wait_at[s] = sched[0]
+            wait_eid[s] = next_eid
+            if robot:
+                hold(wait_at, wait_eid, waiting, wait_where, held, s)
+            else:
+                _sift_down(wait_at, wait_eid, waiting, wait_where, held[HELD], 0)
         next_eid += waits + (1 if robot else 0)
     meta[NEXT_EID] = next_eid
     return code
@@ -312,7 +321,8 @@ class Beacons:
         env: The SimPy environment (with ``engine.has_keys``: its ids and queue are used).
         fleet: Shared state, clocks and settings.
         channel: The radio; it must have its compiled broadcast (``Channel._fast``) or its
-            compiled MAC (``Channel.contention``, whose steps then share the heap).
+            compiled MAC (``Channel.contention``, whose waiting steps then run in turn with
+            the instants, ``run_contended``).
     """
 
     def __init__(self, env: simpy.Environment, fleet: Fleet, channel: Channel):
@@ -320,14 +330,12 @@ class Beacons:
         self.keys = engine.Keys(env)
         n = len(fleet.kin)
         self.n = n
-        # Entries n.. of the heap are the compiled MAC's step slots (run_contended).
-        size = n + (0 if channel.contention is None else channel.contention.capacity)
-        self.at = np.zeros(size)
+        self.at = np.zeros(n)
         """Each held robot's next instant, seconds."""
-        self.eid = np.zeros(size, dtype=np.int64)
+        self.eid = np.zeros(n, dtype=np.int64)
         """The engine id of each held robot's pending timeout."""
-        self.heap = np.zeros(size, dtype=np.int64)
-        self.where = np.full(size, -1, dtype=np.int64)
+        self.heap = np.zeros(n, dtype=np.int64)
+        self.where = np.full(n, -1, dtype=np.int64)
         self.meta = np.zeros(2, dtype=np.int64)
         self.seq = np.zeros(n, dtype=np.int64)
         """Each held robot's next sequence number."""
@@ -387,11 +395,21 @@ class Beacons:
             block.release()
             self._blocks[i] = None
 
+    def _head(self) -> tuple[float, int] | None:
+        """Engine key ``(time, eid)`` of the first held instant or waiting MAC step, or None."""
+        keys = []
+        if self.meta[HELD]:
+            i = int(self.heap[0])
+            keys.append((float(self.at[i]), int(self.eid[i])))
+        state = self.channel.contention
+        if state is not None and state.head() is not None:
+            keys.append(state.head())
+        return min(keys) if keys else None
+
     def _schedule_wake(self) -> None:
-        if not self.meta[HELD]:
+        key = self._head()
+        if key is None:
             return
-        i = int(self.heap[0])
-        key = (float(self.at[i]), int(self.eid[i]))
         if self._wake is not None and self._wake.value == key:
             return
         wake = engine.triggered(_BeaconWake(self.env), key)
@@ -480,7 +498,7 @@ class Beacons:
             )  # fmt: skip
             if code == DONE:
                 break
-            t = float(self.at[self.heap[0]])
+            t = self._head()[0]
             if code == FLUSH:
                 channel.flush_early(t)
             elif code == MORE_JITTER:
@@ -492,23 +510,13 @@ class Beacons:
                 for i in np.flatnonzero(low).tolist():
                     self._refill(i)
             elif code == contention.MORE_SLOTS:
-                self._more_slots()
+                mac.grow()
             else:
                 mac.prepare(code, t)
         # The engine's counter goes on after the ids taken here.
         keys.skip(int(self.meta[NEXT_EID]) - first - 1)
         channel.add_contention_counts(mac.take_stats())
         self._schedule_wake()
-
-    def _more_slots(self) -> None:
-        """Double the compiled MAC's step slots and the heap's room for them."""
-        mac = self.channel.contention
-        old = mac.capacity
-        mac.grow()
-        self.at = np.concatenate([self.at, np.zeros(old)])
-        self.eid = np.concatenate([self.eid, np.zeros(old, dtype=np.int64)])
-        self.heap = np.concatenate([self.heap, np.zeros(old, dtype=np.int64)])
-        self.where = np.concatenate([self.where, np.full(old, -1, dtype=np.int64)])
 
     def _end_contention(self) -> None:
         """Hand the compiled MAC's state to the slow path, and every robot a process.
@@ -517,16 +525,10 @@ class Beacons:
         same key (``Csma._assess`` or ``Channel.transmit`` of its packet); the copies in
         flight go to the channel's queue (``Channel.end_contention``).
         """
-        channel, n = self.channel, self.n
+        channel = self.channel
         mac = channel.mac
         state = channel.contention
-        held = self.heap[: self.meta[HELD]]
-        for q in [int(q) for q in held if q >= n]:
-            s = q - n
-            key = (float(self.at[q]), int(self.eid[q]))
-            release(self.at, self.eid, self.heap, self.where, self.meta, q)
-            state.free[state.meta[contention.FREE]] = s
-            state.meta[contention.FREE] += 1
+        for s, t, e in state.take_waiting():
             src, seq, *rest = state.fields[s].tolist()
             packet = Packet(int(src), int(seq), *rest)
             kind, nb = state.kinds[s].tolist()
@@ -534,7 +536,7 @@ class Beacons:
                 act = lambda _, p=packet, b=nb: mac._assess(channel, p, b)  # noqa: E731
             else:
                 act = lambda _, p=packet: channel.transmit(p)  # noqa: E731
-            self._event_at(key, act)
+            self._event_at((t, e), act)
         channel.end_contention()
         for other in self.robots:
             other.leave_calendar()
