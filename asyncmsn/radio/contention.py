@@ -71,10 +71,11 @@ S_ABANDONED, S_ROBOT = 7, 8
 jitter block is used up."""
 FREE, ORDER = 0, 1
 """Fields of the step slots' ``meta``: free slots, the channel's next scheduling order."""
-PAIR_X, PAIR_Y, PAIR_RX_X, PAIR_RX_Y, PAIR_D, PAIR_MW, PAIR_GAIN, PAIR_LOCKS = range(8)
-"""Columns of the pair cache (one row per candidate pair of the range index): the sender's
-and the receiver's positions it holds for (NaN: none), the distance, the power in mW, and
-``reception._alone`` of that power."""
+PAIR_X, PAIR_Y, PAIR_MW, PAIR_GAIN, PAIR_LOCKS = range(5)
+"""Columns of the pair cache, one row per candidate pair of the range index (``indices``):
+the receiver's position it holds for (NaN: none), the power in mW, and ``reception._alone``
+of that power. Its rows for a sender hold for the sender's position kept beside it (the
+``senders`` rows); it clears them when the sender is elsewhere."""
 CODE_SHIFT = 32
 """Bits of a packed calendar entry below the medium code (``pack``)."""
 
@@ -141,7 +142,7 @@ def transmit(fields, t, m, mac, params, medium, index, kin, draws, cal, slots, s
     p, v, u, tstamp, alive = kin
     rx, lock, lock_slot, starts, ends, slot_power, count, rec, rec_next, memo = medium
     loss_u, loss_at, delay_u, delay_at = draws[0], draws[1], draws[2], draws[3]
-    codes, mw, delays, packed, work, gains, locks, pairs = scratch
+    codes, mw, delays, packed, work, gains, locks, pairs, senders = scratch
     src = int(fields[0])
     if not alive[src]:
         stats[S_ABANDONED] += 1
@@ -163,20 +164,21 @@ def transmit(fields, t, m, mac, params, medium, index, kin, draws, cal, slots, s
         stats[S_LOST] += m - kept
     airtime = mac[M_AIRTIME]
     propagation = mac[M_PROPAGATION] != 0.0
+    # What a copy's power sets is a pure function of the two positions: kept per pair
+    # (``pairs``), so robots that do not move compute it once.
+    if not (senders[src, 0] == x and senders[src, 1] == y):
+        for q in range(indptr[src], indptr[src + 1]):
+            pairs[q, PAIR_X] = np.nan
+        senders[src, 0] = x
+        senders[src, 1] = y
     # The copies' slots among the sender's candidates (the range query keeps their order).
     slot = indptr[src]
     for k in range(kept):
         while indices[slot] != ids[k]:
             slot += 1
-        # What a copy's power sets is a pure function of the two positions: kept per pair
-        # (``pairs``), so robots that do not move compute it once.
-        if not (
-            pairs[slot, PAIR_X] == x
-            and pairs[slot, PAIR_Y] == y
-            and pairs[slot, PAIR_RX_X] == pos[k, 0]
-            and pairs[slot, PAIR_RX_Y] == pos[k, 1]
-        ):
-            d = math.hypot(pos[k, 0] - x, pos[k, 1] - y)
+        cached = pairs[slot, PAIR_X] == pos[k, 0] and pairs[slot, PAIR_Y] == pos[k, 1]
+        d = math.hypot(pos[k, 0] - x, pos[k, 1] - y) if propagation or not cached else 0.0
+        if not cached:
             if mac[M_FIXED] != 0.0:
                 dbm = mac[M_RSS]
             else:
@@ -184,15 +186,11 @@ def transmit(fields, t, m, mac, params, medium, index, kin, draws, cal, slots, s
                 dbm = mac[M_TX] - mac[M_REF_LOSS] - 10.0 * mac[M_EXPONENT] * math.log10(ratio)
             power = 10.0 ** (dbm / 10.0)  # reception.dbm_to_mw
             gain, alone = _alone(power, mac[M_NOISE], mac[M_LOCK], memo)
-            pairs[slot, PAIR_X] = x
-            pairs[slot, PAIR_Y] = y
-            pairs[slot, PAIR_RX_X] = pos[k, 0]
-            pairs[slot, PAIR_RX_Y] = pos[k, 1]
-            pairs[slot, PAIR_D] = d
+            pairs[slot, PAIR_X] = pos[k, 0]
+            pairs[slot, PAIR_Y] = pos[k, 1]
             pairs[slot, PAIR_MW] = power
             pairs[slot, PAIR_GAIN] = gain
             pairs[slot, PAIR_LOCKS] = 1.0 if alone else 0.0
-        d = pairs[slot, PAIR_D]
         mw[k] = pairs[slot, PAIR_MW]
         gains[k] = pairs[slot, PAIR_GAIN]
         locks[k] = pairs[slot, PAIR_LOCKS] != 0.0
@@ -390,8 +388,10 @@ class Contention:
             np.zeros(n, dtype=np.bool_),  # and whether the copies lock alone
         )
         self._pairs_of = None
-        self.pairs = np.zeros((0, 8))
+        self.pairs = np.zeros((0, 5))
         """The pair cache (``PAIR_*``), rows as the range index's candidates (``pairs_for``)."""
+        self.senders = np.zeros((0, 2))
+        """The sender position each robot's rows of ``pairs`` hold for."""
         self.arrive = np.zeros(n)
         self.stats = np.zeros(9, dtype=np.int64)
         self.sched = np.zeros(4)
@@ -407,12 +407,13 @@ class Contention:
         """Step slots (free or not)."""
         return len(self.fields)
 
-    def pairs_for(self, indices: np.ndarray) -> np.ndarray:
-        """The pair cache for the range index's candidates ``indices``: emptied when they change."""
+    def pairs_for(self, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(pairs, senders)`` for the range index's candidates ``indices`` (new when they do)."""
         if self._pairs_of is not indices:
             self._pairs_of = indices
-            self.pairs = np.full((len(indices), 8), np.nan)
-        return self.pairs
+            self.pairs = np.full((len(indices), 5), np.nan)
+            self.senders = np.full((self.channel.n, 2), np.nan)
+        return self.pairs, self.senders
 
     def args(self) -> tuple:
         """``step``'s arguments from ``mac`` to ``scratch``, current arrays."""
@@ -432,7 +433,7 @@ class Contention:
             (cal.rows, cal.ints, cal.links, cal.arena, cal.meta),
             (self.fields, self.kinds, self.free, self.meta, self.at, self.eid, self.heap,
              self.where, self.held),
-            (*self.scratch, self.pairs_for(index.indices)),
+            (*self.scratch, *self.pairs_for(index.indices)),
         )  # fmt: skip
 
     def prepare(self, code: int, t: float) -> None:

@@ -196,6 +196,8 @@ def _room(receivers, arrive, m, starts, ends, count, rec, rec_next):  # pragma: 
     width = starts.shape[1]
     for k in range(m):
         j = receivers[k]
+        if count[j] < width:
+            continue  # the copies still in its table include the live ones
         live = 0
         for q in range(count[j]):
             if ends[j, q] > arrive[k]:
@@ -204,9 +206,11 @@ def _room(receivers, arrive, m, starts, ends, count, rec, rec_next):  # pragma: 
             return j
     if m > capacity:
         return -2
-    for q in range(m):
-        if int(rec[(rec_next[0] + q) % capacity, R_FLAGS]) & F_LIVE:
+    r = rec_next[0]
+    for _ in range(m):
+        if int(rec[r, R_FLAGS]) & F_LIVE:
             return -2
+        r = r + 1 if r + 1 < capacity else 0
     return -1
 
 
