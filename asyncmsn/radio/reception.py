@@ -63,6 +63,8 @@ WEAK = -2
 TX_START, TX_END, LOCK_END = 0, 1, 2
 R_POWER, R_TIME, R_LOG, R_RX, R_FLAGS, R_ALONE = 0, 1, 2, 3, 4, 5
 F_LIVE, F_DEAF, F_OVERLAP, F_FINAL = 1, 2, 4, 8
+# Fields of a copy on the air at a receiver (``SinrMedium.air``), side by side in memory.
+A_START, A_END, A_POWER = 0, 1, 2
 
 
 MEMO = 1 << 16
@@ -117,17 +119,17 @@ def _alone(p, noise, threshold, memo):  # pragma: no cover - compiled
 
 
 @njit(cache=True, inline="always")
-def _interference(j, t, skip, starts, ends, powers, count):  # pragma: no cover - compiled
+def _interference(j, t, skip, air, count):  # pragma: no cover - compiled
     """Power in mW on the air at receiver ``j`` at ``t`` (half-open), slot ``skip`` aside."""
     total = 0.0
     for k in range(count[j]):
-        if k != skip and starts[j, k] <= t < ends[j, k]:
-            total += powers[j, k]
+        if k != skip and air[j, k, A_START] <= t < air[j, k, A_END]:
+            total += air[j, k, A_POWER]
     return total
 
 
 @njit(cache=True, inline="always")
-def _advance(j, r, t, rec, slot, starts, ends, powers, count, noise, bitrate, memo):
+def _advance(j, r, t, rec, slot, air, count, noise, bitrate, memo):
     # pragma: no cover - compiled
     """Account the locked record ``r`` at ``j`` from its time up to ``t``, chunk by chunk."""
     u = rec[r, R_TIME]
@@ -141,11 +143,11 @@ def _advance(j, r, t, rec, slot, starts, ends, powers, count, noise, bitrate, me
         for k in range(count[j]):
             if k == own:
                 continue
-            if u < starts[j, k] < nxt:
-                nxt = starts[j, k]
-            if u < ends[j, k] < nxt:
-                nxt = ends[j, k]
-        interference = _interference(j, u, own, starts, ends, powers, count)
+            if u < air[j, k, A_START] < nxt:
+                nxt = air[j, k, A_START]
+            if u < air[j, k, A_END] < nxt:
+                nxt = air[j, k, A_END]
+        interference = _interference(j, u, own, air, count)
         if interference == 0.0:
             # A lone chunk: the copy's own SNR, whose log1p(-BER) its record keeps (_alone).
             gain = rec[r, R_ALONE]
@@ -160,8 +162,8 @@ def _advance(j, r, t, rec, slot, starts, ends, powers, count, noise, bitrate, me
 
 @njit(cache=True)
 def _transmit(
-    src, t, airtime, receivers, arrive, powers, codes, rx, lock, lock_slot, starts, ends,
-    slot_power, count, rec, rec_next, noise, threshold, turnaround, bitrate, memo,
+    src, t, airtime, receivers, arrive, powers, codes, rx, lock, lock_slot, air, count, rec,
+    rec_next, noise, threshold, turnaround, bitrate, memo,
 ):  # pragma: no cover - compiled  # fmt: skip
     """Put one broadcast on the air; ``codes[k]`` gets the record of copy k or a failure code.
 
@@ -170,7 +172,7 @@ def _transmit(
     """
     # Check room first, so that a retry after growth sees an untouched state.
     m = receivers.shape[0]
-    full = _room(receivers, arrive, m, starts, ends, count, rec, rec_next)
+    full = _room(receivers, arrive, m, air, count, rec, rec_next)
     if full != -1:
         return full
     gains = np.empty(m)
@@ -179,28 +181,27 @@ def _transmit(
         gains[k], locks[k] = _alone(powers[k], noise, threshold, memo)
     _put(
         src, t, airtime, receivers, arrive, powers, gains, locks, codes, m, rx, lock,
-        lock_slot, starts, ends, slot_power, count, rec, rec_next, noise, threshold, turnaround,
-        bitrate, memo,
+        lock_slot, air, count, rec, rec_next, noise, threshold, turnaround, bitrate, memo,
     )  # fmt: skip
     return -1
 
 
 @njit(cache=True)
-def _room(receivers, arrive, m, starts, ends, count, rec, rec_next):  # pragma: no cover
+def _room(receivers, arrive, m, air, count, rec, rec_next):  # pragma: no cover
     """Whether the copies ``receivers[:m]`` starting at ``arrive[:m]`` fit (``_transmit``'s codes).
 
     Returns -1 if they do, else the receiver whose table is full, or -2 when the ring of
     lock records is.
     """
     capacity = rec.shape[0]
-    width = starts.shape[1]
+    width = air.shape[1]
     for k in range(m):
         j = receivers[k]
         if count[j] < width:
             continue  # the copies still in its table include the live ones
         live = 0
         for q in range(count[j]):
-            if ends[j, q] > arrive[k]:
+            if air[j, q, A_END] > arrive[k]:
                 live += 1
         if live + 1 > width:
             return j
@@ -217,7 +218,7 @@ def _room(receivers, arrive, m, starts, ends, count, rec, rec_next):  # pragma: 
 @njit(cache=True)
 def _put(
     src, t, airtime, receivers, arrive, powers, gains, locks, codes, m, rx, lock, lock_slot,
-    starts, ends, slot_power, count, rec, rec_next, noise, threshold, turnaround, bitrate, memo,
+    air, count, rec, rec_next, noise, threshold, turnaround, bitrate, memo,
 ):  # pragma: no cover - compiled  # fmt: skip
     """``_transmit`` of the copies ``[:m]`` once ``_room`` has found room for them.
 
@@ -228,9 +229,7 @@ def _put(
     # The sender's own transmission: a copy it is locked on is lost (half duplex).
     r = lock[src]
     if r >= 0 and rx[src, LOCK_END] > t:
-        _advance(
-            src, r, t, rec, lock_slot[src], starts, ends, slot_power, count, noise, bitrate, memo
-        )
+        _advance(src, r, t, rec, lock_slot[src], air, count, noise, bitrate, memo)
         rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | F_DEAF | F_FINAL)
         lock[src] = -1
     if t < rx[src, TX_END]:
@@ -248,8 +247,8 @@ def _put(
             # A lock that ended before this copy is accounted to its end and frees the
             # receiver; one still on is accounted up to here. (One call site: it is inlined.)
             ended = rx[j, LOCK_END] <= s
-            _advance(j, r, rx[j, LOCK_END] if ended else s, rec, lock_slot[j], starts, ends,
-                     slot_power, count, noise, bitrate, memo)  # fmt: skip
+            until = rx[j, LOCK_END] if ended else s
+            _advance(j, r, until, rec, lock_slot[j], air, count, noise, bitrate, memo)
             rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | (F_FINAL if ended else F_OVERLAP))
             if ended:
                 lock[j] = -1
@@ -257,15 +256,15 @@ def _put(
         # Drop the copies over at j by s, keeping the locked one's slot index current.
         n_live = 0
         for q in range(count[j]):
-            if ends[j, q] > s:
+            if air[j, q, A_END] > s:
                 if r >= 0 and q == lock_slot[j]:
                     lock_slot[j] = n_live
-                starts[j, n_live] = starts[j, q]
-                ends[j, n_live] = ends[j, q]
-                slot_power[j, n_live] = slot_power[j, q]
+                air[j, n_live, A_START] = air[j, q, A_START]
+                air[j, n_live, A_END] = air[j, q, A_END]
+                air[j, n_live, A_POWER] = air[j, q, A_POWER]
                 n_live += 1
         count[j] = n_live
-        interference = _interference(j, s, -1, starts, ends, slot_power, count)
+        interference = _interference(j, s, -1, air, count)
         overlapped = interference > 0.0 or n_live > 0
         deaf = rx[j, TX_START] < e and s < rx[j, TX_END] + turnaround
         if r >= 0 or deaf:
@@ -290,14 +289,14 @@ def _put(
         else:
             # Too weak against noise alone: 10 log10(p / noise) <= threshold.
             codes[k] = COLLIDED if locks[k] else WEAK
-        starts[j, n_live] = s
-        ends[j, n_live] = e
-        slot_power[j, n_live] = p
+        air[j, n_live, A_START] = s
+        air[j, n_live, A_END] = e
+        air[j, n_live, A_POWER] = p
         count[j] = n_live + 1
 
 
 @njit(cache=True)
-def _settle(codes, rec, lock, lock_slot, rx, starts, ends, slot_power, count, noise, bitrate, memo):
+def _settle(codes, rec, lock, lock_slot, rx, air, count, noise, bitrate, memo):
     # pragma: no cover - compiled
     """Account every locked copy among ``codes`` to its end (all its interferers are known)."""
     for k in range(codes.shape[0]):
@@ -305,8 +304,7 @@ def _settle(codes, rec, lock, lock_slot, rx, starts, ends, slot_power, count, no
         if r < 0 or int(rec[r, R_FLAGS]) & F_FINAL:
             continue
         j = int(rec[r, R_RX])
-        _advance(j, r, rx[j, LOCK_END], rec, lock_slot[j], starts, ends, slot_power, count,
-                 noise, bitrate, memo)  # fmt: skip
+        _advance(j, r, rx[j, LOCK_END], rec, lock_slot[j], air, count, noise, bitrate, memo)
         rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | F_FINAL)
         lock[j] = -1
 
@@ -333,17 +331,17 @@ def _outcomes(codes, draws, rec, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _busy(i, t, rx, lock, starts, ends, slot_power, count, cca):  # pragma: no cover - compiled
+def _busy(i, t, rx, lock, air, count, cca):  # pragma: no cover - compiled
     if rx[i, TX_START] <= t < rx[i, TX_END]:
         return True
     if lock[i] >= 0 and rx[i, LOCK_END] > t:
         return True
     total = 0.0
     for k in range(count[i]):
-        if starts[i, k] <= t < ends[i, k]:
+        if air[i, k, A_START] <= t < air[i, k, A_END]:
             if cca < 0.0:
                 return True
-            total += slot_power[i, k]
+            total += air[i, k, A_POWER]
     return cca >= 0.0 and total >= cca
 
 
@@ -389,9 +387,9 @@ class SinrMedium:
         self.lock = np.full(n, -1, dtype=np.int64)
         self.lock_slot = np.zeros(n, dtype=np.int64)
         self.count = np.zeros(n, dtype=np.int64)
-        self.starts = np.zeros((n, 8))
-        self.ends = np.zeros((n, 8))
-        self.slot_power = np.zeros((n, 8))
+        self.air = np.zeros((n, 8, 3))
+        """The copies on the air at each robot, up to ``air.shape[1]`` of them: start, end and
+        power in mW (``A_*``); ``count`` of them in use."""
         self.rec = np.zeros((1024, 6))
         self.rec_next = np.zeros(1, dtype=np.int64)
         self.memo = np.full((MEMO, 2), np.nan)
@@ -399,11 +397,9 @@ class SinrMedium:
 
     def _widen(self) -> None:
         """Double the room for copies on the air at one receiver."""
-        for name in ("starts", "ends", "slot_power"):
-            old = getattr(self, name)
-            new = np.zeros((old.shape[0], 2 * old.shape[1]))
-            new[:, : old.shape[1]] = old
-            setattr(self, name, new)
+        old = self.air
+        self.air = np.zeros((old.shape[0], 2 * old.shape[1], old.shape[2]))
+        self.air[:, : old.shape[1]] = old
 
     def _grow_records(self) -> None:
         """Double the ring of lock records; live records keep their index."""
@@ -414,10 +410,7 @@ class SinrMedium:
 
     def busy(self, i: int, t: float) -> bool:
         """Whether robot ``i`` senses the medium busy at time ``t`` in seconds."""
-        return bool(
-            _busy(i, t, self.rx, self.lock, self.starts, self.ends, self.slot_power,
-                  self.count, self.cca)
-        )  # fmt: skip
+        return bool(_busy(i, t, self.rx, self.lock, self.air, self.count, self.cca))
 
     def transmit(
         self,
@@ -448,9 +441,8 @@ class SinrMedium:
         while True:
             code = _transmit(
                 src, t, airtime, receivers, arrive, mw, codes, self.rx, self.lock,
-                self.lock_slot, self.starts, self.ends, self.slot_power, self.count, self.rec,
-                self.rec_next, self.noise, self.lock_threshold_db, self.rx_turnaround,
-                self.bitrate, self.memo,
+                self.lock_slot, self.air, self.count, self.rec, self.rec_next, self.noise,
+                self.lock_threshold_db, self.rx_turnaround, self.bitrate, self.memo,
             )  # fmt: skip
             if code == -1:
                 return codes
@@ -466,8 +458,8 @@ class SinrMedium:
         """
         codes = np.asarray(copies, dtype=np.int64)
         _settle(
-            codes, self.rec, self.lock, self.lock_slot, self.rx, self.starts, self.ends,
-            self.slot_power, self.count, self.noise, self.bitrate, self.memo,
+            codes, self.rec, self.lock, self.lock_slot, self.rx, self.air, self.count, self.noise,
+            self.bitrate, self.memo,
         )  # fmt: skip
         prob = np.zeros(len(codes))
         locked = codes >= 0
@@ -483,8 +475,8 @@ class SinrMedium:
         """
         codes = np.asarray(copies, dtype=np.int64)
         _settle(
-            codes, self.rec, self.lock, self.lock_slot, self.rx, self.starts, self.ends,
-            self.slot_power, self.count, self.noise, self.bitrate, self.memo,
+            codes, self.rec, self.lock, self.lock_slot, self.rx, self.air, self.count, self.noise,
+            self.bitrate, self.memo,
         )  # fmt: skip
         draws = self.rng.random(int(np.count_nonzero(codes >= 0)))
         out = np.empty(len(codes), dtype=np.int64)
