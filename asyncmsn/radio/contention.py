@@ -14,12 +14,13 @@ through a ``draws.BackoffBlock``):
   slow path's timeout would take, so every step runs in the engine's order. ALOHA's
   ``START`` transmits at once.
 * ``TRANSMIT`` (``Channel.transmit``): range query at the sender's true position now, one
-  loss draw per copy in range, power by the path-loss model, all copies of the frame on the
-  medium in one call (``reception._put``), then the kept copies into an arrival calendar
-  (``radio.calendar``) keyed ``(arrival, order)`` with ``order`` the channel's scheduling
-  counter, one group per distinct delay, exactly the entries the slow path pushes on
-  ``Channel._pending``. A copy's medium code rides in the calendar with its receiver
-  (``pack``), so no per-copy Python object exists.
+  loss draw per copy in range, power by the path-loss model (with ``reception._alone`` of it,
+  kept per candidate pair of the range index while both ends stay put: ``PAIR_*``), all
+  copies of the frame on the medium in one call (``reception._put``), then the kept copies
+  into an arrival calendar (``radio.calendar``) keyed ``(arrival, order)`` with ``order``
+  the channel's scheduling counter, one group per distinct delay, exactly the entries the
+  slow path pushes on ``Channel._pending``. A copy's medium code rides in the calendar with
+  its receiver (``pack``), so no per-copy Python object exists.
 
 The deferred flush takes the due groups in order and settles them in one call
 (``Channel._settle_due``, shared with the slow path). Before any step runs, ``ready`` checks
@@ -44,13 +45,13 @@ import numpy as np
 from asyncmsn import engine, jit, kernel_cache, kernels
 from asyncmsn.jit import hypot, njit
 from asyncmsn.radio import calendar, compiled, reception
-from asyncmsn.radio.calendar import Calendar, push, room
+from asyncmsn.radio.calendar import Calendar, fits, push
 from asyncmsn.radio.compiled import P_KIND, P_LOW, P_SPAN, P_THRESHOLD, UNIFORM
 from asyncmsn.radio.draws import BackoffBlock
 from asyncmsn.radio.mac import SPEED_OF_LIGHT, Aloha, Csma
 from asyncmsn.radio.packet import STORED
 from asyncmsn.radio.propagation import FixedRss, LogDistance
-from asyncmsn.radio.reception import MEMO, SinrMedium, _busy, _put, _room
+from asyncmsn.radio.reception import SinrMedium, _alone, _busy, _put, _room
 
 START, ASSESS, TRANSMIT = 0, 1, 2
 """Kinds of ``step``: a fresh beacon, the end of a backoff, the end of the turnaround."""
@@ -70,6 +71,11 @@ S_ABANDONED, S_ROBOT = 7, 8
 jitter block is used up."""
 FREE, ORDER = 0, 1
 """Fields of the step slots' ``meta``: free slots, the channel's next scheduling order."""
+PAIR_X, PAIR_Y, PAIR_MW, PAIR_GAIN, PAIR_LOCKS = range(5)
+"""Columns of the pair cache, one row per candidate pair of the range index (``indices``):
+the receiver's position it holds for (NaN: none), the power in mW, and ``reception._alone``
+of that power. Its rows for a sender hold for the sender's position kept beside it (the
+``senders`` rows); it clears them when the sender is elsewhere."""
 CODE_SHIFT = 32
 """Bits of a packed calendar entry below the medium code (``pack``)."""
 
@@ -103,15 +109,15 @@ def ready(kind, src, t, mac, params, medium, index, kin, draws, cal, slots):  # 
         return 0
     t_ref, margin, bounds, indptr, indices, range2, ids, pos, arrive = index
     p, v, u, tstamp = kin[0], kin[1], kin[2], kin[3]
-    starts, ends, count, rec, rec_next = medium[3], medium[4], medium[6], medium[7], medium[8]
+    air, count, rec, rec_next = medium[3], medium[4], medium[5], medium[6]
     loss_u, loss_at, delay_u, delay_at = draws[0], draws[1], draws[2], draws[3]
-    ints, links, arena, cmeta = cal[1], cal[2], cal[3], cal[4]
+    arena, cmeta = cal[3], cal[4]
     m = kernels.query_range(
         src, t, t_ref, margin, bounds, indptr, indices, p, v, u, tstamp, range2, ids, pos
     )
     if m < 0:
         return compiled.REBUILD
-    if not room(ints, links, arena, cmeta, m, m):
+    if not fits(arena, cmeta, m, m):
         return compiled.GROW
     if params[P_THRESHOLD] <= 1.0 and loss_at[0] + m > loss_u.shape[0]:
         return compiled.MORE_LOSS_DRAWS
@@ -120,7 +126,7 @@ def ready(kind, src, t, mac, params, medium, index, kin, draws, cal, slots):  # 
     # Copies start at t or later: room for them starting at t is room enough.
     for k in range(m):
         arrive[k] = t
-    full = _room(ids, arrive, m, starts, ends, count, rec, rec_next)
+    full = _room(ids, arrive, m, air, count, rec, rec_next)
     if full >= 0:
         return WIDEN
     if full == -2:
@@ -132,11 +138,11 @@ def ready(kind, src, t, mac, params, medium, index, kin, draws, cal, slots):  # 
 def transmit(fields, t, m, mac, params, medium, index, kin, draws, cal, slots, scratch, stats):
     # pragma: no cover - compiled
     """``Channel.transmit`` of the packet ``fields`` at ``t``, ``m`` robots in range (``ready``)."""
-    ids, pos, arrive = index[6], index[7], index[8]
+    indptr, indices, ids, pos, arrive = index[3], index[4], index[6], index[7], index[8]
     p, v, u, tstamp, alive = kin
-    rx, lock, lock_slot, starts, ends, slot_power, count, rec, rec_next, memo = medium
+    rx, lock, lock_slot, air, count, rec, rec_next, memo = medium
     loss_u, loss_at, delay_u, delay_at = draws[0], draws[1], draws[2], draws[3]
-    codes, mw, delays, packed, work, power_memo = scratch
+    codes, mw, delays, packed, work, gains, locks, pairs, senders = scratch
     src = int(fields[0])
     if not alive[src]:
         stats[S_ABANDONED] += 1
@@ -158,29 +164,43 @@ def transmit(fields, t, m, mac, params, medium, index, kin, draws, cal, slots, s
         stats[S_LOST] += m - kept
     airtime = mac[M_AIRTIME]
     propagation = mac[M_PROPAGATION] != 0.0
+    # What a copy's power sets is a pure function of the two positions: kept per pair
+    # (``pairs``), so robots that do not move compute it once.
+    if not (senders[src, 0] == x and senders[src, 1] == y):
+        for q in range(indptr[src], indptr[src + 1]):
+            pairs[q, PAIR_X] = np.nan
+        senders[src, 0] = x
+        senders[src, 1] = y
+    # The copies' slots among the sender's candidates (the range query keeps their order).
+    slot = indptr[src]
     for k in range(kept):
-        d = hypot(pos[k, 0] - x, pos[k, 1] - y)
-        prop = d / SPEED_OF_LIGHT if propagation else 0.0
-        # The power in mW is a pure function of d: memoised (robots that do not move send
-        # to the same receivers at the same distances at every beacon).
-        row = int(d * 1e4) & (power_memo.shape[0] - 1)
-        if power_memo[row, 0] == d:
-            mw[k] = power_memo[row, 1]
-        else:
+        while indices[slot] != ids[k]:
+            slot += 1
+        cached = pairs[slot, PAIR_X] == pos[k, 0] and pairs[slot, PAIR_Y] == pos[k, 1]
+        d = hypot(pos[k, 0] - x, pos[k, 1] - y) if propagation or not cached else 0.0
+        if not cached:
             if mac[M_FIXED] != 0.0:
                 dbm = mac[M_RSS]
             else:
                 ratio = max(d, mac[M_REF_D]) / mac[M_REF_D]
                 dbm = mac[M_TX] - mac[M_REF_LOSS] - 10.0 * mac[M_EXPONENT] * math.log10(ratio)
-            mw[k] = 10.0 ** (dbm / 10.0)  # reception.dbm_to_mw
-            power_memo[row, 0] = d
-            power_memo[row, 1] = mw[k]
+            power = 10.0 ** (dbm / 10.0)  # reception.dbm_to_mw
+            gain, alone = _alone(power, mac[M_NOISE], mac[M_LOCK], memo)
+            pairs[slot, PAIR_X] = pos[k, 0]
+            pairs[slot, PAIR_Y] = pos[k, 1]
+            pairs[slot, PAIR_MW] = power
+            pairs[slot, PAIR_GAIN] = gain
+            pairs[slot, PAIR_LOCKS] = 1.0 if alone else 0.0
+        mw[k] = pairs[slot, PAIR_MW]
+        gains[k] = pairs[slot, PAIR_GAIN]
+        locks[k] = pairs[slot, PAIR_LOCKS] != 0.0
+        prop = d / SPEED_OF_LIGHT if propagation else 0.0
         arrive[k] = t + prop
         delays[k] = prop + airtime
     _put(
-        src, t, airtime, ids, arrive, mw, codes, kept, rx, lock, lock_slot, starts, ends,
-        slot_power, count, rec, rec_next, mac[M_NOISE], mac[M_LOCK], mac[M_RX_TURNAROUND],
-        mac[M_BITRATE], memo,
+        src, t, airtime, ids, arrive, mw, gains, locks, codes, kept, rx, lock, lock_slot,
+        air, count, rec, rec_next, mac[M_NOISE], mac[M_LOCK],
+        mac[M_RX_TURNAROUND], mac[M_BITRATE], memo,
     )  # fmt: skip
     if kept == 0:
         return
@@ -253,14 +273,7 @@ def _contend(draw, nb, fields, t, mac, medium, draws, stats, sched):  # pragma: 
     Returns True to transmit now; else ``sched[3]`` is 1 when a step waits (its instant,
     kind and NB in ``sched[:3]``), 0 when the beacon was dropped.
     """
-    rx, lock, starts, ends, slot_power, count = (
-        medium[0],
-        medium[1],
-        medium[3],
-        medium[4],
-        medium[5],
-        medium[6],
-    )
+    rx, lock, air, count = medium[0], medium[1], medium[3], medium[4]
     backoff_u, backoff_at = draws[4], draws[5]
     src = int(fields[0])
     sched[3] = 1
@@ -278,7 +291,7 @@ def _contend(draw, nb, fields, t, mac, medium, draws, stats, sched):  # pragma: 
                 sched[2] = nb
                 return False
         draw = True
-        if _busy(src, t, rx, lock, starts, ends, slot_power, count, mac[M_CCA]):
+        if _busy(src, t, rx, lock, air, count, mac[M_CCA]):
             stats[S_BUSY] += 1
             if nb >= int(mac[M_MAX_NB]):
                 stats[S_DROPPED] += 1
@@ -347,6 +360,16 @@ class Contention:
         """The kind and NB of each step slot's next step."""
         self.free = np.arange(capacity - 1, -1, -1, dtype=np.int64)
         self.meta = np.array([capacity, channel.next_order()], dtype=np.int64)
+        # The waiting steps, a heap of slots of their own by engine key (at, eid): a dozen or
+        # so at a time, against the beacon calendar's heap of every robot.
+        self.at = np.zeros(capacity)
+        """The instant each waiting slot's step runs, seconds."""
+        self.eid = np.zeros(capacity, dtype=np.int64)
+        """The engine id its timeout would take."""
+        self.heap = np.zeros(capacity, dtype=np.int64)
+        self.where = np.full(capacity, -1, dtype=np.int64)
+        self.held = np.zeros(1, dtype=np.int64)
+        """Slots in the heap (``robot.beacons.HELD``)."""
         n = channel.n
         self.scratch = (
             np.zeros(n, dtype=np.int64),  # medium codes
@@ -354,8 +377,14 @@ class Contention:
             np.zeros(n),  # delays
             np.zeros(n, dtype=np.int64),  # packed receivers
             np.zeros(n, dtype=np.int64),  # rank of the delays
-            np.full((MEMO, 2), np.nan),  # memo of the power in mW by distance
+            np.zeros(n),  # reception._alone's gains
+            np.zeros(n, dtype=np.bool_),  # and whether the copies lock alone
         )
+        self._pairs_of = None
+        self.pairs = np.zeros((0, 5))
+        """The pair cache (``PAIR_*``), rows as the range index's candidates (``pairs_for``)."""
+        self.senders = np.zeros((0, 2))
+        """The sender position each robot's rows of ``pairs`` hold for."""
         self.arrive = np.zeros(n)
         self.stats = np.zeros(9, dtype=np.int64)
         self.sched = np.zeros(4)
@@ -371,6 +400,14 @@ class Contention:
         """Step slots (free or not)."""
         return len(self.fields)
 
+    def pairs_for(self, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(pairs, senders)`` for the range index's candidates ``indices`` (new when they do)."""
+        if self._pairs_of is not indices:
+            self._pairs_of = indices
+            self.pairs = np.full((len(indices), 5), np.nan)
+            self.senders = np.full((self.channel.n, 2), np.nan)
+        return self.pairs, self.senders
+
     def args(self) -> tuple:
         """``step``'s arguments from ``mac`` to ``scratch``, current arrays."""
         ch, medium = self.channel, self.channel.medium
@@ -380,15 +417,16 @@ class Contention:
         return (
             self.mac,
             self.params,
-            (medium.rx, medium.lock, medium.lock_slot, medium.starts, medium.ends,
-             medium.slot_power, medium.count, medium.rec, medium.rec_next, medium.memo),
+            (medium.rx, medium.lock, medium.lock_slot, medium.air, medium.count, medium.rec,
+             medium.rec_next, medium.memo),
             (index.t_ref, index.margin, index.bounds, index.indptr, index.indices, index.range2,
              index.scratch_ids, index.scratch_pos, self.arrive),
             (kin.p, kin.v, kin.u, kin.t, kin.alive),
             (loss.values, loss.position, delay.values, delay.position, *self._backoff),
             (cal.rows, cal.ints, cal.links, cal.arena, cal.meta),
-            (self.fields, self.kinds, self.free, self.meta),
-            self.scratch,
+            (self.fields, self.kinds, self.free, self.meta, self.at, self.eid, self.heap,
+             self.where, self.held),
+            (*self.scratch, *self.pairs_for(index.indices)),
         )  # fmt: skip
 
     def prepare(self, code: int, t: float) -> None:
@@ -405,11 +443,31 @@ class Contention:
         else:
             self.channel.prepare(code, t)
 
+    def head(self) -> tuple[float, int] | None:
+        """Engine key ``(time, eid)`` of the first waiting step, None if none waits."""
+        if not self.held[0]:
+            return None
+        s = int(self.heap[0])
+        return float(self.at[s]), int(self.eid[s])
+
+    def take_waiting(self) -> list[tuple[int, float, int]]:
+        """Every waiting step as ``(slot, time, eid)``, its slot freed (for the slow path)."""
+        waiting = []
+        for s in self.heap[: int(self.held[0])].tolist():
+            waiting.append((s, float(self.at[s]), int(self.eid[s])))
+            self.where[s] = -1
+            self.free[self.meta[FREE]] = s
+            self.meta[FREE] += 1
+        self.held[0] = 0
+        return waiting
+
     def grow(self) -> None:
         """Double the step slots."""
         old = self.capacity
-        self.fields = np.concatenate([self.fields, np.zeros_like(self.fields)])
-        self.kinds = np.concatenate([self.kinds, np.zeros_like(self.kinds)])
+        for name in ("fields", "kinds", "at", "eid", "heap"):
+            value = getattr(self, name)
+            setattr(self, name, np.concatenate([value, np.zeros_like(value)]))
+        self.where = np.concatenate([self.where, np.full(old, -1, dtype=np.int64)])
         free = int(self.meta[FREE])
         stack = np.zeros(2 * old, dtype=np.int64)
         stack[:free] = self.free[:free]

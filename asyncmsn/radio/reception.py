@@ -37,8 +37,10 @@ frames of equal length the two differ only for an interferer that started before
 
 The bookkeeping is compiled (numba): per receiver, the copies on the air at it in a small
 table; per locked copy a record (its power, the time its error was accounted to, the log of
-its success probability so far), in a ring that grows when full. A broadcast's copies go
-through one call.
+its success probability so far, and log1p(−BER) at its SNR alone, ``_alone``, the chunk most
+copies only ever see), in a ring that grows when full. A broadcast's copies go through one
+call, with ``_alone`` of each copy's power (computed per copy on the slow path, kept per pair
+of static robots by ``radio.contention``: the same function of the same power either way).
 """
 
 from __future__ import annotations
@@ -59,8 +61,10 @@ WEAK = -2
 
 # Columns of the per-receiver state ``rx`` (float) and of the lock records ``rec`` (float).
 TX_START, TX_END, LOCK_END = 0, 1, 2
-R_POWER, R_TIME, R_LOG, R_RX, R_FLAGS = 0, 1, 2, 3, 4
+R_POWER, R_TIME, R_LOG, R_RX, R_FLAGS, R_ALONE = 0, 1, 2, 3, 4, 5
 F_LIVE, F_DEAF, F_OVERLAP, F_FINAL = 1, 2, 4, 8
+# Fields of a copy on the air at a receiver (``SinrMedium.air``), side by side in memory.
+A_START, A_END, A_POWER = 0, 1, 2
 
 
 MEMO = 1 << 16
@@ -100,17 +104,32 @@ def _ber_memo(sinr, memo):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _interference(j, t, skip, starts, ends, powers, count):  # pragma: no cover - compiled
+def _alone(p, noise, threshold, memo):  # pragma: no cover - compiled
+    """``(gain, locks)`` of a copy at ``p`` mW with no other copy on the air at its receiver.
+
+    ``gain`` is the log of the chance that a bit survives at its SNR, log1p(−BER) (0 when BER
+    is 0), and ``locks`` whether that SNR clears ``threshold`` dB. Both are what ``_advance``
+    and ``_put`` compute for an interference of exactly 0 (``noise + 0.0`` is ``noise``), so a
+    caller may compute them once per power: robots that do not move send every beacon to the
+    same receivers at the same powers (``radio.contention`` keeps them per pair).
+    """
+    ber = _ber_memo(p / noise, memo)
+    gain = math.log1p(-ber) if ber > 0.0 else 0.0
+    return gain, 10.0 * math.log10(p / noise) > threshold
+
+
+@njit(cache=True, inline="always")
+def _interference(j, t, skip, air, count):  # pragma: no cover - compiled
     """Power in mW on the air at receiver ``j`` at ``t`` (half-open), slot ``skip`` aside."""
     total = 0.0
     for k in range(count[j]):
-        if k != skip and starts[j, k] <= t < ends[j, k]:
-            total += powers[j, k]
+        if k != skip and air[j, k, A_START] <= t < air[j, k, A_END]:
+            total += air[j, k, A_POWER]
     return total
 
 
-@njit(cache=True)
-def _advance(j, r, t, rec, slot, starts, ends, powers, count, noise, bitrate, memo):
+@njit(cache=True, inline="always")
+def _advance(j, r, t, rec, slot, air, count, noise, bitrate, memo):
     # pragma: no cover - compiled
     """Account the locked record ``r`` at ``j`` from its time up to ``t``, chunk by chunk."""
     u = rec[r, R_TIME]
@@ -124,22 +143,27 @@ def _advance(j, r, t, rec, slot, starts, ends, powers, count, noise, bitrate, me
         for k in range(count[j]):
             if k == own:
                 continue
-            if u < starts[j, k] < nxt:
-                nxt = starts[j, k]
-            if u < ends[j, k] < nxt:
-                nxt = ends[j, k]
-        interference = _interference(j, u, own, starts, ends, powers, count)
-        ber = _ber_memo(signal / (noise + interference), memo)
-        if ber > 0.0:
-            rec[r, R_LOG] += (nxt - u) * bitrate * math.log1p(-ber)
+            if u < air[j, k, A_START] < nxt:
+                nxt = air[j, k, A_START]
+            if u < air[j, k, A_END] < nxt:
+                nxt = air[j, k, A_END]
+        interference = _interference(j, u, own, air, count)
+        if interference == 0.0:
+            # A lone chunk: the copy's own SNR, whose log1p(-BER) its record keeps (_alone).
+            gain = rec[r, R_ALONE]
+        else:
+            ber = _ber_memo(signal / (noise + interference), memo)
+            gain = math.log1p(-ber) if ber > 0.0 else 0.0
+        if gain != 0.0:  # log1p(-BER) < 0 for every BER > 0
+            rec[r, R_LOG] += (nxt - u) * bitrate * gain
         u = nxt
     rec[r, R_TIME] = t
 
 
 @njit(cache=True)
 def _transmit(
-    src, t, airtime, receivers, arrive, powers, codes, rx, lock, lock_slot, starts, ends,
-    slot_power, count, rec, rec_next, noise, threshold, turnaround, bitrate, memo,
+    src, t, airtime, receivers, arrive, powers, codes, rx, lock, lock_slot, air, count, rec,
+    rec_next, noise, threshold, turnaround, bitrate, memo,
 ):  # pragma: no cover - compiled  # fmt: skip
     """Put one broadcast on the air; ``codes[k]`` gets the record of copy k or a failure code.
 
@@ -147,56 +171,65 @@ def _transmit(
     calls again: nothing was changed) or -2 when the record ring needs to grow.
     """
     # Check room first, so that a retry after growth sees an untouched state.
-    full = _room(receivers, arrive, receivers.shape[0], starts, ends, count, rec, rec_next)
+    m = receivers.shape[0]
+    full = _room(receivers, arrive, m, air, count, rec, rec_next)
     if full != -1:
         return full
+    gains = np.empty(m)
+    locks = np.empty(m, dtype=np.bool_)
+    for k in range(m):
+        gains[k], locks[k] = _alone(powers[k], noise, threshold, memo)
     _put(
-        src, t, airtime, receivers, arrive, powers, codes, receivers.shape[0], rx, lock,
-        lock_slot, starts, ends, slot_power, count, rec, rec_next, noise, threshold, turnaround,
-        bitrate, memo,
+        src, t, airtime, receivers, arrive, powers, gains, locks, codes, m, rx, lock,
+        lock_slot, air, count, rec, rec_next, noise, threshold, turnaround, bitrate, memo,
     )  # fmt: skip
     return -1
 
 
 @njit(cache=True)
-def _room(receivers, arrive, m, starts, ends, count, rec, rec_next):  # pragma: no cover
+def _room(receivers, arrive, m, air, count, rec, rec_next):  # pragma: no cover
     """Whether the copies ``receivers[:m]`` starting at ``arrive[:m]`` fit (``_transmit``'s codes).
 
     Returns -1 if they do, else the receiver whose table is full, or -2 when the ring of
     lock records is.
     """
     capacity = rec.shape[0]
-    width = starts.shape[1]
+    width = air.shape[1]
     for k in range(m):
         j = receivers[k]
+        if count[j] < width:
+            continue  # the copies still in its table include the live ones
         live = 0
         for q in range(count[j]):
-            if ends[j, q] > arrive[k]:
+            if air[j, q, A_END] > arrive[k]:
                 live += 1
         if live + 1 > width:
             return j
     if m > capacity:
         return -2
-    for q in range(m):
-        if int(rec[(rec_next[0] + q) % capacity, R_FLAGS]) & F_LIVE:
+    r = rec_next[0]
+    for _ in range(m):
+        if int(rec[r, R_FLAGS]) & F_LIVE:
             return -2
+        r = r + 1 if r + 1 < capacity else 0
     return -1
 
 
 @njit(cache=True)
 def _put(
-    src, t, airtime, receivers, arrive, powers, codes, m, rx, lock, lock_slot, starts, ends,
-    slot_power, count, rec, rec_next, noise, threshold, turnaround, bitrate, memo,
+    src, t, airtime, receivers, arrive, powers, gains, locks, codes, m, rx, lock, lock_slot,
+    air, count, rec, rec_next, noise, threshold, turnaround, bitrate, memo,
 ):  # pragma: no cover - compiled  # fmt: skip
-    """``_transmit`` of the copies ``[:m]`` once ``_room`` has found room for them."""
+    """``_transmit`` of the copies ``[:m]`` once ``_room`` has found room for them.
+
+    ``gains[k]`` and ``locks[k]`` are ``_alone`` of copy k's power.
+    """
     capacity = rec.shape[0]
     end = t + airtime
     # The sender's own transmission: a copy it is locked on is lost (half duplex).
     r = lock[src]
     if r >= 0 and rx[src, LOCK_END] > t:
-        _advance(
-            src, r, t, rec, lock_slot[src], starts, ends, slot_power, count, noise, bitrate, memo
-        )
+        _advance(src, r, t, rec, lock_slot[src], air, count, noise, bitrate, memo)
         rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | F_DEAF | F_FINAL)
         lock[src] = -1
     if t < rx[src, TX_END]:
@@ -211,56 +244,59 @@ def _put(
         p = powers[k]
         r = lock[j]
         if r >= 0:
-            if rx[j, LOCK_END] <= s:
-                # The lock ended before this copy: account it to its end and free the receiver.
-                _advance(j, r, rx[j, LOCK_END], rec, lock_slot[j], starts, ends, slot_power,
-                         count, noise, bitrate, memo)  # fmt: skip
-                rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | F_FINAL)
+            # A lock that ended before this copy is accounted to its end and frees the
+            # receiver; one still on is accounted up to here. (One call site: it is inlined.)
+            ended = rx[j, LOCK_END] <= s
+            until = rx[j, LOCK_END] if ended else s
+            _advance(j, r, until, rec, lock_slot[j], air, count, noise, bitrate, memo)
+            rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | (F_FINAL if ended else F_OVERLAP))
+            if ended:
                 lock[j] = -1
                 r = -1
-            else:
-                _advance(j, r, s, rec, lock_slot[j], starts, ends, slot_power, count, noise,
-                         bitrate, memo)  # fmt: skip
-                rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | F_OVERLAP)
         # Drop the copies over at j by s, keeping the locked one's slot index current.
         n_live = 0
         for q in range(count[j]):
-            if ends[j, q] > s:
+            if air[j, q, A_END] > s:
                 if r >= 0 and q == lock_slot[j]:
                     lock_slot[j] = n_live
-                starts[j, n_live] = starts[j, q]
-                ends[j, n_live] = ends[j, q]
-                slot_power[j, n_live] = slot_power[j, q]
+                air[j, n_live, A_START] = air[j, q, A_START]
+                air[j, n_live, A_END] = air[j, q, A_END]
+                air[j, n_live, A_POWER] = air[j, q, A_POWER]
                 n_live += 1
         count[j] = n_live
-        interference = _interference(j, s, -1, starts, ends, slot_power, count)
+        interference = _interference(j, s, -1, air, count)
         overlapped = interference > 0.0 or n_live > 0
         deaf = rx[j, TX_START] < e and s < rx[j, TX_END] + turnaround
         if r >= 0 or deaf:
             codes[k] = COLLIDED
-        elif 10.0 * math.log10(p / (noise + interference)) > threshold:
+        elif (
+            locks[k]
+            if interference == 0.0
+            else 10.0 * math.log10(p / (noise + interference)) > threshold
+        ):
             r = rec_next[0]
-            rec_next[0] = (r + 1) % capacity
+            rec_next[0] = r + 1 if r + 1 < capacity else 0
             rec[r, R_POWER] = p
             rec[r, R_TIME] = s
             rec[r, R_LOG] = 0.0
             rec[r, R_RX] = j
             rec[r, R_FLAGS] = float(F_LIVE | (F_OVERLAP if overlapped else 0))
+            rec[r, R_ALONE] = gains[k]
             lock[j] = r
             lock_slot[j] = n_live
             rx[j, LOCK_END] = e
             codes[k] = r
         else:
-            weak = 10.0 * math.log10(p / noise) <= threshold
-            codes[k] = WEAK if weak else COLLIDED
-        starts[j, n_live] = s
-        ends[j, n_live] = e
-        slot_power[j, n_live] = p
+            # Too weak against noise alone: 10 log10(p / noise) <= threshold.
+            codes[k] = COLLIDED if locks[k] else WEAK
+        air[j, n_live, A_START] = s
+        air[j, n_live, A_END] = e
+        air[j, n_live, A_POWER] = p
         count[j] = n_live + 1
 
 
 @njit(cache=True)
-def _settle(codes, rec, lock, lock_slot, rx, starts, ends, slot_power, count, noise, bitrate, memo):
+def _settle(codes, rec, lock, lock_slot, rx, air, count, noise, bitrate, memo):
     # pragma: no cover - compiled
     """Account every locked copy among ``codes`` to its end (all its interferers are known)."""
     for k in range(codes.shape[0]):
@@ -268,8 +304,7 @@ def _settle(codes, rec, lock, lock_slot, rx, starts, ends, slot_power, count, no
         if r < 0 or int(rec[r, R_FLAGS]) & F_FINAL:
             continue
         j = int(rec[r, R_RX])
-        _advance(j, r, rx[j, LOCK_END], rec, lock_slot[j], starts, ends, slot_power, count,
-                 noise, bitrate, memo)  # fmt: skip
+        _advance(j, r, rx[j, LOCK_END], rec, lock_slot[j], air, count, noise, bitrate, memo)
         rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | F_FINAL)
         lock[j] = -1
 
@@ -296,17 +331,17 @@ def _outcomes(codes, draws, rec, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _busy(i, t, rx, lock, starts, ends, slot_power, count, cca):  # pragma: no cover - compiled
+def _busy(i, t, rx, lock, air, count, cca):  # pragma: no cover - compiled
     if rx[i, TX_START] <= t < rx[i, TX_END]:
         return True
     if lock[i] >= 0 and rx[i, LOCK_END] > t:
         return True
     total = 0.0
     for k in range(count[i]):
-        if starts[i, k] <= t < ends[i, k]:
+        if air[i, k, A_START] <= t < air[i, k, A_END]:
             if cca < 0.0:
                 return True
-            total += slot_power[i, k]
+            total += air[i, k, A_POWER]
     return cca >= 0.0 and total >= cca
 
 
@@ -352,21 +387,19 @@ class SinrMedium:
         self.lock = np.full(n, -1, dtype=np.int64)
         self.lock_slot = np.zeros(n, dtype=np.int64)
         self.count = np.zeros(n, dtype=np.int64)
-        self.starts = np.zeros((n, 8))
-        self.ends = np.zeros((n, 8))
-        self.slot_power = np.zeros((n, 8))
-        self.rec = np.zeros((1024, 5))
+        self.air = np.zeros((n, 8, 3))
+        """The copies on the air at each robot, up to ``air.shape[1]`` of them: start, end and
+        power in mW (``A_*``); ``count`` of them in use."""
+        self.rec = np.zeros((1024, 6))
         self.rec_next = np.zeros(1, dtype=np.int64)
         self.memo = np.full((MEMO, 2), np.nan)
         """Memo of BER by SINR (``_ber_memo``): speed only, the values are ``_ber``'s."""
 
     def _widen(self) -> None:
         """Double the room for copies on the air at one receiver."""
-        for name in ("starts", "ends", "slot_power"):
-            old = getattr(self, name)
-            new = np.zeros((old.shape[0], 2 * old.shape[1]))
-            new[:, : old.shape[1]] = old
-            setattr(self, name, new)
+        old = self.air
+        self.air = np.zeros((old.shape[0], 2 * old.shape[1], old.shape[2]))
+        self.air[:, : old.shape[1]] = old
 
     def _grow_records(self) -> None:
         """Double the ring of lock records; live records keep their index."""
@@ -377,10 +410,7 @@ class SinrMedium:
 
     def busy(self, i: int, t: float) -> bool:
         """Whether robot ``i`` senses the medium busy at time ``t`` in seconds."""
-        return bool(
-            _busy(i, t, self.rx, self.lock, self.starts, self.ends, self.slot_power,
-                  self.count, self.cca)
-        )  # fmt: skip
+        return bool(_busy(i, t, self.rx, self.lock, self.air, self.count, self.cca))
 
     def transmit(
         self,
@@ -411,9 +441,8 @@ class SinrMedium:
         while True:
             code = _transmit(
                 src, t, airtime, receivers, arrive, mw, codes, self.rx, self.lock,
-                self.lock_slot, self.starts, self.ends, self.slot_power, self.count, self.rec,
-                self.rec_next, self.noise, self.lock_threshold_db, self.rx_turnaround,
-                self.bitrate, self.memo,
+                self.lock_slot, self.air, self.count, self.rec, self.rec_next, self.noise,
+                self.lock_threshold_db, self.rx_turnaround, self.bitrate, self.memo,
             )  # fmt: skip
             if code == -1:
                 return codes
@@ -429,8 +458,8 @@ class SinrMedium:
         """
         codes = np.asarray(copies, dtype=np.int64)
         _settle(
-            codes, self.rec, self.lock, self.lock_slot, self.rx, self.starts, self.ends,
-            self.slot_power, self.count, self.noise, self.bitrate, self.memo,
+            codes, self.rec, self.lock, self.lock_slot, self.rx, self.air, self.count, self.noise,
+            self.bitrate, self.memo,
         )  # fmt: skip
         prob = np.zeros(len(codes))
         locked = codes >= 0
@@ -446,8 +475,8 @@ class SinrMedium:
         """
         codes = np.asarray(copies, dtype=np.int64)
         _settle(
-            codes, self.rec, self.lock, self.lock_slot, self.rx, self.starts, self.ends,
-            self.slot_power, self.count, self.noise, self.bitrate, self.memo,
+            codes, self.rec, self.lock, self.lock_slot, self.rx, self.air, self.count, self.noise,
+            self.bitrate, self.memo,
         )  # fmt: skip
         draws = self.rng.random(int(np.count_nonzero(codes >= 0)))
         out = np.empty(len(codes), dtype=np.int64)
