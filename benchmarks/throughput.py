@@ -127,17 +127,23 @@ def measure(case: str, n: int, duration: float) -> dict:
     return row
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawTextHelpFormatter
-    )
-    parser.add_argument("--n", type=int, nargs="+", default=[100, 1000, 10000])
+def workload_parser(
+    doc: str, n: list[int], duration: float | None, duration_help: str
+) -> argparse.ArgumentParser:
+    """The options of a script over this workload: ``--n``, ``--case`` and ``--duration``."""
+    parser = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawTextHelpFormatter)
+    parser.add_argument("--n", type=int, nargs="+", default=n)
     parser.add_argument("--case", choices=["radio", "mobile", "both"], default="both")
-    parser.add_argument(
-        "--duration",
-        type=float,
-        default=None,
-        help="simulated seconds (default: 10 for radio, shorter for big mobile)",
+    parser.add_argument("--duration", type=float, default=duration, help=duration_help)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = workload_parser(
+        __doc__,
+        [100, 1000, 10000],
+        None,
+        "simulated seconds (default: 10 for radio, shorter for big mobile)",
     )
     parser.add_argument(
         "--one",

@@ -176,3 +176,42 @@ def test_compare_reference_only(tmp_path):
     ratios = {row["key"]: row["values"]["60"] for row in report["ratios"]}
     assert ratios["mobile_vs_compiled_reference"] > 0
     assert ratios["radio_vs_naive_callback"] is None
+
+
+SCALING = ROOT / "benchmarks" / "scaling.py"
+PACKET_LOG_COST = ROOT / "benchmarks" / "packet_log_cost.py"
+
+
+def test_scaling_table_smoke(tmp_path):
+    """``scaling.py`` at tiny n: one subprocess per case, the table and its JSON rows."""
+    out_json = tmp_path / "scaling.json"
+    out = subprocess.run(
+        [sys.executable, str(SCALING), "--n", "40", "--duration", "0.3", "--json", str(out_json)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+        cwd=ROOT,
+    )
+    rows = json.loads(out_json.read_text())
+    assert [(r["case"], r["n"]) for r in rows] == [("mobile", 40), ("radio", 40)]
+    for r in rows:
+        assert r["sim_seconds"] == 0.3  # the run's end_time: it did not stop early
+        assert r["wall_per_sim_s"] > 0 and r["rate"] > 0 and r["peak_rss_mib"] > 0
+        assert r["setup_s"] >= 0 and r["load_before"] >= 0
+    assert rows[0]["rate_name"] == "control updates/s"
+    assert "| mobile | 40 | 0.3 |" in out.stdout and "| radio | 40 | 0.3 |" in out.stdout
+
+
+def test_packet_log_cost_one_run():
+    """One run of ``packet_log_cost.py`` with the log on (after its warm-up): rows logged."""
+    out = subprocess.run(
+        [sys.executable, str(PACKET_LOG_COST), "--one", "radio", "40", "0.3", "on"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+        cwd=ROOT,
+    )
+    row = json.loads(out.stdout.strip().splitlines()[-1])
+    assert row["packets"] is True and row["rows"] > 0 and row["sim_seconds"] == 0.3

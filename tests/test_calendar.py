@@ -61,8 +61,14 @@ def test_taking_due_copies_or_those_before_an_engine_key(seed):
         t = float(rng.uniform(0.0, 1.2))
         if rng.random() < 0.5:
             inclusive = bool(rng.random() < 0.5)
-            fields, receivers, offsets = calendar.take_due(t, inclusive)
+            if rng.random() < 0.5:
+                fields, receivers, offsets = calendar.take_due(t, inclusive)
+                arrivals = None
+            else:
+                arrivals, fields, receivers, offsets = calendar.take_due_arrivals(t, inclusive)
             due = [g for g in reference if (g[0] <= t if inclusive else g[0] < t)]
+            if arrivals is not None:
+                assert arrivals.tolist() == [g[0] for g in due]
             assert np.diff(offsets).tolist() == [len(g[2]) for g in due]
             assert receivers.tolist() == [r for g in due for r in g[2]]
             np.testing.assert_array_equal(fields, np.array([g[3] for g in due]).reshape(-1, 8))

@@ -208,6 +208,60 @@ def test_the_calendar_equals_an_engine_event_per_arrival(cfg, monkeypatch):
     assert_same(fast, slow)
 
 
+def logged(cfg):
+    """``cfg`` with ``logging.packets`` on."""
+    logging = cfg.logging.model_copy(update={"packets": True})
+    return cfg.model_copy(update={"logging": logging})
+
+
+PACKET_LOGS = {
+    "radio": static(),  # loss and uniform latency: the beacon calendar, deferred copies
+    "radio-constant": static(latency=0.002, loss=0.0),
+    "radio-synchronous": static(jitter=0.0, latency=0.001),  # many copies per send time
+    "radio-crash": static(FAULTS["crash"]),  # robots leave the calendar mid-run
+    "radio-deaf": static(FAULTS["deaf"]),  # receiver_down rows
+    "radio-partition": static(FAULTS["partition"]),  # blocked rows: the generic broadcast
+    "mobile": mobile(),  # copies taken in batches at the calendar's wakes
+    "mobile-deaf": MOBILE["deaf"],
+    "mobile-crash": MOBILE["crash"],
+}
+
+
+@pytest.mark.parametrize("cfg", PACKET_LOGS.values(), ids=PACKET_LOGS.keys())
+def test_the_packet_log_of_the_fast_paths_equals_the_generic_one(cfg, monkeypatch):
+    """With ``logging.packets`` on the fast paths run (``radio.packetlog``) and log every copy
+    as the generic SimPy process path does, an engine event per arrival: same tables."""
+    cfg = logged(cfg)
+    sim, fast = run_with(cfg, monkeypatch)
+    assert sim.channel._calendar is not None and sim.channel._fast is not None
+    if not cfg.controller.enabled and not cfg.faults:
+        assert sim.robots[0].in_calendar  # the beacon calendar ran them, log and all
+    if cfg.controller.enabled:
+        assert sim.channel._sink_batch is not None  # copies taken in batches
+    _, slow = run_with(cfg, monkeypatch, engine_keys=False)
+    assert_same(fast, slow)
+    packets = fast.tables["packets"]
+    counts = fast.summary["packets"]
+    logged_statuses = ("delivered", "lost", "receiver_down", "blocked", "collided")
+    assert len(packets) == sum(counts[status] for status in logged_statuses)
+    assert counts["delivered"] > 1000
+    statuses = set(packets["status"].astype(str))
+    assert "delivered" in statuses and ("lost" in statuses or cfg.radio.loss == 0.0)
+
+
+def test_the_packet_log_leaves_the_other_tables_as_they_were(monkeypatch):
+    """Logging packets changes nothing else (the fast paths run either way)."""
+    for cfg in (static(FAULTS["deaf"]), mobile()):
+        _, plain = run_with(cfg, monkeypatch)
+        _, with_log = run_with(logged(cfg), monkeypatch)
+        # The summary differs only by what the log adds (packets lost to faults).
+        for key in ("packets", "broadcasts", "control_updates", "end_time", "topology_events"):
+            assert plain.summary[key] == with_log.summary[key], key
+        for name, table in plain.tables.items():
+            assert table.equals(with_log.tables[name]), name
+        assert "packets" in with_log.tables and "packets" not in plain.tables
+
+
 # --- the compiled MAC (radio.contention) --------------------------------------------------
 
 MACS = {

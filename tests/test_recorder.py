@@ -38,3 +38,37 @@ def test_no_changes_and_no_log():
     sets = np.array([[[1, 4, 0]], [[4, 0, 0]]], dtype=np.int64)
     recorder.topology_changes([1.0], [3], sizes, sets)
     assert recorder.topology_events == 1 and len(recorder.topology_table()) == 0
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_packet_table_order_is_lexsort_by_send_time_sender_receiver(seed):
+    """``packetlog.table_order`` against ``np.lexsort``, ties kept in recorded order."""
+    from asyncmsn.radio.packetlog import table_order
+
+    rng = np.random.default_rng(seed)
+    m = 5000
+    # Few send times and ids, so that runs are long (past the insertion sort) and rows tie.
+    t_send = rng.integers(0, 40 if seed % 2 else 3, m) * 0.1
+    src = rng.integers(0, 30, m).astype(float)
+    dst = rng.integers(0, 30, m).astype(float)
+    expected = np.lexsort((dst, src, t_send))
+    np.testing.assert_array_equal(table_order(t_send, src, dst), expected)
+
+
+def test_packet_log_chunks_keep_every_row_in_order():
+    from asyncmsn.radio.packetlog import PacketLog
+
+    log = PacketLog(capacity=4)
+    expected = []
+    for k in range(50):
+        dst = np.arange(k % 7)
+        log.add(float(k), np.full(len(dst), k + 0.5), k % 5, dst, k % 3)
+        expected += [(float(k), k + 0.5, k % 5, int(d), k % 3) for d in dst]
+    assert len(log) == len(expected) and len(log._full) > 1
+    columns = log.columns()
+    rows = list(zip(*(columns[name].tolist() for name in columns), strict=True))
+    assert rows == expected
+    table = log.table_columns()
+    order = np.lexsort((columns["dst"], columns["src"], columns["t_send"]))
+    for name in columns:
+        np.testing.assert_array_equal(table[name], columns[name][order])

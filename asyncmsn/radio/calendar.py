@@ -257,12 +257,12 @@ def pop_before(
 
 @njit(cache=True)
 def pop_due(
-    rows, ints, links, arena, meta, t, inclusive, fields, receivers, offsets
+    rows, ints, links, arena, meta, t, inclusive, fields, receivers, offsets, arrivals
 ):  # pragma: no cover - compiled  # fmt: skip
     """Take, in order, every group arriving by ``t`` (``inclusive``: at ``t`` too).
 
     Group k's packet fields go to ``fields[k]``, its receivers to
-    ``receivers[offsets[k]:offsets[k + 1]]``.
+    ``receivers[offsets[k]:offsets[k + 1]]``, its arrival time to ``arrivals[k]``.
 
     Returns:
         How many groups were taken.
@@ -275,6 +275,7 @@ def pop_due(
             break
         for col in range(fields.shape[1]):
             fields[k, col] = rows[s, 1 + col]
+        arrivals[k] = rows[s, 0]
         start, count = ints[s, 1], ints[s, 2]
         at = offsets[k]
         receivers[at : at + count] = arena[start : start + count]
@@ -384,15 +385,20 @@ class Calendar:
 
     def take_due(self, t: float, inclusive: bool):
         """``(fields, receivers, offsets)`` of the groups arriving by ``t`` (as ``pop_due``)."""
+        return self.take_due_arrivals(t, inclusive)[1:]
+
+    def take_due_arrivals(self, t: float, inclusive: bool):
+        """``take_due`` with the groups' arrival times first: ``(arrivals, fields, ..)``."""
         groups, size = len(self), self.copies
         fields = np.empty((groups, STORED))
         receivers = np.empty(size, dtype=np.int64)
         offsets = np.empty(groups + 1, dtype=np.int64)
+        arrivals = np.empty(groups)
         k = pop_due(
             self.rows, self.ints, self.links, self.arena, self.meta, t, inclusive, fields,
-            receivers, offsets,
+            receivers, offsets, arrivals,
         )  # fmt: skip
-        return fields[:k], receivers[: offsets[k]], offsets[: k + 1]
+        return arrivals[:k], fields[:k], receivers[: offsets[k]], offsets[: k + 1]
 
     def take_group(self) -> tuple[float, int, np.ndarray, np.ndarray]:
         """``(arrival, order, fields, receivers)`` of the first group."""

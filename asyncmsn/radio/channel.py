@@ -66,6 +66,10 @@ Fast paths, each with the slow path it reproduces and the tests that prove it bi
 * the compiled MAC (``contention``, ``radio.contention``) reproduces ``broadcast`` and
   ``transmit`` through the MAC's engine timeouts (see ``radio.contention``'s docstring for
   its tests in ``tests/test_fast_paths.py``).
+* with a packet log (``radio.packetlog``), the paths above without a MAC log their copies in
+  batches (``_log_arrivals``; the lost ones from the compiled broadcast), reproducing the
+  generic path's appends one event at a time: ``tests/test_fast_paths.py::``
+  ``test_the_packet_log_of_the_fast_paths_equals_the_generic_one``.
 """
 
 from __future__ import annotations
@@ -73,7 +77,6 @@ from __future__ import annotations
 import heapq
 import itertools
 from collections.abc import Callable
-from enum import IntEnum
 from typing import Protocol
 
 import numpy as np
@@ -89,55 +92,11 @@ from asyncmsn.radio.index import RangeIndex
 from asyncmsn.radio.loss import LossModel
 from asyncmsn.radio.mac import SPEED_OF_LIGHT, Aloha, Reception
 from asyncmsn.radio.packet import STORED, Packet
+from asyncmsn.radio.packetlog import OFF, STATUS_NAMES, CopyStatus, PacketLog
 
 EARLY_FLUSH = 1 << 21
 """Deferred copies held before those already due are applied without waiting for a reader
 (large batches let ``TableStore.deliver_many`` apply them robot by robot)."""
-
-
-class CopyStatus(IntEnum):
-    """Fate of one copy of a broadcast; the codes are stored in ``packets.parquet``."""
-
-    DELIVERED = 0
-    LOST = 1
-    OUT_OF_RANGE = 2
-    RECEIVER_DOWN = 3
-    IN_FLIGHT = 4
-    COLLIDED = 5
-    BLOCKED = 6
-
-
-STATUS_NAMES = [status.name.lower() for status in CopyStatus]
-
-
-class PacketLog:
-    """Opt-in per-copy log, appended as arrays per event and built into a table once."""
-
-    def __init__(self):
-        self.chunks: list[tuple[float, np.ndarray, int, np.ndarray, int]] = []
-
-    def add(self, t_send: float, t_recv: np.ndarray, src: int, dst: np.ndarray, status: int):
-        """Record copies from one sender that share a send time and a status."""
-        self.chunks.append((t_send, np.asarray(t_recv, dtype=float), src, dst, status))
-
-    def columns(self) -> dict[str, np.ndarray]:
-        """The log as column arrays ``t_send, t_recv, src, dst, status``."""
-        sizes = np.array([len(chunk[3]) for chunk in self.chunks], dtype=np.intp)
-
-        def repeat(field: int, dtype) -> np.ndarray:
-            values = np.array([chunk[field] for chunk in self.chunks], dtype=dtype)
-            return np.repeat(values, sizes)
-
-        if not self.chunks:
-            empty_f, empty_i = np.zeros(0), np.zeros(0, dtype=np.int64)
-            return dict(t_send=empty_f, t_recv=empty_f, src=empty_i, dst=empty_i, status=empty_i)
-        return dict(
-            t_send=repeat(0, float),
-            t_recv=np.concatenate([chunk[1] for chunk in self.chunks]),
-            src=repeat(2, np.int64),
-            dst=np.concatenate([chunk[3] for chunk in self.chunks]).astype(np.int64),
-            status=repeat(4, np.int64),
-        )
 
 
 class Impairment(Protocol):
@@ -204,8 +163,9 @@ class Channel:
         self.broadcasts = 0
         self.mac = mac
         self.medium = None if mac is None else mac.medium(n)
-        # Copies need nothing one by one (no medium, no packet log) while all robots listen.
-        self._plain = self.medium is None and log is None
+        # Copies need nothing one by one (no medium) while all robots listen; the packet log
+        # takes them in batches (radio.packetlog).
+        self._plain = self.medium is None
         # Under SINR reception deferred copies can be settled all at once (``_flush_sinr``).
         self._batch_fates = mac is not None and mac.sinr and log is None
         self.beacons = 0
@@ -303,14 +263,15 @@ class Channel:
             sink_many: With ``deferred``, the same for many arrivals in order in one call,
                 ``sink_many(fields, receivers, offsets)``: packet k's first ``STORED`` fields
                 as floats in ``fields[k]``, its receivers ``receivers[offsets[k]:offsets[k+1]]``.
-                ``flush`` uses it when nothing else must see each copy (no packet log; no
-                MAC, or one under SINR reception, settled for the whole batch). Default none.
+                ``flush`` uses it when nothing else must see each copy (no MAC, or one under
+                SINR reception without a packet log, settled for the whole batch). Default
+                none.
             sink_batch: Without ``deferred``: asked at each wake of the calendar, returns
                 ``receive(times, fields, receivers)`` if copies may be handed over ahead of
                 their own engine instants (copy k reaches ``receivers[k]`` at ``times[k]``;
                 the receiver must then use no engine state, the time included), else None.
                 With it, every copy due before the engine's next event is taken in one call.
-                Used when there is no MAC and no packet log. Default none.
+                Used when there is no MAC. Default none.
         """
         self.sink = sink
         self.deferred = deferred
@@ -361,7 +322,11 @@ class Channel:
         total = int(offsets[-1])
         self.counts[CopyStatus.IN_FLIGHT] -= total
         self.counts[CopyStatus.DELIVERED] += total
-        self._sink_many(fields, np.concatenate(parts), offsets)
+        receivers = np.concatenate(parts)
+        if self.log is not None:
+            arrivals = np.array([entry[0] for entry in batch])
+            self._log_arrivals(fields, arrivals, receivers, offsets)
+        self._sink_many(fields, receivers, offsets)
 
     def _flush_sinr(self, t: float, inclusive: bool) -> None:
         """``_flush_batch`` under SINR reception: the fates of every due copy in one call.
@@ -423,7 +388,9 @@ class Channel:
         if first > t or (first == t and not inclusive):
             return
         if self.fast_flush:
-            fields, receivers, offsets = calendar.take_due(t, inclusive)
+            arrivals, fields, receivers, offsets = calendar.take_due_arrivals(t, inclusive)
+            if self.log is not None:
+                self._log_arrivals(fields, arrivals, receivers, offsets)
             keep = self._arrived(receivers)
             if keep is not None:
                 per_group = np.add.reduceat(keep.astype(np.int64), offsets[:-1])
@@ -505,6 +472,17 @@ class Channel:
         counts[CopyStatus.DELIVERED] += delivered
         return keep
 
+    @property
+    def log_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """The packet log's ``(values, meta)`` for compiled code (``packetlog.OFF``: none)."""
+        return OFF if self.log is None else self.log.arrays
+
+    def _log_arrivals(self, fields, times, receivers, offsets) -> None:
+        # Before _arrived: listening is as _deliver would read it at each copy's arrival.
+        self.log.add_arrivals(
+            fields, times, receivers, offsets, self.listening, self._all_listening
+        )
+
     def flush_early(self, t: float) -> None:
         """Apply the deferred copies due before ``t`` (the time now or of what runs next).
 
@@ -544,6 +522,8 @@ class Channel:
                 take = self._sink_batch()
             if take is not None:
                 times, fields, receivers = calendar.take_before(t, priority, eid)
+                if self.log is not None:
+                    self._log_arrivals(fields, times, receivers, None)
                 keep = self._arrived(receivers)
                 if keep is not None:
                     times, fields, receivers = times[keep], fields[keep], receivers[keep]
@@ -571,7 +551,7 @@ class Channel:
             self.mac.access(self, packet)
             return
         self.broadcasts += 1
-        if self._fast is not None and self.log is None and not self.impairments:
+        if self._fast is not None and not self.impairments:
             self._broadcast_compiled(packet)
             return
         src = packet.src
@@ -607,7 +587,7 @@ class Channel:
                 index.margin, index.bounds, index.indptr, index.indices, kin.p, kin.v, kin.u,
                 kin.t, index.range2, index.scratch_ids, index.scratch_pos, index.scratch_work,
                 calendar.rows, calendar.ints, calendar.links, calendar.arena, calendar.meta,
-                loss.values, loss.position, delay.values, delay.position, out,
+                loss.values, loss.position, delay.values, delay.position, out, *self.log_arrays,
             )  # fmt: skip
             if code >= 0:
                 break
@@ -628,6 +608,8 @@ class Channel:
             self._calendar.reserve(int(self._out[0]), int(self._out[0]))
         elif code == compiled.MORE_LOSS_DRAWS:
             self._loss_draws.refill()
+        elif code == compiled.MORE_LOG:
+            self.log.reserve(int(self._out[0]))
         else:
             self._delay_draws.refill()
 
@@ -791,6 +773,9 @@ class Channel:
             # Straight to the receivers: the mobile case's hot path (one arrival per copy
             # under random latency).
             counts[CopyStatus.DELIVERED] += len(receivers)
+            if self.log is not None:
+                times = np.full(len(receivers), now)
+                self.log.add(packet.t_send, times, packet.src, receivers, CopyStatus.DELIVERED)
             self.sink(packet, receivers)
             return
         if copies is not None:

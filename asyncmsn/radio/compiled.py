@@ -1,14 +1,15 @@
 """The channel's broadcast in one compiled call: range query, loss, delays, the calendar.
 
 For the common models (no loss or independent loss; a constant or uniform delay; no link
-fault, no per-copy log, no MAC) a broadcast needs nothing from Python per copy. ``broadcast``
-does what ``Channel.broadcast`` does with them, in the same order and with the same floating
-point operations: the receivers in range at send time (``kernels.query_range``), one loss draw
-per receiver in range (kept when ``u < 1 - p``, as ``IndependentLoss.keep``), one delay per kept
-copy (``low + (high - low) u`` as ``numpy.random.Generator.uniform``, plus the extra delay when
-there is one) and every kept copy into the calendar (``calendar.push_copies``). The draws come
-from ``UniformBlock``s of the channel's loss and delay streams, so they are the very numbers
-the generic path draws.
+fault, no MAC) a broadcast needs nothing from Python per copy; the copies lost go into the
+packet log, when one is kept, from here too. ``broadcast`` does what ``Channel.broadcast``
+does with them, in the same order and with the same floating point operations: the receivers
+in range at send time (``kernels.query_range``), one loss draw per receiver in range (kept
+when ``u < 1 - p``, as ``IndependentLoss.keep``), one delay per kept copy (``low + (high -
+low) u`` as ``numpy.random.Generator.uniform``, plus the extra delay when there is one) and
+every kept copy into the calendar (``calendar.push_copies``). The draws come from
+``UniformBlock``s of the channel's loss and delay streams, so they are the very numbers the
+generic path draws.
 
 Reproduces: ``Channel.broadcast``'s generic path (``RangeIndex.within_range``, the loss and
 delay models, ``Channel._schedule_all``). Proved bit for bit by
@@ -24,7 +25,7 @@ import numpy as np
 from numba import njit
 
 from asyncmsn import kernel_cache, kernels
-from asyncmsn.radio import calendar
+from asyncmsn.radio import calendar, packetlog
 from asyncmsn.radio.calendar import GROUP_BITS, GROUPS, first, push, room
 from asyncmsn.radio.delay import ConstantDelay, UniformDelay
 from asyncmsn.radio.loss import IndependentLoss, NoLoss
@@ -34,9 +35,11 @@ CONSTANT, UNIFORM = 0, 1
 P_THRESHOLD, P_KIND, P_LOW, P_SPAN = range(4)
 """Fields of ``broadcast``'s ``params``: a copy in range is kept when its draw is below the
 threshold (above 1: no loss, no draw); the delay is ``low`` (constant) or ``low + span u``."""
-REBUILD, GROW, MORE_LOSS_DRAWS, MORE_DELAY_DRAWS = -1, -2, -3, -4
+REBUILD, GROW, MORE_LOSS_DRAWS, MORE_DELAY_DRAWS, MORE_LOG = -1, -2, -3, -4, -5
 """What ``broadcast`` returns when it did nothing and needs the caller first: a fresh range
-index snapshot, room in the calendar, or a fresh block of draws."""
+index snapshot, room in the calendar, a fresh block of draws, or room in the packet log for
+``out[0]`` rows."""
+LOST = float(packetlog.CopyStatus.LOST)
 NO_LOSS = 2.0
 """``params[P_THRESHOLD]`` of a channel that loses nothing."""
 
@@ -45,7 +48,7 @@ NO_LOSS = 2.0
 def broadcast(
     src, seq, t_send, x, y, vx, vy, stamp, now, eid, extra, params, t_ref, margin, bounds,
     indptr, indices, p, v, u, tstamp, range2, ids, pos, work, rows, ints, links, arena, meta,
-    loss_u, loss_at, delay_u, delay_at, out,
+    loss_u, loss_at, delay_u, delay_at, out, log, log_meta,
 ):  # pragma: no cover - compiled  # fmt: skip
     """Send the packet ``(src, seq, t_send, x, y, vx, vy, stamp)`` at ``now`` (seconds).
 
@@ -56,7 +59,9 @@ def broadcast(
     broadcast's receivers) their rank; ``rows`` .. ``meta`` are the calendar's arrays;
     ``loss_u, loss_at`` and ``delay_u, delay_at`` the draws and positions of the loss and
     delay blocks. ``out`` receives ``(copies in range, copies kept, 1 if the calendar's
-    first group is now one of this broadcast's, else 0)``.
+    first group is now one of this broadcast's, else 0)``. ``log, log_meta`` are the packet
+    log's arrays (``radio.packetlog``; ``packetlog.OFF`` when none is kept): each copy lost
+    is a row there, ``t_recv`` NaN, in receiver order, as ``Channel._drop`` logs it.
 
     Returns:
         The number of copies kept (>= 0), or one of the negative codes (nothing was done).
@@ -80,14 +85,27 @@ def broadcast(
         return MORE_LOSS_DRAWS
     if uniform and delay_at[0] + m > delay_u.shape[0]:
         return MORE_DELAY_DRAWS
+    logged = lossy and log_meta[packetlog.ON] != 0
+    if logged and log_meta[packetlog.COUNT] + m > log.shape[1]:
+        return MORE_LOG
     kept = 0
     if lossy:
         start = loss_at[0]
+        row = log_meta[packetlog.COUNT]
         for q in range(m):
             if loss_u[start + q] < threshold:
                 ids[kept] = ids[q]
                 kept += 1
+            elif logged:
+                log[packetlog.T_SEND, row] = t_send
+                log[packetlog.T_RECV, row] = np.nan
+                log[packetlog.SRC, row] = src
+                log[packetlog.DST, row] = ids[q]
+                log[packetlog.STATUS, row] = LOST
+                row += 1
         loss_at[0] = start + m
+        if logged:
+            log_meta[packetlog.COUNT] = row
     else:
         kept = m
     out[1] = kept
@@ -156,4 +174,4 @@ def params_of(loss, delay) -> np.ndarray | None:
     return np.array([threshold, kind, low, span], dtype=float)
 
 
-kernel_cache.follow(sys.modules[__name__], kernels, calendar)
+kernel_cache.follow(sys.modules[__name__], kernels, calendar, packetlog)

@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 
 from asyncmsn.kernels import set_changes, sorted_difference
-from asyncmsn.radio.channel import STATUS_NAMES, PacketLog
+from asyncmsn.radio.packetlog import STATUS_NAMES, PacketLog
 
 TOPOLOGY_EVENTS = ["gained", "lost"]
 FAULT_EVENTS = ["injected", "ended", "detected", "rejected"]
@@ -173,14 +173,14 @@ class Recorder:
         return frame
 
     def packets_table(self) -> pd.DataFrame | None:
-        """``t_send, t_recv, src, dst, status`` per copy, or ``None`` when not logged."""
+        """``t_send, t_recv, src, dst, status`` per copy, or ``None`` when not logged.
+
+        Rows are ordered by ``(t_send, src, dst)``, ties in the order they were logged.
+        """
         if self.packets is None:
             return None
-        columns = self.packets.columns()
+        columns = self.packets.table_columns()
         codes = columns.pop("status")
-        frame = pd.DataFrame(columns)
+        frame = pd.DataFrame(columns, copy=False)
         frame["status"] = pd.Categorical.from_codes(codes, categories=STATUS_NAMES)
-        order = np.lexsort(
-            (frame["dst"].to_numpy(), frame["src"].to_numpy(), frame["t_send"].to_numpy())
-        )
-        return frame.iloc[order].reset_index(drop=True)
+        return frame

@@ -135,7 +135,7 @@ def run_beacons(
     at, eid, heap, where, meta, seq, ju, jat, base_period, jitter, clock, ideal, limit_t,
     limit_p, limit_e, copies_limit, extra, params, p, v, u, tstamp, t_ref, margin, bounds,
     indptr, indices, range2, ids, pos, work, rows, ints, links, arena, cmeta, loss_u, loss_at,
-    delay_u, delay_at, out, stats,
+    delay_u, delay_at, out, stats, log, log_meta,
 ):  # pragma: no cover - compiled  # fmt: skip
     """Run, in key order, every beacon instant whose key precedes ``(limit_t, limit_p, limit_e)``.
 
@@ -144,7 +144,8 @@ def run_beacons(
     ``radio.compiled.broadcast`` taking eid ``meta[NEXT_EID]``; its next instant is one period
     (``base_period / clock[i, 1]``) later, times ``1 + jitter (u - 0.5)`` with its next draw
     ``ju[i, jat[i]]`` when ``jitter > 0``, under the eid after. ``stats`` gathers beacons,
-    copies in range and copies kept.
+    copies in range and copies kept; ``log, log_meta`` are the packet log's arrays
+    (``Channel.log_arrays``).
 
     Returns:
         ``DONE``, ``FLUSH`` (the channel's calendar holds more than ``copies_limit`` copies),
@@ -172,7 +173,7 @@ def run_beacons(
         code = compiled.broadcast(
             i, seq[i], t, x, y, vx, vy, stamp, t, next_eid, extra, params, t_ref, margin, bounds,
             indptr, indices, p, v, u, tstamp, range2, ids, pos, work, rows, ints, links, arena,
-            cmeta, loss_u, loss_at, delay_u, delay_at, out,
+            cmeta, loss_u, loss_at, delay_u, delay_at, out, log, log_meta,
         )  # fmt: skip
         if code < 0:
             break
@@ -397,7 +398,7 @@ class Beacons:
         channel, fleet = self.channel, self.fleet
         if channel._fast is None and channel.contention is None:
             return False
-        if channel.log is not None or channel.impairments:
+        if channel.impairments:
             return False
         if channel.contention is not None and not channel.batch_fates:
             return False
@@ -436,7 +437,7 @@ class Beacons:
                 index.indptr, index.indices, index.range2, index.scratch_ids, index.scratch_pos,
                 index.scratch_work, calendar.rows, calendar.ints, calendar.links,
                 calendar.arena, calendar.meta, loss.values, loss.position, delay.values,
-                delay.position, out, stats,
+                delay.position, out, stats, *channel.log_arrays,
             )  # fmt: skip
             if code == DONE:
                 break
@@ -574,7 +575,7 @@ def beacon_calendar(
         return None
     if channel._fast is None and channel.contention is None:
         return None
-    if channel.log is not None or fleet.advertise is not None:
+    if fleet.advertise is not None:
         return None
     if not engine.has_keys(env):
         return None

@@ -1,0 +1,253 @@
+"""The opt-in per-copy log (``logging.packets``): one row per copy, held in column arrays.
+
+Every copy that ends in a status other than ``out_of_range`` or ``in_flight`` is one row
+``(t_send, t_recv, src, dst, status)``: ``t_recv`` is the arrival time (``NaN`` for a copy
+lost or blocked at send time). The rows live in one float array ``values`` of five columns
+(ids and status codes are small integers, exact as floats) that grows by doubling, with the
+row count in ``meta[0]``; they are written from compiled code (``radio.compiled.broadcast``
+for copies lost at send time, ``record_arrivals`` for copies taken from the calendar), or by
+``PacketLog.add`` from Python, and the table is built once at the end
+(``Recorder.packets_table``, which orders the rows by ``(t_send, src, dst)``). So logging a
+copy costs a few stores, not a Python object, and the fast paths run with the log on.
+
+Reproduces: the per-event appends of the generic path (``Channel._drop``, ``Channel._deliver``).
+Proved bit for bit, the packets table of the fast paths with the log on against the generic
+SimPy process path, by ``tests/test_fast_paths.py::``
+``test_the_packet_log_of_the_fast_paths_equals_the_generic_one``.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+import numpy as np
+from numba import njit
+
+from asyncmsn.radio.packet import Packet
+
+
+class CopyStatus(IntEnum):
+    """Fate of one copy of a broadcast; the codes are stored in ``packets.parquet``."""
+
+    DELIVERED = 0
+    LOST = 1
+    OUT_OF_RANGE = 2
+    RECEIVER_DOWN = 3
+    IN_FLIGHT = 4
+    COLLIDED = 5
+    BLOCKED = 6
+
+
+STATUS_NAMES = [status.name.lower() for status in CopyStatus]
+
+T_SEND, T_RECV, SRC, DST, STATUS = range(5)
+"""Rows of ``PacketLog.values`` (one column of the table each)."""
+COLUMNS = 5
+COUNT, ON = 0, 1
+"""Fields of ``PacketLog.meta``: rows held, and 1 when the log is kept (0: a stand-in)."""
+PACKET_SRC, PACKET_T_SEND = Packet._fields.index("src"), Packet._fields.index("t_send")
+"""Where a packet's stored fields (``Packet[:STORED]``) hold its sender and send time."""
+_DELIVERED, _RECEIVER_DOWN = float(CopyStatus.DELIVERED), float(CopyStatus.RECEIVER_DOWN)
+
+
+@njit(cache=True)
+def record_arrivals(
+    values, meta, fields, times, receivers, offsets, listening, all_listening
+):  # pragma: no cover - compiled  # fmt: skip
+    """Log copies taken from the calendar as they arrive, in order.
+
+    Group k is the packet ``fields[k]`` (``src`` in column 0, ``t_send`` in column 2) arriving
+    at ``times[k]`` at ``receivers[offsets[k]:offsets[k + 1]]`` (``offsets`` None: one copy,
+    ``receivers[k]``, per group). A copy ends ``delivered``, or ``receiver_down`` if its
+    receiver does not listen (``all_listening`` false and ``listening[dst]`` false), as
+    ``Channel._deliver`` logs it. The caller has made room (``PacketLog.reserve``).
+    """
+    at = meta[COUNT]
+    for k in range(fields.shape[0]):
+        if offsets is None:
+            lo, hi = k, k + 1
+        else:
+            lo, hi = offsets[k], offsets[k + 1]
+        for q in range(lo, hi):
+            dst = receivers[q]
+            values[T_SEND, at] = fields[k, PACKET_T_SEND]
+            values[T_RECV, at] = times[k]
+            values[SRC, at] = fields[k, PACKET_SRC]
+            values[DST, at] = dst
+            down = not all_listening and not listening[dst]
+            values[STATUS, at] = _RECEIVER_DOWN if down else _DELIVERED
+            at += 1
+    meta[COUNT] = at
+
+
+@njit(cache=True)
+def _order_runs(order, t_send, src, dst):  # pragma: no cover - compiled
+    """Order each run of equal ``t_send`` in ``order`` by ``(src, dst)``, stably, in place."""
+    m = order.shape[0]
+    width = 1.0
+    for q in range(m):
+        width = max(width, dst[q] + 1.0)
+    lo = 0
+    while lo < m:
+        hi = lo + 1
+        while hi < m and t_send[order[hi]] == t_send[order[lo]]:
+            hi += 1
+        if hi - lo > 16:
+            # Exact as a float while src * width < 2**53.
+            keys = np.empty(hi - lo)
+            for q in range(lo, hi):
+                keys[q - lo] = src[order[q]] * width + dst[order[q]]
+            ranked = order[lo:hi][np.argsort(keys, kind="mergesort")]
+            order[lo:hi] = ranked
+        else:
+            # Insertion sort: stable, and the runs are mostly one broadcast's copies.
+            for q in range(lo + 1, hi):
+                r = order[q]
+                j = q - 1
+                while j >= lo and (
+                    src[order[j]] > src[r] or (src[order[j]] == src[r] and dst[order[j]] > dst[r])
+                ):
+                    order[j + 1] = order[j]
+                    j -= 1
+                order[j + 1] = r
+        lo = hi
+
+
+def table_order(t_send: np.ndarray, src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+    """The permutation sorting rows by ``(t_send, src, dst)``, ties in recorded order.
+
+    ``np.lexsort((dst, src, t_send))``, faster: a stable sort by ``t_send`` (numpy's timsort,
+    quick on rows recorded nearly in send order), then each run of one send time by sender
+    and receiver (``tests/test_recorder.py`` checks it against ``np.lexsort``).
+    """
+    order = np.argsort(t_send, kind="stable")
+    _order_runs(order, t_send, src, dst)
+    return order
+
+
+@njit(cache=True)
+def _gather(rows, order):  # pragma: no cover - compiled
+    """The table's columns: ``rows[:, order]``, ids and codes as integers, in one pass."""
+    m = order.shape[0]
+    t_send, t_recv = np.empty(m), np.empty(m)
+    src, dst = np.empty(m, dtype=np.int64), np.empty(m, dtype=np.int64)
+    status = np.empty(m, dtype=np.int8)
+    for q in range(m):
+        r = order[q]
+        t_send[q] = rows[T_SEND, r]
+        t_recv[q] = rows[T_RECV, r]
+        src[q] = np.int64(rows[SRC, r])
+        dst[q] = np.int64(rows[DST, r])
+        status[q] = np.int8(rows[STATUS, r])
+    return t_send, t_recv, src, dst, status
+
+
+OFF = (np.zeros((COLUMNS, 0)), np.zeros(2, dtype=np.int64))
+"""``(values, meta)`` to hand compiled code when no log is kept (``meta[ON]`` is 0)."""
+
+
+class PacketLog:
+    """The per-copy log, in column arrays built into a table once (see the module docstring).
+
+    Rows go into chunks that never move (growing one would copy every row and touch twice
+    the memory): the current chunk ``values`` with its row count in ``meta[COUNT]``, and the
+    full ones before it.
+
+    Args:
+        capacity: Rows of the first chunk; each next one is twice the last (up to
+            ``MAX_CHUNK``), or as large as a batch needs. Default 4096.
+    """
+
+    MAX_CHUNK = 1 << 20
+    """Largest chunk in rows, unless one batch needs more."""
+
+    def __init__(self, capacity: int = 4096):
+        self.values = np.empty((COLUMNS, capacity))
+        """The current chunk: rows ``values[:, :meta[COUNT]]``, columns ``T_SEND`` .. ``STATUS``."""
+        self.meta = np.array([0, 1], dtype=np.int64)
+        self._full: list[np.ndarray] = []
+        self._full_rows = 0
+
+    def __len__(self) -> int:
+        """Rows held."""
+        return self._full_rows + int(self.meta[COUNT])
+
+    @property
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(values, meta)`` of the current chunk for compiled writers (again after growing)."""
+        return self.values, self.meta
+
+    def reserve(self, rows: int) -> None:
+        """Make room for ``rows`` more rows in the current chunk (else start a new one)."""
+        count = int(self.meta[COUNT])
+        capacity = self.values.shape[1]
+        if count + rows <= capacity:
+            return
+        if count:
+            self._full.append(self.values[:, :count])
+            self._full_rows += count
+        # Pages of a chunk are only touched as rows are written.
+        size = max(rows, min(2 * capacity, self.MAX_CHUNK))
+        self.values = np.empty((COLUMNS, size))
+        self.meta[COUNT] = 0
+
+    def _rows(self) -> np.ndarray:
+        """Every row, ``(COLUMNS, len(self))``, in recorded order."""
+        parts = [*self._full, self.values[:, : self.meta[COUNT]]]
+        return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
+
+    def add(self, t_send: float, t_recv, src: int, dst: np.ndarray, status: int) -> None:
+        """Record copies from one sender that share a send time and a status.
+
+        ``t_recv`` is one time per copy (``NaN`` for none), ``dst`` their receivers.
+        """
+        m = len(dst)
+        if m == 0:
+            return
+        self.reserve(m)
+        at = int(self.meta[COUNT])
+        rows = self.values[:, at : at + m]
+        rows[T_SEND] = t_send
+        rows[T_RECV] = t_recv
+        rows[SRC] = src
+        rows[DST] = dst
+        rows[STATUS] = status
+        self.meta[COUNT] = at + m
+
+    def add_arrivals(
+        self,
+        fields: np.ndarray,
+        times: np.ndarray,
+        receivers: np.ndarray,
+        offsets: np.ndarray | None,
+        listening: np.ndarray,
+        all_listening: bool,
+    ) -> None:
+        """``record_arrivals`` of copies taken from the calendar (its arguments)."""
+        if len(receivers) == 0:
+            return
+        self.reserve(len(receivers))
+        record_arrivals(
+            self.values, self.meta, fields, times, receivers, offsets, listening, all_listening
+        )
+
+    def table_columns(self) -> dict[str, np.ndarray]:
+        """``columns`` with the rows ordered by ``(t_send, src, dst)`` (``table_order``).
+
+        ``status`` comes as ``int8`` codes.
+        """
+        rows = self._rows()
+        order = table_order(rows[T_SEND], rows[SRC], rows[DST])
+        t_send, t_recv, src, dst, status = _gather(rows, order)
+        return dict(t_send=t_send, t_recv=t_recv, src=src, dst=dst, status=status)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The log as column arrays ``t_send, t_recv, src, dst, status``, in recorded order."""
+        rows = self._rows()
+        return dict(
+            t_send=rows[T_SEND].copy(),
+            t_recv=rows[T_RECV].copy(),
+            src=rows[SRC].astype(np.int64),
+            dst=rows[DST].astype(np.int64),
+            status=rows[STATUS].astype(np.int64),
+        )
