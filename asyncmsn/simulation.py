@@ -365,16 +365,8 @@ class Simulation:
         )
         beacons = beacon_calendar(self.env, self.fleet, self.channel, trigger)
         self.robots = [
-            Robot(
-                i,
-                self.env,
-                self.fleet,
-                self.channel,
-                streams.generator(Component.ROBOT, i),
-                trigger=trigger,
-                beacons=beacons,
-            )
-            for i in range(len(self.kin))
+            Robot(i, self.env, self.fleet, self.channel, rng, trigger=trigger, beacons=beacons)
+            for i, rng in enumerate(streams.generators(Component.ROBOT, len(self.kin)))
         ]
         self.faults = FaultInjector(
             self.env,

@@ -43,6 +43,25 @@ def test_range_index_stays_exact_under_motion():
     assert index.rebuilds > 1  # motion forced fresh snapshots
 
 
+@pytest.mark.parametrize("n", [0, 1, 2, 300])
+def test_range_index_rows_are_the_lexsorted_pairs(n):
+    """The index's candidate rows: every pair within range + 2 margins, by sender then
+    receiver (as ``np.lexsort`` orders them, which the index no longer calls)."""
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(n)
+    kin = Kinematics(rng.uniform(0, 400, size=(n, 2)))
+    index = RangeIndex(kin, radio_range=60.0, margin=5.0)
+    pairs = cKDTree(kin.positions_at(index.t_ref)).query_pairs(70.0, output_type="ndarray")
+    src = np.concatenate([pairs[:, 0], pairs[:, 1]])
+    dst = np.concatenate([pairs[:, 1], pairs[:, 0]])
+    order = np.lexsort((dst, src))
+    assert index.indices.dtype == np.int64 and index.indptr.dtype == np.intp
+    np.testing.assert_array_equal(index.indices, dst[order])
+    np.testing.assert_array_equal(index.indptr, np.searchsorted(src[order], np.arange(n + 1)))
+    assert n < 300 or len(index.indices) > 1000
+
+
 def test_static_robots_never_rebuild_the_index():
     cfg = scenario(
         robots={"count": 40, "placement": {"kind": "uniform", "box": [0, 0, 300, 300]}},

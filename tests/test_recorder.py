@@ -28,6 +28,15 @@ def test_batched_changes_record_what_one_by_one_records(seed, count):
     assert one.topology_events > 0 or count == 1
     assert many.topology_table().equals(one.topology_table())
     assert len(one.topology_table()) == one.topology_events
+    # Against sets: per change its gained neighbours, then its lost ones, each ascending.
+    expected = []
+    for q in range(count):
+        old, new = set(sets[0, q, : sizes[0, q]].tolist()), set(sets[1, q, : sizes[1, q]].tolist())
+        expected += [(times[q], robots[q], j, "gained") for j in sorted(new - old)]
+        expected += [(times[q], robots[q], j, "lost") for j in sorted(old - new)]
+    table = many.topology_table()
+    assert list(table.itertuples(index=False, name=None)) == expected
+    assert [str(dtype) for dtype in table.dtypes] == ["float64", "int64", "int64", "category"]
 
 
 def test_no_changes_and_no_log():

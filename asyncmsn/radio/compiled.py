@@ -29,6 +29,7 @@ from asyncmsn.radio import calendar, packetlog
 from asyncmsn.radio.calendar import GROUP_BITS, GROUPS, first, push, room
 from asyncmsn.radio.delay import ConstantDelay, UniformDelay
 from asyncmsn.radio.loss import IndependentLoss, NoLoss
+from asyncmsn.recording import columns
 
 CONSTANT, UNIFORM = 0, 1
 """Delay kinds of ``broadcast`` (``params[1]``)."""
@@ -85,13 +86,13 @@ def broadcast(
         return MORE_LOSS_DRAWS
     if uniform and delay_at[0] + m > delay_u.shape[0]:
         return MORE_DELAY_DRAWS
-    logged = lossy and log_meta[packetlog.ON] != 0
-    if logged and log_meta[packetlog.COUNT] + m > log.shape[1]:
+    logged = lossy and log_meta[columns.ON] != 0
+    if logged and log_meta[columns.COUNT] + m > log.shape[1]:
         return MORE_LOG
     kept = 0
     if lossy:
         start = loss_at[0]
-        row = log_meta[packetlog.COUNT]
+        row = log_meta[columns.COUNT]
         for q in range(m):
             if loss_u[start + q] < threshold:
                 ids[kept] = ids[q]
@@ -105,7 +106,7 @@ def broadcast(
                 row += 1
         loss_at[0] = start + m
         if logged:
-            log_meta[packetlog.COUNT] = row
+            log_meta[columns.COUNT] = row
     else:
         kept = m
     out[1] = kept
@@ -174,4 +175,4 @@ def params_of(loss, delay) -> np.ndarray | None:
     return np.array([threshold, kind, low, span], dtype=float)
 
 
-kernel_cache.follow(sys.modules[__name__], kernels, calendar, packetlog)
+kernel_cache.follow(sys.modules[__name__], kernels, calendar, packetlog, columns)

@@ -2,13 +2,13 @@
 
 Every copy that ends in a status other than ``out_of_range`` or ``in_flight`` is one row
 ``(t_send, t_recv, src, dst, status)``: ``t_recv`` is the arrival time (``NaN`` for a copy
-lost or blocked at send time). The rows live in one float array ``values`` of five columns
-(ids and status codes are small integers, exact as floats) that grows by doubling, with the
-row count in ``meta[0]``; they are written from compiled code (``radio.compiled.broadcast``
-for copies lost at send time, ``record_arrivals`` for copies taken from the calendar), or by
-``PacketLog.add`` from Python, and the table is built once at the end
-(``Recorder.packets_table``, which orders the rows by ``(t_send, src, dst)``). So logging a
-copy costs a few stores, not a Python object, and the fast paths run with the log on.
+lost or blocked at send time). The rows live in float column chunks
+(``recording.columns.ColumnLog``); they are written from compiled code
+(``radio.compiled.broadcast`` for copies lost at send time, ``record_arrivals`` for copies
+taken from the calendar), or by ``PacketLog.add`` from Python, and the table is built once at
+the end (``Recorder.packets_table``, which orders the rows by ``(t_send, src, dst)``). So
+logging a copy costs a few stores, not a Python object, and the fast paths run with the log
+on.
 
 Reproduces: the per-event appends of the generic path (``Channel._drop``, ``Channel._deliver``).
 Proved bit for bit, the packets table of the fast paths with the log on against the generic
@@ -18,12 +18,16 @@ SimPy process path, by ``tests/test_fast_paths.py::``
 
 from __future__ import annotations
 
+import sys
 from enum import IntEnum
 
 import numpy as np
 from numba import njit
 
+from asyncmsn import kernel_cache
 from asyncmsn.radio.packet import Packet
+from asyncmsn.recording import columns
+from asyncmsn.recording.columns import COUNT, ColumnLog
 
 
 class CopyStatus(IntEnum):
@@ -43,8 +47,6 @@ STATUS_NAMES = [status.name.lower() for status in CopyStatus]
 T_SEND, T_RECV, SRC, DST, STATUS = range(5)
 """Rows of ``PacketLog.values`` (one column of the table each)."""
 COLUMNS = 5
-COUNT, ON = 0, 1
-"""Fields of ``PacketLog.meta``: rows held, and 1 when the log is kept (0: a stand-in)."""
 PACKET_SRC, PACKET_T_SEND = Packet._fields.index("src"), Packet._fields.index("t_send")
 """Where a packet's stored fields (``Packet[:STORED]``) hold its sender and send time."""
 _DELIVERED, _RECEIVER_DOWN = float(CopyStatus.DELIVERED), float(CopyStatus.RECEIVER_DOWN)
@@ -143,76 +145,25 @@ def _gather(rows, order):  # pragma: no cover - compiled
 
 
 OFF = (np.zeros((COLUMNS, 0)), np.zeros(2, dtype=np.int64))
-"""``(values, meta)`` to hand compiled code when no log is kept (``meta[ON]`` is 0)."""
+"""``(values, meta)`` to hand compiled code when no log is kept (``meta[columns.ON]`` 0)."""
 
 
-class PacketLog:
-    """The per-copy log, in column arrays built into a table once (see the module docstring).
-
-    Rows go into chunks that never move (growing one would copy every row and touch twice
-    the memory): the current chunk ``values`` with its row count in ``meta[COUNT]``, and the
-    full ones before it.
+class PacketLog(ColumnLog):
+    """The per-copy log, rows ``T_SEND`` .. ``STATUS`` (see the module docstring).
 
     Args:
-        capacity: Rows of the first chunk; each next one is twice the last (up to
-            ``MAX_CHUNK``), or as large as a batch needs. Default 4096.
+        capacity: Rows of the first chunk (``recording.columns.ColumnLog``). Default 4096.
     """
 
-    MAX_CHUNK = 1 << 20
-    """Largest chunk in rows, unless one batch needs more."""
-
     def __init__(self, capacity: int = 4096):
-        self.values = np.empty((COLUMNS, capacity))
-        """The current chunk: rows ``values[:, :meta[COUNT]]``, columns ``T_SEND`` .. ``STATUS``."""
-        self.meta = np.array([0, 1], dtype=np.int64)
-        self._full: list[np.ndarray] = []
-        self._full_rows = 0
-
-    def __len__(self) -> int:
-        """Rows held."""
-        return self._full_rows + int(self.meta[COUNT])
-
-    @property
-    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(values, meta)`` of the current chunk for compiled writers (again after growing)."""
-        return self.values, self.meta
-
-    def reserve(self, rows: int) -> None:
-        """Make room for ``rows`` more rows in the current chunk (else start a new one)."""
-        count = int(self.meta[COUNT])
-        capacity = self.values.shape[1]
-        if count + rows <= capacity:
-            return
-        if count:
-            self._full.append(self.values[:, :count])
-            self._full_rows += count
-        # Pages of a chunk are only touched as rows are written.
-        size = max(rows, min(2 * capacity, self.MAX_CHUNK))
-        self.values = np.empty((COLUMNS, size))
-        self.meta[COUNT] = 0
-
-    def _rows(self) -> np.ndarray:
-        """Every row, ``(COLUMNS, len(self))``, in recorded order."""
-        parts = [*self._full, self.values[:, : self.meta[COUNT]]]
-        return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
+        super().__init__(COLUMNS, capacity)
 
     def add(self, t_send: float, t_recv, src: int, dst: np.ndarray, status: int) -> None:
         """Record copies from one sender that share a send time and a status.
 
         ``t_recv`` is one time per copy (``NaN`` for none), ``dst`` their receivers.
         """
-        m = len(dst)
-        if m == 0:
-            return
-        self.reserve(m)
-        at = int(self.meta[COUNT])
-        rows = self.values[:, at : at + m]
-        rows[T_SEND] = t_send
-        rows[T_RECV] = t_recv
-        rows[SRC] = src
-        rows[DST] = dst
-        rows[STATUS] = status
-        self.meta[COUNT] = at + m
+        self.append(len(dst), t_send, t_recv, src, dst, status)
 
     def add_arrivals(
         self,
@@ -236,14 +187,14 @@ class PacketLog:
 
         ``status`` comes as ``int8`` codes.
         """
-        rows = self._rows()
+        rows = self.rows()
         order = table_order(rows[T_SEND], rows[SRC], rows[DST])
         t_send, t_recv, src, dst, status = _gather(rows, order)
         return dict(t_send=t_send, t_recv=t_recv, src=src, dst=dst, status=status)
 
     def columns(self) -> dict[str, np.ndarray]:
         """The log as column arrays ``t_send, t_recv, src, dst, status``, in recorded order."""
-        rows = self._rows()
+        rows = self.rows()
         return dict(
             t_send=rows[T_SEND].copy(),
             t_recv=rows[T_RECV].copy(),
@@ -251,3 +202,6 @@ class PacketLog:
             dst=rows[DST].astype(np.int64),
             status=rows[STATUS].astype(np.int64),
         )
+
+
+kernel_cache.follow(sys.modules[__name__], columns)

@@ -7,15 +7,79 @@ flat, typed record set that becomes a DataFrame in one call.
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 import pandas as pd
+from numba import njit
 
-from asyncmsn.kernels import set_changes, sorted_difference
+from asyncmsn import kernel_cache
 from asyncmsn.radio.packetlog import STATUS_NAMES, PacketLog
+from asyncmsn.recording import columns
+from asyncmsn.recording.columns import COUNT, ColumnLog
 
 TOPOLOGY_EVENTS = ["gained", "lost"]
 FAULT_EVENTS = ["injected", "ended", "detected", "rejected"]
+T, ROBOT, NEIGHBOUR, EVENT = range(4)
+"""Rows of the topology log's chunks (``recording.columns``)."""
+
+
+@njit(cache=True)
+def _differences(values, at, on, t, robot, old, new):  # pragma: no cover - compiled
+    """Rows for one change ``old -> new`` (sorted ids) from row ``at``: gained, then lost.
+
+    Written only when ``on``; returns the row after them (counted either way).
+    """
+    for side in range(2):
+        a, b = (new, old) if side == 0 else (old, new)
+        q = 0
+        for r in range(a.shape[0]):
+            while q < b.shape[0] and b[q] < a[r]:
+                q += 1
+            if q >= b.shape[0] or b[q] != a[r]:
+                if on:
+                    values[T, at] = t
+                    values[ROBOT, at] = robot
+                    values[NEIGHBOUR, at] = a[r]
+                    values[EVENT, at] = side
+                at += 1
+    return at
+
+
+@njit(cache=True)
+def record_changes(values, meta, on, times, robots, sizes, sets, count):  # pragma: no cover
+    """Log ``count`` neighbour set changes (``Recorder.topology_changes``' arguments) in order.
+
+    Returns the rows they make (the topological events), or -1 without writing anything if
+    the chunk may lack room for them (at most ``sizes[:, :count].sum()`` rows).
+    """
+    start = meta[COUNT]
+    if on:
+        bound = 0
+        for q in range(count):
+            bound += sizes[0, q] + sizes[1, q]
+        if start + bound > values.shape[1]:
+            return -1
+    at = start
+    for q in range(count):
+        old = sets[0, q, : sizes[0, q]]
+        new = sets[1, q, : sizes[1, q]]
+        at = _differences(values, at, on, times[q], robots[q], old, new)
+    if on:
+        meta[COUNT] = at
+    return at - start
+
+
+@njit(cache=True)
+def record_change(values, meta, on, t, robot, old, new):  # pragma: no cover - compiled
+    """``record_changes`` of one change (room checked the same way)."""
+    start = meta[COUNT]
+    if on and start + old.shape[0] + new.shape[0] > values.shape[1]:
+        return -1
+    at = _differences(values, start, on, t, robot, old, new)
+    if on:
+        meta[COUNT] = at
+    return at - start
 
 
 class Recorder:
@@ -31,7 +95,7 @@ class Recorder:
         self.packets = PacketLog() if log_packets else None
         self._states: list[dict[str, np.ndarray]] = []
         self._metrics: list[dict[str, float]] = []
-        self._topology: list[tuple[float, int, np.ndarray, int]] = []
+        self._topology = ColumnLog(4)
         self._faults: list[tuple[float, str, int, int, str, float, float]] = []
         self.topology_events = 0
 
@@ -75,38 +139,35 @@ class Recorder:
 
         Both arrays are sorted int64 ids without repeats.
         """
-        gained = sorted_difference(new, old)
-        lost = sorted_difference(old, new)
-        self.topology_events += len(gained) + len(lost)
-        if self.log_topology:
-            if len(gained):
-                self._topology.append((t, robot, gained, 0))
-            if len(lost):
-                self._topology.append((t, robot, lost, 1))
+        log = self._topology
+        on = self.log_topology
+        rows = record_change(log.values, log.meta, on, t, robot, old, new)
+        if rows < 0:
+            log.reserve(len(old) + len(new))
+            rows = record_change(log.values, log.meta, on, t, robot, old, new)
+        self.topology_events += rows
 
     def topology_changes(
         self, times: list[float], robots: list[int], sizes: np.ndarray, sets: np.ndarray
     ) -> None:
-        """``topology_change`` for many changes in order, their differences in one call.
+        """``topology_change`` for many changes in order, in one compiled call.
 
         Change q: robot ``robots[q]`` at ``times[q]``, seconds, its set going from
         ``sets[0, q, :sizes[0, q]]`` to ``sets[1, q, :sizes[1, q]]`` (sorted int64 ids).
         Records exactly what ``topology_change`` would, change by change.
         """
-        if len(robots) == 1:
-            # Half the batches bring one change, for which the compiled pair costs more.
-            old, new = sets[0, 0, : sizes[0, 0]], sets[1, 0, : sizes[1, 0]]
-            self.topology_change(times[0], robots[0], old, new)
+        count = len(robots)
+        if count == 0:
             return
-        flat, bounds = set_changes(sizes, sets, len(robots))
-        self.topology_events += int(bounds[-1, 2]) if len(robots) else 0
-        if self.log_topology:
-            append = self._topology.append
-            for t, robot, (first, middle, last) in zip(times, robots, bounds.tolist(), strict=True):
-                if middle > first:
-                    append((t, robot, flat[first:middle], 0))
-                if last > middle:
-                    append((t, robot, flat[middle:last], 1))
+        log = self._topology
+        times = np.asarray(times, dtype=float)
+        robots = np.asarray(robots, dtype=np.int64)
+        on = self.log_topology
+        rows = record_changes(log.values, log.meta, on, times, robots, sizes, sets, count)
+        if rows < 0:
+            log.reserve(int(sizes[:, :count].sum()))
+            rows = record_changes(log.values, log.meta, on, times, robots, sizes, sets, count)
+        self.topology_events += rows
 
     def fault(
         self,
@@ -155,20 +216,15 @@ class Recorder:
 
     def topology_table(self) -> pd.DataFrame:
         """``t, robot, neighbour, event`` with event ``gained`` or ``lost``."""
-        if not self._topology:
-            data = dict(t=np.zeros(0), robot=np.zeros(0, np.int64), neighbour=np.zeros(0, np.int64))
-            frame = pd.DataFrame(data)
-            frame["event"] = pd.Categorical([], categories=TOPOLOGY_EVENTS)
-            return frame
-        sizes = np.array([len(row[2]) for row in self._topology])
+        rows = self._topology.rows()
         frame = pd.DataFrame(
             dict(
-                t=np.repeat([row[0] for row in self._topology], sizes),
-                robot=np.repeat(np.array([row[1] for row in self._topology], np.int64), sizes),
-                neighbour=np.concatenate([row[2] for row in self._topology]).astype(np.int64),
+                t=rows[T].copy(),
+                robot=rows[ROBOT].astype(np.int64),
+                neighbour=rows[NEIGHBOUR].astype(np.int64),
             )
         )
-        codes = np.repeat([row[3] for row in self._topology], sizes)
+        codes = rows[EVENT].astype(np.int8)
         frame["event"] = pd.Categorical.from_codes(codes, categories=TOPOLOGY_EVENTS)
         return frame
 
@@ -184,3 +240,6 @@ class Recorder:
         frame = pd.DataFrame(columns, copy=False)
         frame["status"] = pd.Categorical.from_codes(codes, categories=STATUS_NAMES)
         return frame
+
+
+kernel_cache.follow(sys.modules[__name__], columns)

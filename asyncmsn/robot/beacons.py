@@ -45,11 +45,12 @@ from numba import njit
 
 from asyncmsn import engine, kernel_cache, kernels
 from asyncmsn.engine import NORMAL
-from asyncmsn.radio import calendar, compiled, contention, reception
+from asyncmsn.radio import calendar, compiled, contention, packetlog, reception
 from asyncmsn.radio.calendar import COPIES
 from asyncmsn.radio.channel import CopyStatus
 from asyncmsn.radio.draws import UniformBlock
 from asyncmsn.radio.packet import Packet
+from asyncmsn.recording import columns
 
 if TYPE_CHECKING:
     from asyncmsn.radio.channel import Channel
@@ -583,5 +584,6 @@ def beacon_calendar(
 
 
 kernel_cache.follow(
-    sys.modules[__name__], engine, kernels, calendar, compiled, contention, reception
-)
+    sys.modules[__name__], engine, kernels, calendar, compiled, contention, reception, packetlog,
+    columns,
+)  # fmt: skip
