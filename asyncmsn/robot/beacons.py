@@ -45,11 +45,12 @@ import simpy
 from asyncmsn import engine, kernel_cache, kernels
 from asyncmsn.engine import NORMAL
 from asyncmsn.jit import njit
-from asyncmsn.radio import calendar, compiled, contention, reception
+from asyncmsn.radio import calendar, compiled, contention, packetlog, reception
 from asyncmsn.radio.calendar import COPIES
 from asyncmsn.radio.channel import CopyStatus
 from asyncmsn.radio.draws import UniformBlock
 from asyncmsn.radio.packet import Packet
+from asyncmsn.recording import columns
 
 if TYPE_CHECKING:
     from asyncmsn.radio.channel import Channel
@@ -135,7 +136,7 @@ def run_beacons(
     at, eid, heap, where, meta, seq, ju, jat, base_period, jitter, clock, ideal, limit_t,
     limit_p, limit_e, copies_limit, extra, params, p, v, u, tstamp, t_ref, margin, bounds,
     indptr, indices, range2, ids, pos, work, rows, ints, links, arena, cmeta, loss_u, loss_at,
-    delay_u, delay_at, out, stats,
+    delay_u, delay_at, out, stats, log, log_meta,
 ):  # pragma: no cover - compiled  # fmt: skip
     """Run, in key order, every beacon instant whose key precedes ``(limit_t, limit_p, limit_e)``.
 
@@ -144,7 +145,8 @@ def run_beacons(
     ``radio.compiled.broadcast`` taking eid ``meta[NEXT_EID]``; its next instant is one period
     (``base_period / clock[i, 1]``) later, times ``1 + jitter (u - 0.5)`` with its next draw
     ``ju[i, jat[i]]`` when ``jitter > 0``, under the eid after. ``stats`` gathers beacons,
-    copies in range and copies kept.
+    copies in range and copies kept; ``log, log_meta`` are the packet log's arrays
+    (``Channel.log_arrays``).
 
     Returns:
         ``DONE``, ``FLUSH`` (the channel's calendar holds more than ``copies_limit`` copies),
@@ -172,7 +174,7 @@ def run_beacons(
         code = compiled.broadcast(
             i, seq[i], t, x, y, vx, vy, stamp, t, next_eid, extra, params, t_ref, margin, bounds,
             indptr, indices, p, v, u, tstamp, range2, ids, pos, work, rows, ints, links, arena,
-            cmeta, loss_u, loss_at, delay_u, delay_at, out,
+            cmeta, loss_u, loss_at, delay_u, delay_at, out, log, log_meta,
         )  # fmt: skip
         if code < 0:
             break
@@ -422,7 +424,7 @@ class Beacons:
         channel, fleet = self.channel, self.fleet
         if channel._fast is None and channel.contention is None:
             return False
-        if channel.log is not None or channel.impairments:
+        if channel.impairments:
             return False
         if channel.contention is not None and not channel.batch_fates:
             return False
@@ -461,7 +463,7 @@ class Beacons:
                 index.indptr, index.indices, index.range2, index.scratch_ids, index.scratch_pos,
                 index.scratch_work, calendar.rows, calendar.ints, calendar.links,
                 calendar.arena, calendar.meta, loss.values, loss.position, delay.values,
-                delay.position, out, stats,
+                delay.position, out, stats, *channel.log_arrays,
             )  # fmt: skip
             if code == DONE:
                 break
@@ -583,7 +585,7 @@ def beacon_calendar(
         return None
     if channel._fast is None and channel.contention is None:
         return None
-    if channel.log is not None or fleet.advertise is not None:
+    if fleet.advertise is not None:
         return None
     if not engine.has_keys(env):
         return None
@@ -591,5 +593,6 @@ def beacon_calendar(
 
 
 kernel_cache.follow(
-    sys.modules[__name__], engine, kernels, calendar, compiled, contention, reception
-)
+    sys.modules[__name__], engine, kernels, calendar, compiled, contention, reception, packetlog,
+    columns,
+)  # fmt: skip

@@ -63,7 +63,7 @@ import simpy
 from asyncmsn import engine, jit, kernel_cache, kernels
 from asyncmsn.engine import NORMAL, URGENT
 from asyncmsn.jit import njit
-from asyncmsn.radio import calendar, compiled
+from asyncmsn.radio import calendar, compiled, packetlog
 from asyncmsn.radio import channel as channel_module
 from asyncmsn.radio.calendar import GROUP_BITS, GROUPS
 from asyncmsn.radio.channel import Channel, CopyStatus
@@ -204,19 +204,19 @@ def run_mobile(
     at, eid, heap, where, meta, seq, ju, jat, base_period, jitter, clock, ideal, limit_t,
     limit_p, limit_e, extra, bparams, t_ref, margin, bounds, indptr, indices, p, v, u, tstamp,
     odometer, range2, qids, qpos, qwork, rows, ints, links, arena, cmeta, loss_u, loss_at,
-    delay_u, delay_at, out, snapshot, ids, tseq, data, size, drops, drop_times, nbr,
-    nbr_count, times, uparams, topo_t, topo_ints, topo_meta, stats,
+    delay_u, delay_at, out, log, log_meta, snapshot, ids, tseq, data, size, drops, drop_times,
+    nbr, nbr_count, times, uparams, topo_t, topo_ints, topo_meta, stats,
 ):  # pragma: no cover - compiled  # fmt: skip
     """Run, in key order, every beacon instant and copy whose key precedes the limit.
 
     Robot instants are ``run_beacons``' (``at`` .. ``ideal``, the broadcast's arguments
-    ``extra`` .. ``out``), each followed by the robot's update when it has heard nothing for
-    longer than the timeout (``times[i, 0]`` is its last update); the calendar's groups
-    (``rows`` .. ``cmeta``) are taken first to last, each copy stored in its receiver's table
-    (``ids`` .. ``size``) and the receiver updated at the copy's arrival (``uparams``:
-    ``kernels.P_*``). Dropped senders go to ``drops`` with their times in ``drop_times``,
-    changes of neighbour set to the topology rows (``topo_*``), counts to ``stats``
-    (``S_*``).
+    ``extra`` .. ``log_meta``, the packet log's ``packetlog.OFF``: none is kept here), each
+    followed by the robot's update when it has heard nothing for longer than the timeout
+    (``times[i, 0]`` is its last update); the calendar's groups (``rows`` .. ``cmeta``) are
+    taken first to last, each copy stored in its receiver's table (``ids`` .. ``size``) and the
+    receiver updated at the copy's arrival (``uparams``: ``kernels.P_*``). Dropped senders go to
+    ``drops`` with their times in ``drop_times``, changes of neighbour set to the topology rows
+    (``topo_*``), counts to ``stats`` (``S_*``).
 
     Returns:
         ``DONE``, ``MORE_JITTER`` (robot ``stats[S_AUX]`` needs draws), ``TABLE_FULL``,
@@ -293,7 +293,7 @@ def run_mobile(
         code = compiled.broadcast(
             i, seq[i], t, x, y, vx, vy, stamp, t, next_eid, extra, bparams, t_ref, margin,
             bounds, indptr, indices, p, v, u, tstamp, range2, qids, qpos, qwork, rows, ints,
-            links, arena, cmeta, loss_u, loss_at, delay_u, delay_at, out,
+            links, arena, cmeta, loss_u, loss_at, delay_u, delay_at, out, log, log_meta,
         )  # fmt: skip
         if code < 0:
             break
@@ -446,9 +446,9 @@ class MobileBeacons(Beacons):
             kin.odometer, index.range2, index.scratch_ids, index.scratch_pos,
             index.scratch_work, cal.rows, cal.ints, cal.links, cal.arena, cal.meta,
             loss.values, loss.position, delay.values, delay.position, channel._out,
-            index.snapshot, tables.ids, tables.seq, tables.data, tables.size, fleet._drops,
-            self._drop_times, fleet._nbr, fleet._nbr_count, fleet._times, fleet._params,
-            self._topo_t, self._topo_ints, self._topo_meta, self._mstats,
+            *packetlog.OFF, index.snapshot, tables.ids, tables.seq, tables.data, tables.size,
+            fleet._drops, self._drop_times, fleet._nbr, fleet._nbr_count, fleet._times,
+            fleet._params, self._topo_t, self._topo_ints, self._topo_meta, self._mstats,
         )  # fmt: skip
 
     def _account(self) -> None:
