@@ -64,9 +64,11 @@ def test_packet_table_order_is_lexsort_by_send_time_sender_receiver(seed):
     np.testing.assert_array_equal(table_order(t_send, src, dst), expected)
 
 
-def test_packet_log_chunks_keep_every_row_in_order():
+def test_packet_log_chunks_keep_every_row_in_order(monkeypatch):
     from asyncmsn.radio.packetlog import PacketLog
+    from asyncmsn.recording import columns as column_log
 
+    monkeypatch.setattr(column_log, "CHUNK", 8)
     log = PacketLog(capacity=4)
     expected = []
     for k in range(50):
@@ -81,3 +83,27 @@ def test_packet_log_chunks_keep_every_row_in_order():
     order = np.lexsort((columns["dst"], columns["src"], columns["t_send"]))
     for name in columns:
         np.testing.assert_array_equal(table[name], columns[name][order])
+    assert table["src"].dtype == np.int64 and table["status"].dtype == np.int8
+    # The table is built in the log's own memory, once: asked again, the same columns.
+    assert log.table_columns() is table
+    with pytest.raises(RuntimeError):
+        log.add(99.0, [99.5], 0, np.arange(1), 0)
+
+
+@pytest.mark.parametrize("rows", [0, 1, 4096, 5000])
+def test_packet_table_from_one_chunk_whole_or_in_part(rows):
+    """The first chunk full, part full or empty: the table is the rows, sorted."""
+    from asyncmsn.radio.packetlog import PacketLog
+
+    rng = np.random.default_rng(rows)
+    log = PacketLog()
+    t_send = np.round(rng.uniform(0, 3, rows), 1)
+    src, dst = rng.integers(0, 50, rows), rng.integers(0, 50, rows)
+    for k in range(rows):
+        log.add(float(t_send[k]), [float(k)], int(src[k]), dst[k : k + 1], k % 7)
+    table = log.table_columns()
+    order = np.lexsort((dst, src, t_send))
+    np.testing.assert_array_equal(table["t_send"], t_send[order])
+    np.testing.assert_array_equal(table["t_recv"], np.arange(rows, dtype=float)[order])
+    np.testing.assert_array_equal(table["dst"], dst[order])
+    np.testing.assert_array_equal(table["status"], (np.arange(rows) % 7)[order])

@@ -6,9 +6,9 @@ lost or blocked at send time). The rows live in float column chunks
 (``recording.columns.ColumnLog``); they are written from compiled code
 (``radio.compiled.broadcast`` for copies lost at send time, ``record_arrivals`` for copies
 taken from the calendar), or by ``PacketLog.add`` from Python, and the table is built once at
-the end (``Recorder.packets_table``, which orders the rows by ``(t_send, src, dst)``). So
-logging a copy costs a few stores, not a Python object, and the fast paths run with the log
-on.
+the end (``Recorder.packets_table``), its rows ordered by ``(t_send, src, dst)`` in the log's
+own memory. So logging a copy costs a few stores, not a Python object, and the fast paths run
+with the log on.
 
 Reproduces: the per-event appends of the generic path (``Channel._drop``, ``Channel._deliver``).
 Proved bit for bit, the packets table of the fast paths with the log on against the generic
@@ -27,7 +27,7 @@ from numba import njit
 from asyncmsn import kernel_cache
 from asyncmsn.radio.packet import Packet
 from asyncmsn.recording import columns
-from asyncmsn.recording.columns import COUNT, ColumnLog
+from asyncmsn.recording.columns import COUNT, ON, ColumnLog
 
 
 class CopyStatus(IntEnum):
@@ -128,20 +128,26 @@ def table_order(t_send: np.ndarray, src: np.ndarray, dst: np.ndarray) -> np.ndar
 
 
 @njit(cache=True)
-def _gather(rows, order):  # pragma: no cover - compiled
-    """The table's columns: ``rows[:, order]``, ids and codes as integers, in one pass."""
-    m = order.shape[0]
-    t_send, t_recv = np.empty(m), np.empty(m)
-    src, dst = np.empty(m, dtype=np.int64), np.empty(m, dtype=np.int64)
-    status = np.empty(m, dtype=np.int8)
-    for q in range(m):
-        r = order[q]
-        t_send[q] = rows[T_SEND, r]
-        t_recv[q] = rows[T_RECV, r]
-        src[q] = np.int64(rows[SRC, r])
-        dst[q] = np.int64(rows[DST, r])
-        status[q] = np.int8(rows[STATUS, r])
-    return t_send, t_recv, src, dst, status
+def _permute(rows, m, order, ints, codes):  # pragma: no cover - compiled
+    """Put ``rows[:, order]`` in place of ``rows[:, :m]``; ids into ``ints``, codes into ``codes``.
+
+    ``ints`` are int64 views of the ``SRC`` and ``DST`` rows, ``codes`` an int8 view of the
+    ``STATUS`` row: each value lands at or before where it is read, in a row already
+    permuted, so the memory the rows hold (already touched) serves the table too.
+    """
+    scratch = np.empty(m)
+    for k in range(rows.shape[0]):
+        for q in range(m):
+            scratch[q] = rows[k, order[q]]
+        if k == SRC or k == DST:
+            row = k - SRC
+            for q in range(m):
+                ints[row, q] = np.int64(scratch[q])
+        elif k == STATUS:
+            for q in range(m):
+                codes[q] = np.int8(scratch[q])
+        else:
+            rows[k, :m] = scratch
 
 
 OFF = (np.zeros((COLUMNS, 0)), np.zeros(2, dtype=np.int64))
@@ -157,6 +163,13 @@ class PacketLog(ColumnLog):
 
     def __init__(self, capacity: int = 4096):
         super().__init__(COLUMNS, capacity)
+        self._table: dict[str, np.ndarray] | None = None
+
+    def reserve(self, rows: int) -> None:
+        """``ColumnLog.reserve``; refused once the table is built (``table_columns``)."""
+        if self._table is not None:
+            raise RuntimeError("the packet log's table is built: it takes no more rows")
+        super().reserve(rows)
 
     def add(self, t_send: float, t_recv, src: int, dst: np.ndarray, status: int) -> None:
         """Record copies from one sender that share a send time and a status.
@@ -185,15 +198,36 @@ class PacketLog(ColumnLog):
     def table_columns(self) -> dict[str, np.ndarray]:
         """``columns`` with the rows ordered by ``(t_send, src, dst)`` (``table_order``).
 
-        ``status`` comes as ``int8`` codes.
+        ``status`` comes as ``int8`` codes. The columns are views of the log's own memory,
+        which this reorders (a fresh table's memory costs a run its page faults): the log
+        takes no more rows afterwards, and asking again gives the same columns.
         """
-        rows = self.rows()
-        order = table_order(rows[T_SEND], rows[SRC], rows[DST])
-        t_send, t_recv, src, dst, status = _gather(rows, order)
-        return dict(t_send=t_send, t_recv=t_recv, src=src, dst=dst, status=status)
+        if self._table is None:
+            # The one chunk whole, or every chunk's rows in a new array: C-contiguous either
+            # way, so the compiled calls see one type (a second would be loaded per run).
+            rows, m = (self.rows() if self._full else self.values), len(self)
+            order = table_order(rows[T_SEND, :m], rows[SRC, :m], rows[DST, :m])
+            ints = rows[SRC : DST + 1].view(np.int64)
+            codes = rows[STATUS].view(np.int8)
+            _permute(rows, m, order, ints, codes)
+            self._table = dict(
+                t_send=rows[T_SEND, :m],
+                t_recv=rows[T_RECV, :m],
+                src=ints[0, :m],
+                dst=ints[1, :m],
+                status=codes[:m],
+            )
+            self.meta[ON] = 0
+        return self._table
 
     def columns(self) -> dict[str, np.ndarray]:
-        """The log as column arrays ``t_send, t_recv, src, dst, status``, in recorded order."""
+        """The log as column arrays ``t_send, t_recv, src, dst, status``, in recorded order.
+
+        Raises:
+            RuntimeError: Once the table is built (``table_columns`` reorders the rows).
+        """
+        if self._table is not None:
+            raise RuntimeError("the packet log's rows are the table's now: see table_columns")
         rows = self.rows()
         return dict(
             t_send=rows[T_SEND].copy(),

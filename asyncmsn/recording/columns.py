@@ -17,8 +17,9 @@ import numpy as np
 
 COUNT, ON = 0, 1
 """Fields of ``ColumnLog.meta``: rows in the current chunk; 1 when the log is kept."""
-MAX_CHUNK = 1 << 20
-"""Rows of the largest chunk a log starts by itself (a larger batch gets one its size)."""
+CHUNK = 1 << 22
+"""Rows of every chunk after the first (a larger batch gets one its size). Memory a chunk
+does not use is never touched, so costs nothing; fewer chunks spare joining them at the end."""
 
 
 class ColumnLog:
@@ -26,8 +27,8 @@ class ColumnLog:
 
     Args:
         width: Floats per row.
-        capacity: Rows of the first chunk; each next one is twice the last (up to
-            ``MAX_CHUNK``), or as large as a batch needs. Default 4096.
+        capacity: Rows of the first chunk; each next one has ``CHUNK`` rows, or as many
+            as a batch needs. Default 4096.
     """
 
     def __init__(self, width: int, capacity: int = 4096):
@@ -57,7 +58,7 @@ class ColumnLog:
             self._full.append(self.values[:, :count])
             self._full_rows += count
         # A chunk's pages are only touched as its rows are written.
-        size = max(rows, min(2 * capacity, MAX_CHUNK))
+        size = max(rows, CHUNK)
         self.values = np.empty((self.width, size))
         self.meta[COUNT] = 0
 

@@ -235,7 +235,7 @@ class Recorder:
         """
         if self.packets is None:
             return None
-        columns = self.packets.table_columns()
+        columns = dict(self.packets.table_columns())
         codes = columns.pop("status")
         frame = pd.DataFrame(columns, copy=False)
         frame["status"] = pd.Categorical.from_codes(codes, categories=STATUS_NAMES)
