@@ -11,6 +11,10 @@ ratio is on / off. Simulated time is the run's ``end_time``.
     python benchmarks/packet_log_cost.py                       # radio and mobile, n = 1000, 1 s
     python benchmarks/packet_log_cost.py --n 1000 --duration 1 --repeat 3
     python benchmarks/packet_log_cost.py --one mobile 1000 1 on  # one run, one JSON line
+    python benchmarks/packet_log_cost.py --same-process           # all runs in this process
+
+``--same-process`` runs the interleaved pairs in this one process instead (as a batch of runs
+would: the memory of earlier runs is reused, so fresh pages are not counted).
 """
 
 from __future__ import annotations
@@ -58,6 +62,16 @@ def measure(case: str, n: int, duration: float, packets: bool, warm_up: bool = T
     )
 
 
+def run_here(case: str, n: int, duration: float, packets: bool) -> dict:
+    """``measure`` in this process, warmed up once per setting."""
+    warm = (case, packets) not in _WARM
+    _WARM.add((case, packets))
+    return measure(case, n, duration, packets, warm_up=warm)
+
+
+_WARM: set[tuple[str, bool]] = set()
+
+
 def run_one(case: str, n: int, duration: float, packets: bool) -> dict:
     """``measure`` in a subprocess of its own."""
     setting = "on" if packets else "off"
@@ -74,6 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = workload_parser(__doc__, [1000], 1.0, "simulated seconds")
     parser.add_argument("--repeat", type=int, default=3, help="runs of each setting (best kept)")
     parser.add_argument("--one", nargs=4, metavar=("CASE", "N", "DURATION", "ON|OFF"))
+    parser.add_argument("--same-process", action="store_true", help="no subprocesses")
     args = parser.parse_args(argv)
     if args.one:
         case, n, duration, setting = args.one
@@ -86,7 +101,8 @@ def main(argv: list[str] | None = None) -> int:
             runs = {False: [], True: []}
             for _ in range(args.repeat):
                 for packets in (False, True):
-                    row = run_one(case, n, args.duration, packets)
+                    run = run_here if args.same_process else run_one
+                    row = run(case, n, args.duration, packets)
                     if row["sim_seconds"] < args.duration:
                         print(f"{case} n={n}: stopped early, not reported", file=sys.stderr)
                         return 1
