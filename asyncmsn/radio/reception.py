@@ -67,8 +67,10 @@ F_LIVE, F_DEAF, F_OVERLAP, F_FINAL = 1, 2, 4, 8
 A_START, A_END, A_POWER = 0, 1, 2
 
 
-MEMO = 1 << 16
-"""Rows of the medium's memo of ``_ber`` (``_ber_memo``)."""
+MEMO = 1 << 14
+"""Rows of the medium's memo of ``_ber`` (``_ber_memo``): 256 kB. With lone chunks out of it
+(``_alone``), 4 times as many rows spare a fifth of the BER evaluations on the radio workload
+but miss the cache at every look-up."""
 ALL_ZERO = 75.0
 """Linear SINR above which every term of the BER sum underflows to exactly 0 (the largest
 exponent is −10 γ, and exp(x) is 0 in double precision below x = −745.13)."""
