@@ -66,13 +66,14 @@ COVERED = {
     "pdt_knn": mobile_cfg(neighbourhood={"kind": "pdt_knn", "knn": 3, "consistency": "none"}),
     "predict-hold": mobile_cfg(controller={"hold": "predict", "control_rate": 20.0}),
     "no-topology-log": mobile_cfg(logging={"interval": 0.1, "topology": False}),
+    # Its 16 000 rows outgrow the log's first chunk (4096 rows).
+    "packet-log": mobile_cfg(logging={"interval": 0.25, "packets": True}),
 }  # fmt: skip
 
 NOT_COVERED = {
     "unicycle": mobile_cfg(robots={"dynamics": "unicycle"}, duration=2.0),
     "mutual-consistency": mobile_cfg(neighbourhood={"kind": "pdt_knn", "knn": 3}, duration=2.0),
     "csma": mobile_cfg(radio={"mac": {"kind": "csma"}}, duration=2.0),
-    "packet-log": mobile_cfg(logging={"interval": 0.25, "packets": True}, duration=2.0),
     "walls-and-obstacles": mobile_cfg(
         duration=2.0,
         world={
@@ -98,6 +99,8 @@ def test_mobile_calendar_equals_a_process_per_robot(cfg, monkeypatch):
     assert [r.seq for r in sim.robots] == [r.seq for r in slow_sim.robots]
     if cfg is COVERED["dense"]:  # the compiled calls asked for room, and got it
         assert sim.fleet.tables.capacity > 16 and len(beacons._topo_t) > 4
+    if cfg is COVERED["packet-log"]:
+        assert len(fast.tables["packets"]) > 4096 and sim.channel.log._full
 
 
 @pytest.mark.parametrize("cfg", NOT_COVERED.values(), ids=NOT_COVERED.keys())

@@ -83,6 +83,24 @@ def record_arrivals(
 
 
 @njit(cache=True)
+def log_delivered(values, meta, t_send, t_recv, src, receivers, start, count):  # pragma: no cover
+    """Log ``count`` copies of one packet delivered at ``receivers[start:start + count]``.
+
+    The packet was sent by ``src`` at ``t_send`` and arrived at ``t_recv`` (seconds); the rows
+    are ``record_arrivals``' for a group whose receivers all listen. The caller has made room.
+    """
+    at = meta[COUNT]
+    for q in range(start, start + count):
+        values[T_SEND, at] = t_send
+        values[T_RECV, at] = t_recv
+        values[SRC, at] = src
+        values[DST, at] = receivers[q]
+        values[STATUS, at] = _DELIVERED
+        at += 1
+    meta[COUNT] = at
+
+
+@njit(cache=True)
 def _order_runs(order, t_send, src, dst):  # pragma: no cover - compiled
     """Order each run of equal ``t_send`` in ``order`` by ``(src, dst)``, stably, in place."""
     m = order.shape[0]

@@ -25,16 +25,16 @@ noted with their times and reported to ``Fleet.on_drop`` in order after the call
 user, failure detection, reads only what foreign events change). The engine's counter and
 the channel's and fleet's counts are brought up to date after every call.
 
-Coverage: controller on with ``on_receive`` updates, the compiled update
-(``Fleet.compiled``: holonomic robots, the spring law over a compiled selection such as
-``pdt`` or ``pdt_knn`` without mutual consistency; any hold), no MAC,
-no packet log, no link fault, every robot listening, no receiver check, listener, stuck
-actuator, wall or speed limit (``Fleet.batch_receiver``), no advertised lists, no beacon
-trigger, the compiled broadcast's loss and delay models. Anything else, from the start or as
-soon as it appears (at the next wake, or when anything asks for a robot's process: a fault),
-hands every robot its own process and the copies in flight to the channel's own wakes
-(``_hand_over``), keyed as they would have been; unicycles, periodic updates and the other
-uncovered cases never start here.
+Coverage: controller on with ``on_receive`` updates, the compiled update (``Fleet.compiled``:
+holonomic robots, the spring law over a compiled selection such as ``pdt`` or ``pdt_knn``
+without mutual consistency; any hold), no MAC, the packet log on or off (the copies lost at send
+time logged by the compiled broadcast, those taken here by ``packetlog.log_delivered``), no link
+fault, every robot listening, no receiver check, listener, stuck actuator, wall or speed limit
+(``Fleet.batch_receiver``), no advertised lists, no beacon trigger, the compiled broadcast's
+loss and delay models. Anything else, from the start or as soon as it appears (at the next wake,
+or when anything asks for a robot's process: a fault), hands every robot its own process and the
+copies in flight to the channel's own wakes (``_hand_over``), keyed as they would have been;
+unicycles, periodic updates and the other uncovered cases never start here.
 
 Speed. Besides the engine's work per event, the call saves what a big fleet's memory costs:
 a copy's receiver is a random robot, its rows far from the last one's, so as soon as a copy
@@ -45,9 +45,9 @@ Reproduces: a SimPy process per robot (``Robot.run``, ``Robot.beacon``,
 ``Channel.broadcast``) with the channel's wakes delivering copies (``Channel._woken``,
 ``Fleet.receive_batch``). Proved bit for bit, every table and the summary, by
 ``tests/test_mobile_fast_path.py``: ``test_mobile_calendar_equals_a_process_per_robot``
-(holonomic fleets; tables and topology rows growing; the ``predict`` hold's control loop),
-``test_mobile_calendar_leaves_uncovered_fleets_to_the_process_path`` (unicycles, walls and
-obstacles, a MAC, the packet log), ``test_mobile_calendar_hands_over_to_processes_exactly``
+(holonomic fleets; tables, topology rows and the packet log growing; the ``predict`` hold's
+control loop), ``test_mobile_calendar_leaves_uncovered_fleets_to_the_process_path``
+(unicycles, walls and obstacles, a MAC), ``test_mobile_calendar_hands_over_to_processes_exactly``
 (faults mid-run), ``test_a_latency_spike_stays_in_the_calendar`` and
 ``test_stale_neighbours_are_reported_at_their_own_times``; and by every mobile test of
 ``tests/test_fast_paths.py`` and ``tests/test_simulation.py``, whose fast side runs here.
@@ -67,6 +67,7 @@ from asyncmsn.radio import calendar, compiled, packetlog
 from asyncmsn.radio import channel as channel_module
 from asyncmsn.radio.calendar import GROUP_BITS, GROUPS
 from asyncmsn.radio.channel import Channel, CopyStatus
+from asyncmsn.recording import columns
 from asyncmsn.robot import beacons
 from asyncmsn.robot.beacons import HELD, JITTER_DRAWS, NEXT_EID, Beacons
 
@@ -210,7 +211,7 @@ def run_mobile(
     """Run, in key order, every beacon instant and copy whose key precedes the limit.
 
     Robot instants are ``run_beacons``' (``at`` .. ``ideal``, the broadcast's arguments
-    ``extra`` .. ``log_meta``, the packet log's ``packetlog.OFF``: none is kept here), each
+    ``extra`` .. ``log_meta``; the copies taken are logged there too, when a log is kept), each
     followed by the robot's update when it has heard nothing for longer than the timeout
     (``times[i, 0]`` is its last update); the calendar's groups (``rows`` .. ``cmeta``) are
     taken first to last, each copy stored in its receiver's table (``ids`` .. ``size``) and the
@@ -247,6 +248,11 @@ def run_mobile(
                 stats[S_AUX] = 2 * cap * count
                 code = MORE_ROOM
                 break
+            logged = log_meta[columns.ON] != 0
+            if logged and log_meta[columns.COUNT] + count > log.shape[1]:
+                out[0] = count
+                code = compiled.MORE_LOG
+                break
             src = np.int64(rows[s, 1])
             full = False
             for r in range(count):
@@ -257,6 +263,11 @@ def run_mobile(
                 break
             pseq = np.int64(rows[s, 2])
             x, y, vx, vy, stamp = rows[s, 4], rows[s, 5], rows[s, 6], rows[s, 7], rows[s, 8]
+            if logged:
+                # Every robot listens here: each copy is delivered (Channel._deliver).
+                packetlog.log_delivered(
+                    log, log_meta, rows[s, 3], t, rows[s, 1], arena, start, count
+                )
             # Released first (nothing is pushed before its receivers are read), so that the
             # next group's receiver is known: its rows are fetched while this one updates.
             calendar.pop(rows, ints, links, cmeta)
@@ -375,7 +386,7 @@ class MobileBeacons(Beacons):
         channel, fleet = self.channel, self.fleet
         if channel._fast is None or channel.contention is not None or channel.mac is not None:
             return False
-        if channel.log is not None or channel.impairments or channel.deferred:
+        if channel.impairments or channel.deferred:
             return False
         if not (channel._plain and channel._all_listening) or channel._sink_batch is None:
             return False
@@ -446,7 +457,7 @@ class MobileBeacons(Beacons):
             kin.odometer, index.range2, index.scratch_ids, index.scratch_pos,
             index.scratch_work, cal.rows, cal.ints, cal.links, cal.arena, cal.meta,
             loss.values, loss.position, delay.values, delay.position, channel._out,
-            *packetlog.OFF, index.snapshot, tables.ids, tables.seq, tables.data, tables.size,
+            *channel.log_arrays, index.snapshot, tables.ids, tables.seq, tables.data, tables.size,
             fleet._drops, self._drop_times, fleet._nbr, fleet._nbr_count, fleet._times,
             fleet._params, self._topo_t, self._topo_ints, self._topo_meta, self._mstats,
         )  # fmt: skip
@@ -512,7 +523,7 @@ def beacon_calendar(env: simpy.Environment, fleet, channel, trigger) -> Beacons 
     ``robot.beacons.beacon_calendar`` gives (robots that only beacon), else None.
     """
     if trigger is None and fleet.reacts and fleet.compiled and fleet.advertise is None:
-        if getattr(channel, "_fast", None) is not None and channel.log is None:
+        if getattr(channel, "_fast", None) is not None:
             if channel.mac is None and engine.has_keys(env):
                 return MobileBeacons(env, fleet, channel)
     return beacons.beacon_calendar(env, fleet, channel, trigger)
