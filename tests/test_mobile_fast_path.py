@@ -152,3 +152,16 @@ def test_stale_neighbours_are_reported_at_their_own_times(monkeypatch):
         sim.run()
     assert len(heard[True]) > 100
     assert heard[True] == heard[False]
+
+
+def test_robots_asked_for_their_process_before_the_start_all_leave_in_turn(monkeypatch):
+    """Asking one robot's process before t = 0 hands every robot its own, started in turn."""
+    cfg = mobile_cfg(radio={"jitter": 0.0, "latency": 0.001})  # same-instant beacons
+    with monkeypatch.context():
+        sim = Simulation(cfg)
+    beacons = sim.robots[0]._beacons
+    assert sim.robots[7].process.is_alive
+    assert not beacons.active and not any(robot.in_calendar for robot in sim.robots)
+    fast = sim.run()
+    *_, slow = run_with(cfg, monkeypatch, calendar=False)
+    assert_same(fast, slow)

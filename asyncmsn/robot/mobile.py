@@ -48,7 +48,9 @@ Reproduces: a SimPy process per robot (``Robot.run``, ``Robot.beacon``,
 (holonomic fleets; tables and topology rows growing; the ``predict`` hold's control loop),
 ``test_mobile_calendar_leaves_uncovered_fleets_to_the_process_path`` (unicycles, walls and
 obstacles, a MAC, the packet log), ``test_mobile_calendar_hands_over_to_processes_exactly``
-(faults mid-run), ``test_a_latency_spike_stays_in_the_calendar`` and
+(faults mid-run),
+``test_robots_asked_for_their_process_before_the_start_all_leave_in_turn``,
+``test_a_latency_spike_stays_in_the_calendar`` and
 ``test_stale_neighbours_are_reported_at_their_own_times``; and by every mobile test of
 ``tests/test_fast_paths.py`` and ``tests/test_simulation.py``, whose fast side runs here.
 """
