@@ -58,6 +58,7 @@ obstacles, a MAC, the packet log), ``test_mobile_calendar_hands_over_to_processe
 from __future__ import annotations
 
 import sys
+from collections.abc import Generator
 
 import numpy as np
 import simpy
@@ -72,6 +73,7 @@ from asyncmsn.radio import calendar, compiled
 from asyncmsn.radio import channel as channel_module
 from asyncmsn.radio.calendar import GROUP_BITS, GROUPS
 from asyncmsn.radio.channel import Channel, CopyStatus
+from asyncmsn.radio.draws import UniformBlock
 from asyncmsn.robot import beacons
 from asyncmsn.robot.beacons import HELD, JITTER_DRAWS, NEXT_EID, Beacons
 
@@ -350,6 +352,13 @@ def run_mobile(
     return code
 
 
+@njit(cache=True)
+def _hold_all(at, eid, heap, where, meta, n):  # pragma: no cover - compiled
+    """``beacons.hold`` of robots ``0 .. n - 1``, in that order."""
+    for i in range(n):
+        beacons.hold(at, eid, heap, where, meta, i)
+
+
 class _MobileWake(simpy.Event):
     """The engine event at the first of the calendar's instants and copies, keyed as it."""
 
@@ -373,6 +382,54 @@ class MobileBeacons(Beacons):
         self._topo_ints = np.zeros((TOPOLOGY_ROWS, 3), dtype=np.int64)
         self._topo_meta = np.zeros(1, dtype=np.int64)
         self._drop_times = np.zeros(len(fleet._drops))
+        self._drawn = np.zeros(self.n, dtype=bool)
+        """Robots whose first block of jitter draws ``_start`` took without its object."""
+
+    def _start(self) -> Generator[simpy.Event, object, None]:
+        # Beacons._start for every robot at once, when none has asked for its process: the
+        # phases from each robot's first block of draws, the ids in robot order.
+        if not all(robot.in_calendar for robot in self.robots):
+            return (yield from super()._start())
+        settings, env, n = self.fleet.settings, self.env, self.n
+        periods = settings.period / self.fleet.clock[:n, 1]
+        phases = np.zeros(n)
+        if settings.jitter > 0:
+            # The block each robot's first refill would draw; its object is made when needed
+            # (_block), with the position the calendar has reached by then.
+            for robot in self.robots:
+                robot.rng.random(out=self.jitter_draws[robot.id])
+            self.jitter_used[:] = 0
+            self._drawn[:] = True
+            phases = 0.0 + (periods - 0.0) * self.jitter_draws[:, 0]  # rng.uniform(0, period)
+            self.jitter_used += 1
+        self.at[:n] = env.now + phases
+        first = self.keys.take()
+        self.keys.skip(n - 1)
+        self.eid[:n] = first + np.arange(n)
+        _hold_all(self.at, self.eid, self.heap, self.where, self.meta, n)
+        self._started = True
+        self._schedule_wake()
+
+    def _block(self, i: int) -> None:
+        """Give robot ``i`` the block object of the draws ``_start`` took for it, if not yet."""
+        if self._drawn[i] and self._blocks[i] is None:
+            used = int(self.jitter_used[i])
+            rng, row, position = (
+                self.robots[i].rng,
+                self.jitter_draws[i],
+                self.jitter_used[i : i + 1],
+            )
+            self._blocks[i] = UniformBlock(rng, JITTER_DRAWS, row, position)
+            self.jitter_used[i] = used
+
+    def _refill(self, i: int) -> None:
+        self._block(i)
+        super()._refill(i)
+
+    def _release_block(self, i: int) -> None:
+        self._block(i)
+        self._drawn[i] = False
+        super()._release_block(i)
 
     def _first_key(self) -> tuple[float, int, int] | None:
         """The engine key of the first instant or copy held here, None if none."""
