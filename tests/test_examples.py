@@ -94,6 +94,8 @@ sweep:
 """
 
 
+# 28 s: the stability sweep's theory is tested in test_stability_cli and test_stability_sim.
+@pytest.mark.slow
 def test_stability_notebook_runs_a_small_sweep(tmp_path):
     import pandas as pd
 
@@ -169,6 +171,8 @@ def test_reproduce_paper_notebook_runs_every_paper_config(tmp_path):
     assert outcomes.loc["fig14_failures", "lost"] == 4
 
 
+# 22 s: every controller kind runs in test_controllers; this is the notebook around them.
+@pytest.mark.slow
 def test_controller_comparison_notebook_runs_a_small_grid(tmp_path):
     import itertools
     import json

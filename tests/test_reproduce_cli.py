@@ -4,6 +4,7 @@ import shutil
 from pathlib import Path
 
 import pandas as pd
+import pytest
 import yaml
 
 from asyncmsn import cli
@@ -11,6 +12,8 @@ from asyncmsn import cli
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "paper"
 
 
+# 23 s: the paper's experiments are checked one by one in test_paper.
+@pytest.mark.slow
 def test_reproduce_draws_each_experiment_and_resumes(tmp_path, capsys):
     configs = tmp_path / "paper"
     configs.mkdir()
