@@ -574,49 +574,6 @@ def note_drops(i, senders, stamps, drops):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def sorted_difference(a, b):  # pragma: no cover - compiled
-    """Elements of sorted unique ``a`` that are not in sorted unique ``b``, sorted."""
-    out = np.empty(a.shape[0], dtype=a.dtype)
-    return out[: difference_into(a, b, out, 0)]
-
-
-@njit(cache=True)
-def difference_into(a, b, out, top):  # pragma: no cover - compiled
-    """``sorted_difference(a, b)`` written to ``out`` from ``top``; returns the new top."""
-    q = 0
-    for r in range(a.shape[0]):
-        while q < b.shape[0] and b[q] < a[r]:
-            q += 1
-        if q >= b.shape[0] or b[q] != a[r]:
-            out[top] = a[r]
-            top += 1
-    return top
-
-
-@njit(cache=True)
-def set_changes(sizes, sets, count):  # pragma: no cover - compiled
-    """``sorted_difference`` both ways for ``count`` neighbour set changes, in one call.
-
-    Change q went from ``sets[0, q, :sizes[0, q]]`` to ``sets[1, q, :sizes[1, q]]`` (the
-    buffers ``update_robots`` fills). Returns ``(flat, bounds)``: its gained ids are
-    ``flat[bounds[q, 0]:bounds[q, 1]]`` and its lost ids ``flat[bounds[q, 1]:bounds[q, 2]]``.
-    """
-    total = 0
-    for q in range(count):
-        total += sizes[0, q] + sizes[1, q]
-    flat = np.empty(total, dtype=np.int64)
-    bounds = np.empty((count, 3), dtype=np.int64)
-    top = 0
-    for q in range(count):
-        old = sets[0, q, : sizes[0, q]]
-        new = sets[1, q, : sizes[1, q]]
-        bounds[q, 0] = top
-        top = bounds[q, 1] = difference_into(new, old, flat, top)
-        top = bounds[q, 2] = difference_into(old, new, flat, top)
-    return flat, bounds
-
-
-@njit(cache=True)
 def state_at(i, t, p, v, u, stamp):  # pragma: no cover - compiled
     """``(x, y, vx, vy)`` of robot ``i`` at ``t``; twin of ``Kinematics.positions_at``."""
     tau = t - stamp[i]

@@ -53,6 +53,25 @@ _DELIVERED, _RECEIVER_DOWN = float(CopyStatus.DELIVERED), float(CopyStatus.RECEI
 
 
 @njit(cache=True)
+def log_delivered(values, meta, t_send, t_recv, src, receivers, start, count):  # pragma: no cover
+    """Log ``count`` copies of one packet delivered at ``receivers[start:start + count]``.
+
+    The packet was sent by ``src`` at ``t_send`` and arrived at ``t_recv`` (seconds): the rows
+    ``record_arrivals`` writes for a group whose receivers all listen. The caller has made
+    room.
+    """
+    at = meta[COUNT]
+    for q in range(start, start + count):
+        values[T_SEND, at] = t_send
+        values[T_RECV, at] = t_recv
+        values[SRC, at] = src
+        values[DST, at] = receivers[q]
+        values[STATUS, at] = _DELIVERED
+        at += 1
+    meta[COUNT] = at
+
+
+@njit(cache=True)
 def record_arrivals(
     values, meta, fields, times, receivers, offsets, listening, all_listening
 ):  # pragma: no cover - compiled  # fmt: skip
@@ -64,40 +83,20 @@ def record_arrivals(
     receiver does not listen (``all_listening`` false and ``listening[dst]`` false), as
     ``Channel._deliver`` logs it. The caller has made room (``PacketLog.reserve``).
     """
-    at = meta[COUNT]
     for k in range(fields.shape[0]):
         if offsets is None:
             lo, hi = k, k + 1
         else:
             lo, hi = offsets[k], offsets[k + 1]
-        for q in range(lo, hi):
-            dst = receivers[q]
-            values[T_SEND, at] = fields[k, PACKET_T_SEND]
-            values[T_RECV, at] = times[k]
-            values[SRC, at] = fields[k, PACKET_SRC]
-            values[DST, at] = dst
-            down = not all_listening and not listening[dst]
-            values[STATUS, at] = _RECEIVER_DOWN if down else _DELIVERED
-            at += 1
-    meta[COUNT] = at
-
-
-@njit(cache=True)
-def log_delivered(values, meta, t_send, t_recv, src, receivers, start, count):  # pragma: no cover
-    """Log ``count`` copies of one packet delivered at ``receivers[start:start + count]``.
-
-    The packet was sent by ``src`` at ``t_send`` and arrived at ``t_recv`` (seconds); the rows
-    are ``record_arrivals``' for a group whose receivers all listen. The caller has made room.
-    """
-    at = meta[COUNT]
-    for q in range(start, start + count):
-        values[T_SEND, at] = t_send
-        values[T_RECV, at] = t_recv
-        values[SRC, at] = src
-        values[DST, at] = receivers[q]
-        values[STATUS, at] = _DELIVERED
-        at += 1
-    meta[COUNT] = at
+        first = meta[COUNT]
+        log_delivered(
+            values, meta, fields[k, PACKET_T_SEND], times[k], fields[k, PACKET_SRC], receivers,
+            lo, hi - lo,
+        )  # fmt: skip
+        if not all_listening:
+            for q in range(lo, hi):
+                if not listening[receivers[q]]:
+                    values[STATUS, first + q - lo] = _RECEIVER_DOWN
 
 
 @njit(cache=True)

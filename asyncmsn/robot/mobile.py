@@ -141,7 +141,7 @@ def _normal_precedes(t, eid, limit_t, limit_p, limit_e):  # pragma: no cover - c
 
 @njit(cache=True)
 def _rows_of(a, b, t, i, code, topo_t, topo_ints, top):  # pragma: no cover - compiled
-    # Rows (t, i, j, code) for each j of sorted a not in sorted b (kernels.difference_into).
+    # Rows (t, i, j, code) for each j of sorted a not in sorted b (recorder._differences' test).
     q = 0
     for r in range(a.shape[0]):
         while q < b.shape[0] and b[q] < a[r]:
