@@ -238,8 +238,9 @@ class Simulation:
         """Seconds from the start over which the divergence reference energy is taken."""
         self.stopped: tuple[float, str] | None = None
         """``(time, reason)`` when the run ended early on divergence, else ``None``."""
-        # The ns-3 backend steps ns-3 to each engine event (radio.ns3.sync).
-        self.env = simpy.Environment() if cfg.radio.backend == "native" else Ns3Environment()
+        # The ns-3 backend steps ns-3 to each engine event (radio.ns3.sync). Times are floats
+        # from the start: an int clock would compile every kernel taking a time twice.
+        self.env = simpy.Environment(0.0) if cfg.radio.backend == "native" else Ns3Environment()
         streams = Streams(cfg.seed)
         self.world = None
         if cfg.world is not None:
@@ -529,7 +530,7 @@ class Simulation:
 
     def run(self) -> Result:
         """Run to ``duration``, take a final sample, and build the tables and summary."""
-        self.env.run(until=self.cfg.duration)
+        self.env.run(until=float(self.cfg.duration))
         # The engine stops before the events at the end; copies due then stay in flight.
         end = self.env.now if self.stopped else self.cfg.duration
         self.channel.flush(end, inclusive=False)

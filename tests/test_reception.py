@@ -194,41 +194,48 @@ def brute_force(transmissions, powers_dbm, n, noise_dbm=NOISE_DBM, threshold=-5.
     """Success probability of every copy by the rule, from the whole schedule at once.
 
     ``transmissions``: (src, t) in time order; ``powers_dbm[src][dst]``: received power.
-    Returns {(index of transmission, dst): probability}.
+    Returns {(index of transmission, dst): probability}. Each receiver's copies are taken
+    in arrival order and every quantity is summed over the whole schedule (no windows, no
+    state carried between copies but the lock), so it shares nothing with the medium's
+    bookkeeping.
     """
     noise = 10 ** (noise_dbm / 10)
-    copies = {}  # dst -> list of (start, end, mw, tx index)
-    for k, (src, t) in enumerate(transmissions):
-        for dst in range(n):
-            if dst != src:
-                copies.setdefault(dst, []).append(
-                    (t, t + AIRTIME, 10 ** (powers_dbm[src][dst] / 10), k)
-                )
-    own = {j: [(t, t + AIRTIME) for s, t in transmissions if s == j] for j in range(n)}
+    powers_dbm = np.asarray(powers_dbm, dtype=float)
+    senders = np.array([s for s, _ in transmissions], dtype=int)
+    starts = np.array([t for _, t in transmissions], dtype=float)
+    ends = starts + AIRTIME
     result = {}
-    for j, arriving in copies.items():
+    for j in range(n):
+        arriving = np.flatnonzero(senders != j)  # transmission indices, in time order
+        s_all, e_all = starts[arriving], ends[arriving]
+        mw_all = 10 ** (powers_dbm[senders[arriving], j] / 10)
+        own_s, own_e = starts[senders == j], ends[senders == j]
+        cut_points = np.concatenate([s_all, e_all])
+
+        def interference(t, skip, s_all=s_all, e_all=e_all, mw_all=mw_all):
+            on = (s_all <= t) & (t < e_all)
+            on[skip] = False
+            return mw_all[on].sum()
+
         lock_end = -math.inf
-        for start, end, p, k in arriving:
-
-            def interference(t, _k=k, _all=arriving):
-                return sum(q for s, e, q, kk in _all if kk != _k and s <= t < e)
-
-            deaf = any(ts < end and start < te + turn for ts, te in own[j])
+        for position, k in enumerate(arriving.tolist()):
+            start, end, p = s_all[position], e_all[position], mw_all[position]
+            deaf = bool(np.any((own_s < end) & (start < own_e + turn)))
             if start < lock_end or deaf:
                 result[(k, j)] = 0.0
                 continue
-            if 10 * math.log10(p / (noise + interference(start))) <= threshold:
+            if 10 * math.log10(p / (noise + interference(start, position))) <= threshold:
                 result[(k, j)] = 0.0
                 continue
             lock_end = end
-            cuts = sorted(
-                {start, end} | {x for s, e, _, _ in arriving for x in (s, e) if start < x < end}
-            )
+            inside = cut_points[(start < cut_points) & (cut_points < end)]
+            cuts = np.unique(np.concatenate([[start, end], inside]))
             prob = 1.0
             for lo, hi in itertools.pairwise(cuts):
-                prob *= (1 - ber_by_hand(p / (noise + interference(lo)))) ** ((hi - lo) * 250e3)
+                sinr = p / (noise + interference(lo, position))
+                prob *= (1 - ber_by_hand(sinr)) ** ((hi - lo) * 250e3)
             # The receiver transmitting during the lock spoils it.
-            if any(start < ts < end for ts, _ in own[j]):
+            if np.any((start < own_s) & (own_s < end)):
                 prob = 0.0
             result[(k, j)] = prob
     return result
