@@ -77,3 +77,20 @@ def hex_stability_text(tmp_path_factory) -> str:
 def hex_stability(hex_stability_text) -> dict:
     """The shared report of ``hex_stability_text``, parsed afresh for the test."""
     return json.loads(hex_stability_text)
+
+
+def pytest_configure(config):
+    """Compile the kernels before xdist starts its workers, so that they load them cached.
+
+    Workers that start on a cold cache each compile the same kernels side by side; two warm-up
+    processes (``asyncmsn.warmup``) share that work instead. On a warm cache this only loads
+    the kernels, a few seconds.
+    """
+    workers = config.getoption("numprocesses", default=None)
+    if getattr(config, "workerinput", None) is not None or not workers or workers == 1:
+        return  # an xdist worker, or no workers to come
+    if os.environ.get("ASYNCMSN_JIT") == "0" or config.getoption("collectonly"):
+        return
+    from asyncmsn.warmup import warm_in_parallel
+
+    warm_in_parallel()

@@ -1,13 +1,10 @@
 """Interpreted kernels (``ASYNCMSN_JIT=0``, ``asyncmsn.jit``) give the compiled ones' results.
 
 ``asyncmsn run`` interprets the kernels of a small scenario, so a scenario's numbers must not
-depend on the mode. One subprocess runs every case below with interpreted kernels (the mode
-is chosen once per process) and prints a digest of each run's summary and tables; this process
-runs them compiled. The cases reach every file of kernels: the spring update and its arrivals
-and odometry (holonomic, with loss, latency and faults), the unicycle's, walls and obstacles
-(impact, repulsive readings), the beacon calendar and compiled broadcast of a radio-only
-fleet, the compiled MAC on the SINR medium, Lloyd's cells, and the swept raster of a
-formation reference.
+depend on the mode. One subprocess runs every case with interpreted kernels (the mode is
+chosen once per process) and prints a digest of each run's summary and tables; this process
+runs them compiled. The cases are ``asyncmsn.warmup.SCENARIOS``, which between them reach every
+file of kernels (the same runs compile the kernels ahead of a parallel test run).
 """
 
 import hashlib
@@ -20,25 +17,10 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from asyncmsn.warmup import SCENARIOS, run_scenario
+
 ROOT = Path(__file__).resolve().parent.parent
-SHORT = ["robots.count=10", "duration=3"]
-FAULTS = (
-    "faults=[{kind: crash, robots: [3], at: 1}, {kind: freeze, robots: [4], at: 0.5, "
-    "duration: 1}, {kind: mute, robots: [5], at: 1, duration: 1}, "
-    "{kind: deaf, robots: [6], at: 1.5, duration: 1}]"
-)
-CASES = {
-    "spring": (None, SHORT),
-    "faults": (None, [*SHORT, FAULTS]),
-    "unicycle": ("configs/unicycle_deploy.yaml", ["robots.count=8", "duration=2"]),
-    "obstacles": ("configs/obstacles.yaml", ["robots.count=10", "duration=3",
-                  "faults.0.at=1"]),
-    "radio_only": (None, [*SHORT, "controller.enabled=false"]),
-    "csma_sinr": (None, [*SHORT, "controller.enabled=false", "radio.mac.kind=csma"]),
-    "csma_moving": (None, [*SHORT, "radio.mac.kind=csma"]),
-    "lloyd": (None, [*SHORT, "controller.kind=lloyd"]),
-    "formation": ("configs/formation_sweep.yaml", ["duration=6"]),
-}  # fmt: skip
+CASES = SCENARIOS
 
 SCRIPT = """
 import json, sys
@@ -52,12 +34,7 @@ assert "numba" not in sys.modules, "numba was imported by an interpreted run"
 
 def digest(name: str) -> str:
     """SHA-256 of case ``name``'s summary and every table, run in this process's mode."""
-    from asyncmsn.config import load_config
-    from asyncmsn.simulation import Simulation
-
-    path, overrides = CASES[name]
-    cfg = load_config(ROOT / path if path else None, overrides)
-    result = Simulation(cfg).run()
+    result = run_scenario(name)
     sha = hashlib.sha256(json.dumps(result.summary, sort_keys=True, default=str).encode())
     for table_name in sorted(result.tables):
         table = result.tables[table_name]
