@@ -10,8 +10,10 @@ import json
 
 import pytest
 
+import asyncmsn.recording.recorder as recorder_module
 import asyncmsn.simulation as simulation_module
-from asyncmsn.robot import mobile
+from asyncmsn.recording import columns
+from asyncmsn.recording.columns import ColumnLog
 from asyncmsn.robot.mobile import MobileBeacons
 from asyncmsn.simulation import Simulation
 from tests.helpers import scenario
@@ -57,7 +59,7 @@ def mobile_cfg(faults=(), robots=None, radio=None, **sections):
 
 COVERED = {
     "plain": mobile_cfg(),
-    # Tables grow past their first capacity; the topology buffer grows from 4 rows.
+    # Tables grow past their first capacity; the topology log fills chunks of 4, then 64 rows.
     "dense": mobile_cfg(robots={"placement": {"box": [0, 0, 50, 50]}}),
     "synchronous": mobile_cfg(radio={"jitter": 0.0, "latency": 0.001}),
     "constant-lossless": mobile_cfg(radio={"latency": 0.002, "loss": 0.0}),
@@ -87,7 +89,8 @@ NOT_COVERED = {
 
 @pytest.mark.parametrize("cfg", COVERED.values(), ids=COVERED.keys())
 def test_mobile_calendar_equals_a_process_per_robot(cfg, monkeypatch):
-    monkeypatch.setattr(mobile, "TOPOLOGY_ROWS", 4)
+    monkeypatch.setattr(recorder_module, "ColumnLog", lambda width: ColumnLog(width, 4))
+    monkeypatch.setattr(columns, "CHUNK", 64)
     sim, beacons, fast = run_with(cfg, monkeypatch)
     assert isinstance(beacons, MobileBeacons) and beacons.active  # it ran them to the end
     assert all(robot.in_calendar for robot in sim.robots)
@@ -98,7 +101,7 @@ def test_mobile_calendar_equals_a_process_per_robot(cfg, monkeypatch):
     assert_same(fast, slow)
     assert [r.seq for r in sim.robots] == [r.seq for r in slow_sim.robots]
     if cfg is COVERED["dense"]:  # the compiled calls asked for room, and got it
-        assert sim.fleet.tables.capacity > 16 and len(beacons._topo_t) > 4
+        assert sim.fleet.tables.capacity > 16 and len(sim.recorder.topology_log._full) > 2
     if cfg is COVERED["packet-log"]:
         assert len(fast.tables["packets"]) > 4096 and sim.channel.log._full
 

@@ -15,35 +15,11 @@ import pandas as pd
 from asyncmsn import kernel_cache
 from asyncmsn.jit import njit
 from asyncmsn.radio.packetlog import STATUS_NAMES, PacketLog
-from asyncmsn.recording import columns
-from asyncmsn.recording.columns import COUNT, ColumnLog
+from asyncmsn.recording import columns, topology
+from asyncmsn.recording.columns import COUNT, ON, ColumnLog
+from asyncmsn.recording.topology import EVENT, EVENTS, NEIGHBOUR, ROBOT, T, differences
 
-TOPOLOGY_EVENTS = ["gained", "lost"]
 FAULT_EVENTS = ["injected", "ended", "detected", "rejected"]
-T, ROBOT, NEIGHBOUR, EVENT = range(4)
-"""Rows of the topology log's chunks (``recording.columns``)."""
-
-
-@njit(cache=True)
-def _differences(values, at, on, t, robot, old, new):  # pragma: no cover - compiled
-    """Rows for one change ``old -> new`` (sorted ids) from row ``at``: gained, then lost.
-
-    Written only when ``on``; returns the row after them (counted either way).
-    """
-    for side in range(2):
-        a, b = (new, old) if side == 0 else (old, new)
-        q = 0
-        for r in range(a.shape[0]):
-            while q < b.shape[0] and b[q] < a[r]:
-                q += 1
-            if q >= b.shape[0] or b[q] != a[r]:
-                if on:
-                    values[T, at] = t
-                    values[ROBOT, at] = robot
-                    values[NEIGHBOUR, at] = a[r]
-                    values[EVENT, at] = side
-                at += 1
-    return at
 
 
 @njit(cache=True)
@@ -64,7 +40,7 @@ def record_changes(values, meta, on, times, robots, sizes, sets, count):  # prag
     for q in range(count):
         old = sets[0, q, : sizes[0, q]]
         new = sets[1, q, : sizes[1, q]]
-        at = _differences(values, at, on, times[q], robots[q], old, new)
+        at = differences(values, at, on, times[q], robots[q], old, new)
     if on:
         meta[COUNT] = at
     return at - start
@@ -76,7 +52,7 @@ def record_change(values, meta, on, t, robot, old, new):  # pragma: no cover - c
     start = meta[COUNT]
     if on and start + old.shape[0] + new.shape[0] > values.shape[1]:
         return -1
-    at = _differences(values, start, on, t, robot, old, new)
+    at = differences(values, start, on, t, robot, old, new)
     if on:
         meta[COUNT] = at
     return at - start
@@ -96,8 +72,19 @@ class Recorder:
         self._states: list[dict[str, np.ndarray]] = []
         self._metrics: list[dict[str, float]] = []
         self._topology = ColumnLog(4)
+        self._topology.meta[ON] = int(log_topology)
         self._faults: list[tuple[float, str, int, int, str, float, float]] = []
         self.topology_events = 0
+
+    @property
+    def topology_log(self) -> ColumnLog:
+        """The topology log (``recording.topology`` rows; ``meta[ON]`` 0 when not kept).
+
+        Compiled writers (``robot.mobile``) write rows into it with
+        ``recording.topology.differences`` and add the events they make to
+        ``topology_events`` themselves.
+        """
+        return self._topology
 
     def sample_states(
         self,
@@ -169,19 +156,6 @@ class Recorder:
             rows = record_changes(log.values, log.meta, on, times, robots, sizes, sets, count)
         self.topology_events += rows
 
-    def topology_rows(
-        self, t: np.ndarray, robot: np.ndarray, neighbour: np.ndarray, event: np.ndarray
-    ) -> None:
-        """Record topology rows as they are, computed elsewhere (``robot.mobile``).
-
-        Row k: ``robot[k]`` gained (``event[k]`` 0) or lost (1) ``neighbour[k]`` at ``t[k]``,
-        seconds: the rows ``topology_change`` keeps, in its order, for the changes they stand
-        for. They count as events whether logged or not.
-        """
-        self.topology_events += len(t)
-        if self.log_topology:
-            self._topology.append(len(t), t, robot, neighbour, event)
-
     def fault(
         self,
         t: float,
@@ -238,7 +212,7 @@ class Recorder:
             )
         )
         codes = rows[EVENT].astype(np.int8)
-        frame["event"] = pd.Categorical.from_codes(codes, categories=TOPOLOGY_EVENTS)
+        frame["event"] = pd.Categorical.from_codes(codes, categories=EVENTS)
         return frame
 
     def packets_table(self) -> pd.DataFrame | None:
@@ -255,4 +229,4 @@ class Recorder:
         return frame
 
 
-kernel_cache.follow(sys.modules[__name__], columns)
+kernel_cache.follow(sys.modules[__name__], columns, topology)

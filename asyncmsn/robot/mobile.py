@@ -19,8 +19,9 @@ A copy is stored and its receiver updated at its own arrival time as
 ``arrivals.receive_copies`` does (``kernels.store_one``, ``kernels.spring_update``); a beacon
 goes out as ``Beacons`` sends it (``beacons._beacon_state``, ``radio.compiled.broadcast``) and
 its robot updates after it when ``t - last_update > timeout``, as ``Robot.run`` does. Changes
-of neighbour set are written, row by row, into arrays (``t, robot, neighbour, gained/lost``)
-that the recorder takes as they are (``Recorder.topology_rows``); stale senders dropped are
+of neighbour set are written, row by row, straight into the recorder's topology log
+(``Recorder.topology_log``, through ``recording.topology.differences`` as
+``Recorder.topology_change`` writes them) and counted as its events; stale senders dropped are
 noted with their times and reported to ``Fleet.on_drop`` in order after the call (its one
 user, failure detection, reads only what foreign events change). The engine's counter and
 the channel's and fleet's counts are brought up to date after every call.
@@ -70,21 +71,17 @@ from asyncmsn.radio import channel as channel_module
 from asyncmsn.radio.calendar import GROUP_BITS, GROUPS
 from asyncmsn.radio.channel import Channel, CopyStatus
 from asyncmsn.radio.draws import UniformBlock
-from asyncmsn.recording import columns
+from asyncmsn.recording import columns, topology
 from asyncmsn.robot import beacons
 from asyncmsn.robot.beacons import HELD, JITTER_DRAWS, NEXT_EID, Beacons
 
 DONE, MORE_JITTER, TABLE_FULL, MORE_ROOM = 0, 2, 3, 4
 """What ``run_mobile`` returns besides ``radio.compiled.broadcast``'s negative codes: done,
 a robot's jitter draws are used up, the first group's receiver has a full table, or the
-topology or drop buffers need room; on any but ``DONE`` the first item has not run."""
-S_BEACONS, S_IN_RANGE, S_KEPT, S_COPIES, S_UPDATES, S_AUX = range(6)
-"""Fields of ``run_mobile``'s ``stats``: counts, then the robot short of jitter draws or the
-topology rows the first item needs."""
-TOP = 0
-"""Field of ``topo_meta``: rows written."""
-TOPOLOGY_ROWS = 4096
-"""Initial rows of the topology buffer."""
+topology log's chunk needs room; on any but ``DONE`` the first item has not run."""
+S_BEACONS, S_IN_RANGE, S_KEPT, S_COPIES, S_UPDATES, S_TOPOLOGY, S_AUX = range(7)
+"""Fields of ``run_mobile``'s ``stats``: counts (``S_TOPOLOGY`` the topological events, logged
+or not), then the robot short of jitter draws or the topology rows the first item needs."""
 
 
 if jit.compiled():
@@ -140,37 +137,33 @@ def _normal_precedes(t, eid, limit_t, limit_p, limit_e):  # pragma: no cover - c
 
 
 @njit(cache=True)
-def _rows_of(a, b, t, i, code, topo_t, topo_ints, top):  # pragma: no cover - compiled
-    # Rows (t, i, j, code) for each j of sorted a not in sorted b (recorder._differences' test).
-    q = 0
-    for r in range(a.shape[0]):
-        while q < b.shape[0] and b[q] < a[r]:
-            q += 1
-        if q >= b.shape[0] or b[q] != a[r]:
-            topo_t[top] = t
-            topo_ints[top, 0] = i
-            topo_ints[top, 1] = a[r]
-            topo_ints[top, 2] = code
-            top += 1
-    return top
+def _note_topology(i, t, chosen, m, nbr, nbr_count, topo, topo_meta, stats):  # pragma: no cover
+    """Hold ``chosen[:m]`` as robot ``i``'s set; log its gains, then losses, at ``t``.
 
-
-@njit(cache=True)
-def _note_topology(
-    i, t, chosen, m, nbr, nbr_count, topo_t, topo_ints, topo_meta
-):  # pragma: no cover - compiled  # fmt: skip
-    """Hold ``chosen[:m]`` as robot ``i``'s set; write its gains, then losses, as rows at ``t``.
-
-    The rows ``Recorder.topology_change`` keeps for the change (``note_set``'s comparison).
+    The rows and events ``Recorder.topology_change`` makes of the change (``note_set``'s
+    comparison), written into the topology log's chunk ``topo`` (room for ``2 * capacity``
+    rows checked by the caller).
     """
     before = nbr_count[i]
     if kernels.same_ids(chosen[:m], nbr[i, :before]):
         return
-    top = _rows_of(chosen[:m], nbr[i, :before], t, i, 0, topo_t, topo_ints, topo_meta[TOP])
-    top = _rows_of(nbr[i, :before], chosen[:m], t, i, 1, topo_t, topo_ints, top)
-    topo_meta[TOP] = top
+    on = topo_meta[columns.ON] != 0
+    start = topo_meta[columns.COUNT]
+    at = topology.differences(topo, start, on, t, i, nbr[i, :before], chosen[:m])
+    if on:
+        topo_meta[columns.COUNT] = at
+    stats[S_TOPOLOGY] += at - start
     nbr[i, :m] = chosen[:m]
     nbr_count[i] = m
+
+
+@njit(cache=True)
+def _no_room(topo, topo_meta, drops, rows):  # pragma: no cover - compiled
+    # Whether updates that may drop `rows` table rows (and so change sets of at most
+    # 2 * rows ids) could overrun the drop buffer or the topology log's chunk.
+    if drops[0, 0] + rows >= drops.shape[0]:
+        return True
+    return topo_meta[columns.ON] != 0 and topo_meta[columns.COUNT] + 2 * rows > topo.shape[1]
 
 
 @njit(cache=True)
@@ -187,7 +180,7 @@ def _table_full(ids, size, i, src):  # pragma: no cover - compiled
 @njit(cache=True)
 def _update(
     i, t, p, v, u, tstamp, odometer, snapshot, bounds, ids, tseq, data, size, clock, drops,
-    drop_times, nbr, nbr_count, times, up, work, topo_t, topo_ints, topo_meta,
+    drop_times, nbr, nbr_count, times, up, work, topo, topo_meta, stats,
 ):  # pragma: no cover - compiled  # fmt: skip
     """Robot ``i``'s whole update at ``t`` (``spring_update``), its drops and changes noted."""
     timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax = up
@@ -200,7 +193,7 @@ def _update(
     )  # fmt: skip
     for d in range(dropped + 1, np.int64(drops[0, 0]) + 1):
         drop_times[d] = t
-    _note_topology(i, t, chosen, m, nbr, nbr_count, topo_t, topo_ints, topo_meta)
+    _note_topology(i, t, chosen, m, nbr, nbr_count, topo, topo_meta, stats)
 
 
 @njit(cache=True)
@@ -209,7 +202,7 @@ def run_mobile(
     limit_p, limit_e, extra, bparams, t_ref, margin, bounds, indptr, indices, p, v, u, tstamp,
     odometer, range2, qids, qpos, qwork, rows, ints, links, arena, cmeta, loss_u, loss_at,
     delay_u, delay_at, out, log, log_meta, snapshot, ids, tseq, data, size, drops, drop_times,
-    nbr, nbr_count, times, uparams, topo_t, topo_ints, topo_meta, stats,
+    nbr, nbr_count, times, uparams, topo, topo_meta, stats,
 ):  # pragma: no cover - compiled  # fmt: skip
     """Run, in key order, every beacon instant and copy whose key precedes the limit.
 
@@ -219,8 +212,8 @@ def run_mobile(
     (``times[i, 0]`` is its last update); the calendar's groups (``rows`` .. ``cmeta``) are
     taken first to last, each copy stored in its receiver's table (``ids`` .. ``size``) and the
     receiver updated at the copy's arrival (``uparams``: ``kernels.P_*``). Dropped senders go to
-    ``drops`` with their times in ``drop_times``, changes of neighbour set to the topology rows
-    (``topo_*``), counts to ``stats`` (``S_*``).
+    ``drops`` with their times in ``drop_times``, changes of neighbour set to the topology log's
+    chunk (``topo``, ``topo_meta``: ``recording.columns``), counts to ``stats`` (``S_*``).
 
     Returns:
         ``DONE``, ``MORE_JITTER`` (robot ``stats[S_AUX]`` needs draws), ``TABLE_FULL``,
@@ -245,9 +238,7 @@ def run_mobile(
             if not _urgent_precedes(t, ints[s, 0] >> GROUP_BITS, limit_t, limit_p, limit_e):
                 break
             start, count = ints[s, 1], ints[s, 2]
-            if topo_meta[TOP] + 2 * cap * count > topo_t.shape[0] or (
-                drops[0, 0] + cap * count >= drops.shape[0]
-            ):
+            if _no_room(topo, topo_meta, drops, cap * count):
                 stats[S_AUX] = 2 * cap * count
                 code = MORE_ROOM
                 break
@@ -285,8 +276,8 @@ def run_mobile(
                 kernels.store_one(ids, tseq, data, size, i, src, pseq, x, y, vx, vy, stamp)
                 _update(
                     i, t, p, v, u, tstamp, odometer, snapshot, bounds, ids, tseq, data, size,
-                    clock, drops, drop_times, nbr, nbr_count, times, up, work, topo_t,
-                    topo_ints, topo_meta,
+                    clock, drops, drop_times, nbr, nbr_count, times, up, work, topo, topo_meta,
+                    stats,
                 )  # fmt: skip
             stats[S_COPIES] += count
             stats[S_UPDATES] += count
@@ -295,7 +286,7 @@ def run_mobile(
         t = at[i]
         if not _normal_precedes(t, eid[i], limit_t, limit_p, limit_e):
             break
-        if topo_meta[TOP] + 2 * cap > topo_t.shape[0] or drops[0, 0] + cap >= drops.shape[0]:
+        if _no_room(topo, topo_meta, drops, cap):
             stats[S_AUX] = 2 * cap
             code = MORE_ROOM
             break
@@ -320,8 +311,8 @@ def run_mobile(
             # Heard nothing for longer than the timeout: it forgets the silent (Robot.run).
             _update(
                 i, t, p, v, u, tstamp, odometer, snapshot, bounds, ids, tseq, data, size,
-                clock, drops, drop_times, nbr, nbr_count, times, up, work, topo_t, topo_ints,
-                topo_meta,
+                clock, drops, drop_times, nbr, nbr_count, times, up, work, topo, topo_meta,
+                stats,
             )  # fmt: skip
             stats[S_UPDATES] += 1
         at[i] = t + beacons._next_wait(i, base_period, jitter, clock, ju, jat)
@@ -358,9 +349,6 @@ class MobileBeacons(Beacons):
         """Whether the robots' instants and the copies run here (false once handed over)."""
         self._wake_priority = NORMAL
         self._mstats = np.zeros(S_AUX + 1, dtype=np.int64)
-        self._topo_t = np.zeros(TOPOLOGY_ROWS)
-        self._topo_ints = np.zeros((TOPOLOGY_ROWS, 3), dtype=np.int64)
-        self._topo_meta = np.zeros(1, dtype=np.int64)
         self._drop_times = np.zeros(len(fleet._drops))
         self._drawn = np.zeros(self.n, dtype=bool)
         """Robots whose first block of jitter draws ``_start`` took without its object."""
@@ -517,13 +505,13 @@ class MobileBeacons(Beacons):
             loss.values, loss.position, delay.values, delay.position, channel._out,
             *channel.log_arrays, index.snapshot, tables.ids, tables.seq, tables.data, tables.size,
             fleet._drops, self._drop_times, fleet._nbr, fleet._nbr_count, fleet._times,
-            fleet._params, self._topo_t, self._topo_ints, self._topo_meta, self._mstats,
+            fleet._params, *fleet.recorder.topology_log.arrays, self._mstats,
         )  # fmt: skip
 
     def _account(self) -> None:
         """Bring the counts, drops and topology rows of the last call to their owners."""
         channel, fleet, stats = self.channel, self.fleet, self._mstats
-        beacons_sent, in_range, kept, copies, updates = stats[:S_AUX].tolist()
+        beacons_sent, in_range, kept, copies, updates, events = stats[:S_AUX].tolist()
         stats[:S_AUX] = 0
         channel.broadcasts += beacons_sent
         counts = channel.counts
@@ -532,13 +520,7 @@ class MobileBeacons(Beacons):
         counts[CopyStatus.IN_FLIGHT] += kept - copies
         counts[CopyStatus.DELIVERED] += copies
         fleet.updates += updates
-        top = int(self._topo_meta[TOP])
-        if top:
-            self._topo_meta[TOP] = 0
-            ints = self._topo_ints[:top]
-            fleet.recorder.topology_rows(
-                self._topo_t[:top].copy(), ints[:, 0].copy(), ints[:, 1].copy(), ints[:, 2].copy()
-            )
+        fleet.recorder.topology_events += events
         drops = fleet._drops
         count = int(drops[0, 0])
         if count:
@@ -563,13 +545,9 @@ class MobileBeacons(Beacons):
             fleet._fit_neighbour_store(fleet.tables.capacity)
             self._drop_times = np.zeros(len(fleet._drops))
         elif code == MORE_ROOM:
-            # The rows and drops of the last call are taken (_account): room unless the
-            # first item alone needs more rows than the buffer has.
-            need = int(self._mstats[S_AUX])
-            if need > len(self._topo_t):
-                size = max(2 * len(self._topo_t), need)
-                self._topo_t = np.zeros(size)
-                self._topo_ints = np.zeros((size, 3), dtype=np.int64)
+            # The drops of the last call are taken (_account); the topology log may need a
+            # chunk.
+            fleet.recorder.topology_log.reserve(int(self._mstats[S_AUX]))
         else:
             channel.prepare(code, float(self.at[self.heap[0]]))
 
