@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from asyncmsn.radio.calendar import GROUP_BITS, Calendar
+from asyncmsn.radio.calendar import GROUP_BITS, TOP, Calendar
 from asyncmsn.radio.draws import UniformBlock
 
 
@@ -45,6 +45,31 @@ def test_groups_come_out_in_engine_order_through_growth(seed):
             np.testing.assert_array_equal(fields, want[3])
         assert len(calendar) == len(reference)
         assert calendar.copies == sum(len(group[2]) for group in reference)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_groups_come_out_in_engine_order_through_filling_and_draining(seed):
+    """A burst of pushes grows the arena; drained, then steady, the calendar compacts it."""
+    rng = np.random.default_rng(seed)
+    calendar, reference, eid, compacted = Calendar(2), [], 0, 0
+    for step in range(5000):
+        push = 0.9 if step < 300 else 0.1 if step < 550 else 0.33
+        if rng.random() < push or not reference:
+            eid += 1
+            now, receivers, delays, fields = random_broadcast(rng, step)
+            top = calendar.meta[TOP]
+            calendar.add(now, eid, delays, receivers, fields)
+            compacted += calendar.meta[TOP] < top
+            reference += reference_groups(now, eid, receivers, delays, fields)
+            reference.sort(key=lambda group: group[:2])
+        else:
+            arrival, order, fields, receivers = calendar.take_group()
+            want = reference.pop(0)
+            assert (arrival, order, receivers.tolist()) == tuple(want[:3])
+            np.testing.assert_array_equal(fields, want[3])
+        assert len(calendar) == len(reference)
+        assert calendar.copies == sum(len(group[2]) for group in reference)
+    assert compacted
 
 
 @pytest.mark.parametrize("seed", range(6))

@@ -98,7 +98,11 @@ def room(ints, links, arena, meta, groups, copies):  # pragma: no cover - compil
         return False
     if meta[TOP] + copies <= arena.shape[0]:
         return True
-    if meta[COPIES] + copies > arena.shape[0]:
+    # Compacting sorts the groups held: only while they take at most a quarter of the arena,
+    # so that the pushes until the next one (at least three times as many copies) pay for it;
+    # else the caller grows the arena. (At three quarters, compacting every few hundred
+    # copies was a fifth of the mobile benchmark's compiled call.)
+    if 4 * (meta[COPIES] + copies) > arena.shape[0]:
         return False
     # Move every held group's receivers down, in the order they lie, to the bottom.
     held = meta[GROUPS]

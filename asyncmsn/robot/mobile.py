@@ -112,7 +112,9 @@ def _prefetch_robot(
     for r in (0, min(8, last)):
         _prefetch(ids, j, r)
         _prefetch(tseq, j, r)
-    for r in range(0, min(16, data.shape[1]), 2):
+    # Every row (40 bytes; the lines they start in are not known here): a hint for a line
+    # already asked for costs next to nothing, a line missed a wait.
+    for r in range(min(16, data.shape[1])):
         _prefetch(data, j, r)
 
 
@@ -273,6 +275,11 @@ def run_mobile(
                 )  # fmt: skip
             for r in range(count):
                 i = arena[start + r]
+                if r + 1 < count:
+                    _prefetch_robot(
+                        arena[start + r + 1], p, v, u, tstamp, odometer, snapshot, ids, tseq,
+                        data, size, clock, nbr, nbr_count, times,
+                    )  # fmt: skip
                 kernels.store_one(ids, tseq, data, size, i, src, pseq, x, y, vx, vy, stamp)
                 _update(
                     i, t, p, v, u, tstamp, odometer, snapshot, bounds, ids, tseq, data, size,
