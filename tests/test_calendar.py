@@ -26,35 +26,15 @@ def reference_groups(now, eid, receivers, delays, fields):
     ]
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_groups_come_out_in_engine_order_through_growth(seed):
-    """Random pushes and pops from a tiny calendar (it grows and compacts) match a sorted list."""
-    rng = np.random.default_rng(seed)
-    calendar, reference, eid = Calendar(2), [], 0
-    for step in range(2000):
-        if rng.random() < 0.55 or not reference:
-            eid += 1
-            now, receivers, delays, fields = random_broadcast(rng, step)
-            calendar.add(now, eid, delays, receivers, fields)
-            reference += reference_groups(now, eid, receivers, delays, fields)
-            reference.sort(key=lambda group: group[:2])
-        else:
-            arrival, order, fields, receivers = calendar.take_group()
-            want = reference.pop(0)
-            assert (arrival, order, receivers.tolist()) == tuple(want[:3])
-            np.testing.assert_array_equal(fields, want[3])
-        assert len(calendar) == len(reference)
-        assert calendar.copies == sum(len(group[2]) for group in reference)
+def pushes_and_pops_match_a_sorted_list(rng, steps, push):
+    """Random pushes (with probability ``push(step)``) and pops against a sorted list.
 
-
-@pytest.mark.parametrize("seed", [0, 1])
-def test_groups_come_out_in_engine_order_through_filling_and_draining(seed):
-    """A burst of pushes grows the arena; drained, then steady, the calendar compacts it."""
-    rng = np.random.default_rng(seed)
+    Returns:
+        How many pushes compacted the arena (its top went down with groups held).
+    """
     calendar, reference, eid, compacted = Calendar(2), [], 0, 0
-    for step in range(5000):
-        push = 0.9 if step < 300 else 0.1 if step < 550 else 0.33
-        if rng.random() < push or not reference:
+    for step in range(steps):
+        if rng.random() < push(step) or not reference:
             eid += 1
             now, receivers, delays, fields = random_broadcast(rng, step)
             top = calendar.meta[TOP]
@@ -69,7 +49,21 @@ def test_groups_come_out_in_engine_order_through_filling_and_draining(seed):
             np.testing.assert_array_equal(fields, want[3])
         assert len(calendar) == len(reference)
         assert calendar.copies == sum(len(group[2]) for group in reference)
-    assert compacted
+    return compacted
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_groups_come_out_in_engine_order_through_growth(seed):
+    """Random pushes and pops from a tiny calendar (it grows) match a sorted list."""
+    pushes_and_pops_match_a_sorted_list(np.random.default_rng(seed), 2000, lambda step: 0.55)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_groups_come_out_in_engine_order_through_filling_and_draining(seed):
+    """A burst of pushes grows the arena; drained, then steady, the calendar compacts it."""
+    rng = np.random.default_rng(seed)
+    push = lambda step: 0.9 if step < 300 else 0.1 if step < 550 else 0.33  # noqa: E731
+    assert pushes_and_pops_match_a_sorted_list(rng, 5000, push)
 
 
 @pytest.mark.parametrize("seed", range(6))
