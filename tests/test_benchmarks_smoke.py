@@ -40,9 +40,10 @@ RATIO_KEYS = [
 ]
 
 
-def run_one(case: str) -> dict:
+def last_json_line(script, *args: str) -> dict:
+    """Run a benchmark script in a subprocess; the JSON line it prints last."""
     out = subprocess.run(
-        [sys.executable, str(THROUGHPUT), "--one", case, "60", "0.5"],
+        [sys.executable, str(script), *args],
         capture_output=True,
         text=True,
         timeout=120,
@@ -50,6 +51,10 @@ def run_one(case: str) -> dict:
         cwd=ROOT,
     )
     return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def run_one(case: str) -> dict:
+    return last_json_line(THROUGHPUT, "--one", case, "60", "0.5")
 
 
 @pytest.mark.parametrize("case", ["radio", "mobile"])
@@ -205,13 +210,15 @@ def test_scaling_table_smoke(tmp_path):
 
 def test_packet_log_cost_one_run():
     """One run of ``packet_log_cost.py`` with the log on (after its warm-up): rows logged."""
-    out = subprocess.run(
-        [sys.executable, str(PACKET_LOG_COST), "--one", "radio", "40", "0.3", "on"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=True,
-        cwd=ROOT,
-    )
-    row = json.loads(out.stdout.strip().splitlines()[-1])
+    row = last_json_line(PACKET_LOG_COST, "--one", "radio", "40", "0.3", "on")
     assert row["packets"] is True and row["rows"] > 0 and row["sim_seconds"] == 0.3
+
+
+MOBILE_CALL = ROOT / "benchmarks" / "mobile_call.py"
+
+
+@pytest.mark.slow  # about 5 s, most of it the subprocess's imports
+def test_mobile_call_replay_smoke():
+    """``mobile_call.py`` at tiny n: a captured compiled call replayed, its cost per update."""
+    row = last_json_line(MOBILE_CALL, "--n", "40", "--at", "0.2", "--repeat", "2")
+    assert row["updates_per_call"] > 0 and 0 < row["best_us"] <= row["median_us"]
