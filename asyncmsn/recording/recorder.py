@@ -67,14 +67,19 @@ class Recorder:
     """
 
     def __init__(self, log_topology: bool = True, log_packets: bool = False):
-        self.log_topology = log_topology
         self.packets = PacketLog() if log_packets else None
         self._states: list[dict[str, np.ndarray]] = []
         self._metrics: list[dict[str, float]] = []
         self._topology = ColumnLog(4)
+        # Whether the rows are kept lives in the log itself, where compiled writers read it.
         self._topology.meta[ON] = int(log_topology)
         self._faults: list[tuple[float, str, int, int, str, float, float]] = []
         self.topology_events = 0
+
+    @property
+    def log_topology(self) -> bool:
+        """Whether one row per neighbour gained or lost is kept (events are counted anyway)."""
+        return bool(self._topology.meta[ON])
 
     @property
     def topology_log(self) -> ColumnLog:
