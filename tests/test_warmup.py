@@ -9,11 +9,13 @@ import pytest
 
 from asyncmsn import warmup
 
-# Kernels compiled only into a caller built with other flags (``run_contended`` without
-# reference counting) never appear among their own dispatcher's signatures: the caller stands
-# for them. ``jit._libm_hypot`` is the C library's, bound when the module is imported.
+# Kernels called only from other kernels appear among their own dispatcher's signatures only
+# when compiled afresh (a caller loaded from the cache brings them inside it), and never when
+# the caller is built with other flags (``run_contended``, without reference counting): their
+# caller stands for them. ``jit._libm_hypot`` is the C library's, bound at import.
 REACHED_THROUGH = {
     "asyncmsn.radio.contention": "asyncmsn.robot.beacons.run_contended",
+    "asyncmsn.recording.topology": "asyncmsn.robot.mobile.run_mobile",
     "asyncmsn.jit": None,
 }
 
