@@ -154,7 +154,7 @@ def test_exponential_latency_matches_distribution():
 
 
 def test_failed_receiver_gets_nothing():
-    env = simpy.Environment()
+    env = simpy.Environment(0.0)  # float times, as a Simulation keeps them
     kin = Kinematics(np.array([[0.0, 0.0], [10.0, 0.0], [20.0, 0.0]]))
     channel = Channel(
         env,

@@ -222,7 +222,7 @@ def medium_run(positions, radio_range, mac, schedule, latency=0.0, deferred=Fals
 
     ``listed`` maps a sender to the neighbour list its beacons carry.
     """
-    env = simpy.Environment()
+    env = simpy.Environment(0.0)  # float times, as a Simulation keeps them
     kin = Kinematics(np.array(positions, dtype=float))
     channel = Channel(
         env,
@@ -376,7 +376,7 @@ def test_csma_vulnerable_window_is_the_turnaround(turnaround, collide):
 
 
 def test_csma_beacon_of_a_robot_that_fails_while_waiting_is_never_sent():
-    env = simpy.Environment()
+    env = simpy.Environment(0.0)  # float times, as a Simulation keeps them
     kin = Kinematics(np.array(CLIQUE))
     rng = np.random.default_rng(0)
     # Assesses at once and finds the medium idle, then fails during the turnaround.

@@ -191,7 +191,7 @@ def test_repulsive_only_never_pulls():
 
 
 def _one_robot(p, v, u, world_cfg):
-    env = simpy.Environment()
+    env = simpy.Environment(0.0)  # float times, as a Simulation keeps them
     kin = Kinematics(np.array([p], float))
     kin.v[0], kin.u[0] = v, u
     walls = WallContacts(env, kin, World.from_config(world_cfg))
@@ -296,7 +296,7 @@ def test_random_inputs_never_take_a_robot_through_a_wall(inputs, x0, y0):
     world = World.from_config(EVERY_KIND)
     if not world.free([[x0, y0]], margin=1e-3)[0]:
         return
-    env = simpy.Environment()
+    env = simpy.Environment(0.0)  # float times, as a Simulation keeps them
     kin = Kinematics(np.array([[x0, y0]]))
     walls = WallContacts(env, kin, world)
     scale = 8.0
