@@ -109,7 +109,7 @@ def ready(kind, src, t, mac, params, medium, index, kin, draws, cal, slots):  # 
         return 0
     t_ref, margin, bounds, indptr, indices, range2, ids, pos, arrive = index
     p, v, u, tstamp = kin[0], kin[1], kin[2], kin[3]
-    air, count, rec, rec_next = medium[3], medium[4], medium[5], medium[6]
+    rx, rec, rec_next = medium[0], medium[1], medium[2]
     loss_u, loss_at, delay_u, delay_at = draws[0], draws[1], draws[2], draws[3]
     arena, cmeta = cal[3], cal[4]
     m = kernels.query_range(
@@ -126,7 +126,7 @@ def ready(kind, src, t, mac, params, medium, index, kin, draws, cal, slots):  # 
     # Copies start at t or later: room for them starting at t is room enough.
     for k in range(m):
         arrive[k] = t
-    full = _room(ids, arrive, m, air, count, rec, rec_next)
+    full = _room(ids, arrive, m, rx, rec, rec_next)
     if full >= 0:
         return WIDEN
     if full == -2:
@@ -140,7 +140,7 @@ def transmit(fields, t, m, mac, params, medium, index, kin, draws, cal, slots, s
     """``Channel.transmit`` of the packet ``fields`` at ``t``, ``m`` robots in range (``ready``)."""
     indptr, indices, ids, pos, arrive = index[3], index[4], index[6], index[7], index[8]
     p, v, u, tstamp, alive = kin
-    rx, lock, lock_slot, air, count, rec, rec_next, memo = medium
+    rx, rec, rec_next, memo = medium
     loss_u, loss_at, delay_u, delay_at = draws[0], draws[1], draws[2], draws[3]
     codes, mw, delays, packed, work, gains, locks, pairs, senders = scratch
     src = int(fields[0])
@@ -198,9 +198,8 @@ def transmit(fields, t, m, mac, params, medium, index, kin, draws, cal, slots, s
         arrive[k] = t + prop
         delays[k] = prop + airtime
     _put(
-        src, t, airtime, ids, arrive, mw, gains, locks, codes, kept, rx, lock, lock_slot,
-        air, count, rec, rec_next, mac[M_NOISE], mac[M_LOCK],
-        mac[M_RX_TURNAROUND], mac[M_BITRATE], memo,
+        src, t, airtime, ids, arrive, mw, gains, locks, codes, kept, rx, rec, rec_next,
+        mac[M_NOISE], mac[M_LOCK], mac[M_RX_TURNAROUND], mac[M_BITRATE], memo,
     )  # fmt: skip
     if kept == 0:
         return
@@ -273,7 +272,7 @@ def _contend(draw, nb, fields, t, mac, medium, draws, stats, sched):  # pragma: 
     Returns True to transmit now; else ``sched[3]`` is 1 when a step waits (its instant,
     kind and NB in ``sched[:3]``), 0 when the beacon was dropped.
     """
-    rx, lock, air, count = medium[0], medium[1], medium[3], medium[4]
+    rx = medium[0]
     backoff_u, backoff_at = draws[4], draws[5]
     src = int(fields[0])
     sched[3] = 1
@@ -291,7 +290,7 @@ def _contend(draw, nb, fields, t, mac, medium, draws, stats, sched):  # pragma: 
                 sched[2] = nb
                 return False
         draw = True
-        if _busy(src, t, rx, lock, air, count, mac[M_CCA]):
+        if _busy(src, t, rx, mac[M_CCA]):
             stats[S_BUSY] += 1
             if nb >= int(mac[M_MAX_NB]):
                 stats[S_DROPPED] += 1
@@ -417,8 +416,7 @@ class Contention:
         return (
             self.mac,
             self.params,
-            (medium.rx, medium.lock, medium.lock_slot, medium.air, medium.count, medium.rec,
-             medium.rec_next, medium.memo),
+            (medium.rx, medium.rec, medium.rec_next, medium.memo),
             (index.t_ref, index.margin, index.bounds, index.indptr, index.indices, index.range2,
              index.scratch_ids, index.scratch_pos, self.arrive),
             (kin.p, kin.v, kin.u, kin.t, kin.alive),

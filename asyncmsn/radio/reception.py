@@ -35,12 +35,14 @@ Unlike ns-3 3.44, which evaluates a chunk at the interference present at its end
 interferer that ends mid-reception is not counted), chunks here follow every change; with
 frames of equal length the two differ only for an interferer that started before the lock.
 
-The bookkeeping is compiled (numba): per receiver, the copies on the air at it in a small
-table; per locked copy a record (its power, the time its error was accounted to, the log of
-its success probability so far, and log1p(−BER) at its SNR alone, ``_alone``, the chunk most
-copies only ever see), in a ring that grows when full. A broadcast's copies go through one
-call, with ``_alone`` of each copy's power (computed per copy on the slow path, kept per pair
-of static robots by ``radio.contention``: the same function of the same power either way).
+The bookkeeping is compiled (numba): per receiver one row (``SinrMedium.rx``) holding its
+transmission, its lock and the copies on the air at it, side by side because a copy touches
+them all together; per locked copy a record (its power, the time its error was accounted to,
+the log of its success probability so far, and log1p(−BER) at its SNR alone, ``_alone``, the
+chunk most copies only ever see), in a ring that grows when full. A broadcast's copies go
+through one call, with ``_alone`` of each copy's power (computed per copy on the slow path,
+kept per pair of static robots by ``radio.contention``: the same function of the same power
+either way).
 """
 
 from __future__ import annotations
@@ -59,12 +61,15 @@ COLLIDED = -1
 WEAK = -2
 """``transmit``'s code of a copy too weak to lock against noise alone."""
 
-# Columns of the per-receiver state ``rx`` (float) and of the lock records ``rec`` (float).
-TX_START, TX_END, LOCK_END = 0, 1, 2
+# Columns of a receiver's row ``rx`` (float; LOCK .. COUNT hold integers): its transmission,
+# the end of its lock, the lock's record (-1: none), the lock's slot among the copies on the air
+# at it, and how many of those slots are in use; then the slots from AIR on, A_WIDTH each.
+TX_START, TX_END, LOCK_END, LOCK, LOCK_SLOT, COUNT, AIR = 0, 1, 2, 3, 4, 5, 8
+# Fields of a copy on the air at a receiver (slot k at AIR + A_WIDTH k), side by side.
+A_START, A_END, A_POWER, A_WIDTH = 0, 1, 2, 3
+# Columns of the lock records ``rec`` (float).
 R_POWER, R_TIME, R_LOG, R_RX, R_FLAGS, R_ALONE = 0, 1, 2, 3, 4, 5
 F_LIVE, F_DEAF, F_OVERLAP, F_FINAL = 1, 2, 4, 8
-# Fields of a copy on the air at a receiver (``SinrMedium.air``), side by side in memory.
-A_START, A_END, A_POWER = 0, 1, 2
 
 
 MEMO = 1 << 14
@@ -121,35 +126,37 @@ def _alone(p, noise, threshold, memo):  # pragma: no cover - compiled
 
 
 @njit(cache=True, inline="always")
-def _interference(j, t, skip, air, count):  # pragma: no cover - compiled
+def _interference(j, t, skip, rx):  # pragma: no cover - compiled
     """Power in mW on the air at receiver ``j`` at ``t`` (half-open), slot ``skip`` aside."""
     total = 0.0
-    for k in range(count[j]):
-        if k != skip and air[j, k, A_START] <= t < air[j, k, A_END]:
-            total += air[j, k, A_POWER]
+    for k in range(int(rx[j, COUNT])):
+        a = AIR + A_WIDTH * k
+        if k != skip and rx[j, a + A_START] <= t < rx[j, a + A_END]:
+            total += rx[j, a + A_POWER]
     return total
 
 
 @njit(cache=True, inline="always")
-def _advance(j, r, t, rec, slot, air, count, noise, bitrate, memo):
-    # pragma: no cover - compiled
+def _advance(j, r, t, rec, rx, noise, bitrate, memo):  # pragma: no cover - compiled
     """Account the locked record ``r`` at ``j`` from its time up to ``t``, chunk by chunk."""
     u = rec[r, R_TIME]
     if t <= u:
         return
-    own = slot
+    own = int(rx[j, LOCK_SLOT])
     signal = rec[r, R_POWER]
+    count = int(rx[j, COUNT])
     while u < t:
         # The next change of interference after u: a start or an end of another copy.
         nxt = t
-        for k in range(count[j]):
+        for k in range(count):
             if k == own:
                 continue
-            if u < air[j, k, A_START] < nxt:
-                nxt = air[j, k, A_START]
-            if u < air[j, k, A_END] < nxt:
-                nxt = air[j, k, A_END]
-        interference = _interference(j, u, own, air, count)
+            a = AIR + A_WIDTH * k
+            if u < rx[j, a + A_START] < nxt:
+                nxt = rx[j, a + A_START]
+            if u < rx[j, a + A_END] < nxt:
+                nxt = rx[j, a + A_END]
+        interference = _interference(j, u, own, rx)
         if interference == 0.0:
             # A lone chunk: the copy's own SNR, whose log1p(-BER) its record keeps (_alone).
             gain = rec[r, R_ALONE]
@@ -164,8 +171,8 @@ def _advance(j, r, t, rec, slot, air, count, noise, bitrate, memo):
 
 @njit(cache=True)
 def _transmit(
-    src, t, airtime, receivers, arrive, powers, codes, rx, lock, lock_slot, air, count, rec,
-    rec_next, noise, threshold, turnaround, bitrate, memo,
+    src, t, airtime, receivers, arrive, powers, codes, rx, rec, rec_next, noise, threshold,
+    turnaround, bitrate, memo,
 ):  # pragma: no cover - compiled  # fmt: skip
     """Put one broadcast on the air; ``codes[k]`` gets the record of copy k or a failure code.
 
@@ -174,7 +181,7 @@ def _transmit(
     """
     # Check room first, so that a retry after growth sees an untouched state.
     m = receivers.shape[0]
-    full = _room(receivers, arrive, m, air, count, rec, rec_next)
+    full = _room(receivers, arrive, m, rx, rec, rec_next)
     if full != -1:
         return full
     gains = np.empty(m)
@@ -182,28 +189,29 @@ def _transmit(
     for k in range(m):
         gains[k], locks[k] = _alone(powers[k], noise, threshold, memo)
     _put(
-        src, t, airtime, receivers, arrive, powers, gains, locks, codes, m, rx, lock,
-        lock_slot, air, count, rec, rec_next, noise, threshold, turnaround, bitrate, memo,
+        src, t, airtime, receivers, arrive, powers, gains, locks, codes, m, rx, rec, rec_next,
+        noise, threshold, turnaround, bitrate, memo,
     )  # fmt: skip
     return -1
 
 
 @njit(cache=True)
-def _room(receivers, arrive, m, air, count, rec, rec_next):  # pragma: no cover
+def _room(receivers, arrive, m, rx, rec, rec_next):  # pragma: no cover
     """Whether the copies ``receivers[:m]`` starting at ``arrive[:m]`` fit (``_transmit``'s codes).
 
     Returns -1 if they do, else the receiver whose table is full, or -2 when the ring of
     lock records is.
     """
     capacity = rec.shape[0]
-    width = air.shape[1]
+    width = (rx.shape[1] - AIR) // A_WIDTH
     for k in range(m):
         j = receivers[k]
-        if count[j] < width:
+        count = int(rx[j, COUNT])
+        if count < width:
             continue  # the copies still in its table include the live ones
         live = 0
-        for q in range(count[j]):
-            if air[j, q, A_END] > arrive[k]:
+        for q in range(count):
+            if rx[j, AIR + A_WIDTH * q + A_END] > arrive[k]:
                 live += 1
         if live + 1 > width:
             return j
@@ -219,8 +227,8 @@ def _room(receivers, arrive, m, air, count, rec, rec_next):  # pragma: no cover
 
 @njit(cache=True)
 def _put(
-    src, t, airtime, receivers, arrive, powers, gains, locks, codes, m, rx, lock, lock_slot,
-    air, count, rec, rec_next, noise, threshold, turnaround, bitrate, memo,
+    src, t, airtime, receivers, arrive, powers, gains, locks, codes, m, rx, rec, rec_next, noise,
+    threshold, turnaround, bitrate, memo,
 ):  # pragma: no cover - compiled  # fmt: skip
     """``_transmit`` of the copies ``[:m]`` once ``_room`` has found room for them.
 
@@ -229,11 +237,11 @@ def _put(
     capacity = rec.shape[0]
     end = t + airtime
     # The sender's own transmission: a copy it is locked on is lost (half duplex).
-    r = lock[src]
+    r = int(rx[src, LOCK])
     if r >= 0 and rx[src, LOCK_END] > t:
-        _advance(src, r, t, rec, lock_slot[src], air, count, noise, bitrate, memo)
+        _advance(src, r, t, rec, rx, noise, bitrate, memo)
         rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | F_DEAF | F_FINAL)
-        lock[src] = -1
+        rx[src, LOCK] = -1.0
     if t < rx[src, TX_END]:
         rx[src, TX_END] = max(rx[src, TX_END], end)
     else:
@@ -244,29 +252,31 @@ def _put(
         s = arrive[k]
         e = s + airtime
         p = powers[k]
-        r = lock[j]
+        r = int(rx[j, LOCK])
         if r >= 0:
             # A lock that ended before this copy is accounted to its end and frees the
             # receiver; one still on is accounted up to here. (One call site: it is inlined.)
             ended = rx[j, LOCK_END] <= s
             until = rx[j, LOCK_END] if ended else s
-            _advance(j, r, until, rec, lock_slot[j], air, count, noise, bitrate, memo)
+            _advance(j, r, until, rec, rx, noise, bitrate, memo)
             rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | (F_FINAL if ended else F_OVERLAP))
             if ended:
-                lock[j] = -1
+                rx[j, LOCK] = -1.0
                 r = -1
         # Drop the copies over at j by s, keeping the locked one's slot index current.
         n_live = 0
-        for q in range(count[j]):
-            if air[j, q, A_END] > s:
-                if r >= 0 and q == lock_slot[j]:
-                    lock_slot[j] = n_live
-                air[j, n_live, A_START] = air[j, q, A_START]
-                air[j, n_live, A_END] = air[j, q, A_END]
-                air[j, n_live, A_POWER] = air[j, q, A_POWER]
+        for q in range(int(rx[j, COUNT])):
+            a = AIR + A_WIDTH * q
+            if rx[j, a + A_END] > s:
+                if r >= 0 and q == int(rx[j, LOCK_SLOT]):
+                    rx[j, LOCK_SLOT] = n_live
+                b = AIR + A_WIDTH * n_live
+                rx[j, b + A_START] = rx[j, a + A_START]
+                rx[j, b + A_END] = rx[j, a + A_END]
+                rx[j, b + A_POWER] = rx[j, a + A_POWER]
                 n_live += 1
-        count[j] = n_live
-        interference = _interference(j, s, -1, air, count)
+        rx[j, COUNT] = n_live
+        interference = _interference(j, s, -1, rx)
         overlapped = interference > 0.0 or n_live > 0
         deaf = rx[j, TX_START] < e and s < rx[j, TX_END] + turnaround
         if r >= 0 or deaf:
@@ -284,31 +294,31 @@ def _put(
             rec[r, R_RX] = j
             rec[r, R_FLAGS] = float(F_LIVE | (F_OVERLAP if overlapped else 0))
             rec[r, R_ALONE] = gains[k]
-            lock[j] = r
-            lock_slot[j] = n_live
+            rx[j, LOCK] = r
+            rx[j, LOCK_SLOT] = n_live
             rx[j, LOCK_END] = e
             codes[k] = r
         else:
             # Too weak against noise alone: 10 log10(p / noise) <= threshold.
             codes[k] = COLLIDED if locks[k] else WEAK
-        air[j, n_live, A_START] = s
-        air[j, n_live, A_END] = e
-        air[j, n_live, A_POWER] = p
-        count[j] = n_live + 1
+        b = AIR + A_WIDTH * n_live
+        rx[j, b + A_START] = s
+        rx[j, b + A_END] = e
+        rx[j, b + A_POWER] = p
+        rx[j, COUNT] = n_live + 1
 
 
 @njit(cache=True)
-def _settle(codes, rec, lock, lock_slot, rx, air, count, noise, bitrate, memo):
-    # pragma: no cover - compiled
+def _settle(codes, rec, rx, noise, bitrate, memo):  # pragma: no cover - compiled
     """Account every locked copy among ``codes`` to its end (all its interferers are known)."""
     for k in range(codes.shape[0]):
         r = codes[k]
         if r < 0 or int(rec[r, R_FLAGS]) & F_FINAL:
             continue
         j = int(rec[r, R_RX])
-        _advance(j, r, rx[j, LOCK_END], rec, lock_slot[j], air, count, noise, bitrate, memo)
+        _advance(j, r, rx[j, LOCK_END], rec, rx, noise, bitrate, memo)
         rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | F_FINAL)
-        lock[j] = -1
+        rx[j, LOCK] = -1.0
 
 
 @njit(cache=True)
@@ -333,18 +343,34 @@ def _outcomes(codes, draws, rec, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _busy(i, t, rx, lock, air, count, cca):  # pragma: no cover - compiled
+def _busy(i, t, rx, cca):  # pragma: no cover - compiled
     if rx[i, TX_START] <= t < rx[i, TX_END]:
         return True
-    if lock[i] >= 0 and rx[i, LOCK_END] > t:
+    if rx[i, LOCK] >= 0.0 and rx[i, LOCK_END] > t:
         return True
     total = 0.0
-    for k in range(count[i]):
-        if air[i, k, A_START] <= t < air[i, k, A_END]:
+    for k in range(int(rx[i, COUNT])):
+        a = AIR + A_WIDTH * k
+        if rx[i, a + A_START] <= t < rx[i, a + A_END]:
             if cca < 0.0:
                 return True
-            total += air[i, k, A_POWER]
+            total += rx[i, a + A_POWER]
     return cca >= 0.0 and total >= cca
+
+
+def _rows(n: int, width: int) -> np.ndarray:
+    """Fresh rows of ``n`` receivers with room for ``width`` copies each, 64-byte aligned.
+
+    Idle: no transmission or lock (-inf), no record, no copy. Each row starts a cache line
+    when its size is a multiple of 64 bytes (8 + 3 ``width`` doubles, ``width`` a multiple of 8).
+    """
+    size = AIR + A_WIDTH * width
+    flat = np.zeros(n * size + 8)
+    skip = (-flat.ctypes.data % 64) // 8
+    rows = flat[skip : skip + n * size].reshape(n, size)
+    rows[:, TX_START] = rows[:, TX_END] = rows[:, LOCK_END] = -np.inf
+    rows[:, LOCK] = -1.0
+    return rows
 
 
 def dbm_to_mw(dbm: np.ndarray | float) -> np.ndarray:
@@ -385,23 +411,24 @@ class SinrMedium:
         self.lock_threshold_db = float(lock_threshold_db)
         self.cca = -1.0 if cca_threshold_dbm is None else float(dbm_to_mw(cca_threshold_dbm))
         self.rx_turnaround = float(rx_turnaround)
-        self.rx = np.full((n, 3), -np.inf)
-        self.lock = np.full(n, -1, dtype=np.int64)
-        self.lock_slot = np.zeros(n, dtype=np.int64)
-        self.count = np.zeros(n, dtype=np.int64)
-        self.air = np.zeros((n, 8, 3))
-        """The copies on the air at each robot, up to ``air.shape[1]`` of them: start, end and
-        power in mW (``A_*``); ``count`` of them in use."""
+        self.rx = _rows(n, 8)
+        """One row per robot (``TX_START`` .. ``COUNT``), then the copies on the air at it, up
+        to ``width`` of them: start, end and power in mW (``A_*``), ``COUNT`` of them in use."""
         self.rec = np.zeros((1024, 6))
         self.rec_next = np.zeros(1, dtype=np.int64)
         self.memo = np.full((MEMO, 2), np.nan)
         """Memo of BER by SINR (``_ber_memo``): speed only, the values are ``_ber``'s."""
 
+    @property
+    def width(self) -> int:
+        """Copies on the air a receiver's row has room for."""
+        return (self.rx.shape[1] - AIR) // A_WIDTH
+
     def _widen(self) -> None:
         """Double the room for copies on the air at one receiver."""
-        old = self.air
-        self.air = np.zeros((old.shape[0], 2 * old.shape[1], old.shape[2]))
-        self.air[:, : old.shape[1]] = old
+        old = self.rx
+        self.rx = _rows(len(old), 2 * self.width)
+        self.rx[:, : old.shape[1]] = old
 
     def _grow_records(self) -> None:
         """Double the ring of lock records; live records keep their index."""
@@ -412,7 +439,7 @@ class SinrMedium:
 
     def busy(self, i: int, t: float) -> bool:
         """Whether robot ``i`` senses the medium busy at time ``t`` in seconds."""
-        return bool(_busy(i, t, self.rx, self.lock, self.air, self.count, self.cca))
+        return bool(_busy(i, t, self.rx, self.cca))
 
     def transmit(
         self,
@@ -442,9 +469,8 @@ class SinrMedium:
         codes = np.empty(len(receivers), dtype=np.int64)
         while True:
             code = _transmit(
-                src, t, airtime, receivers, arrive, mw, codes, self.rx, self.lock,
-                self.lock_slot, self.air, self.count, self.rec, self.rec_next, self.noise,
-                self.lock_threshold_db, self.rx_turnaround, self.bitrate, self.memo,
+                src, t, airtime, receivers, arrive, mw, codes, self.rx, self.rec, self.rec_next,
+                self.noise, self.lock_threshold_db, self.rx_turnaround, self.bitrate, self.memo,
             )  # fmt: skip
             if code == -1:
                 return codes
@@ -459,10 +485,7 @@ class SinrMedium:
         Copies must have ended at their receivers (every copy overlapping them is known).
         """
         codes = np.asarray(copies, dtype=np.int64)
-        _settle(
-            codes, self.rec, self.lock, self.lock_slot, self.rx, self.air, self.count, self.noise,
-            self.bitrate, self.memo,
-        )  # fmt: skip
+        _settle(codes, self.rec, self.rx, self.noise, self.bitrate, self.memo)
         prob = np.zeros(len(codes))
         locked = codes >= 0
         rows = self.rec[codes[locked]]
@@ -476,10 +499,7 @@ class SinrMedium:
         Draws one uniform per copy that locked its receiver, in order, and frees its record.
         """
         codes = np.asarray(copies, dtype=np.int64)
-        _settle(
-            codes, self.rec, self.lock, self.lock_slot, self.rx, self.air, self.count, self.noise,
-            self.bitrate, self.memo,
-        )  # fmt: skip
+        _settle(codes, self.rec, self.rx, self.noise, self.bitrate, self.memo)
         draws = self.rng.random(int(np.count_nonzero(codes >= 0)))
         out = np.empty(len(codes), dtype=np.int64)
         _outcomes(codes, draws, self.rec, out)
