@@ -37,12 +37,13 @@ frames of equal length the two differ only for an interferer that started before
 
 The bookkeeping is compiled (numba): per receiver one row (``SinrMedium.rx``) holding its
 transmission, its lock and the copies on the air at it, side by side because a copy touches
-them all together; per locked copy a record (its power, the time its error was accounted to,
-the log of its success probability so far, and log1p(−BER) at its SNR alone, ``_alone``, the
-chunk most copies only ever see), in a ring that grows when full. A broadcast's copies go
-through one call, with ``_alone`` of each copy's power (computed per copy on the slow path,
-kept per pair of static robots by ``radio.contention``: the same function of the same power
-either way).
+them all together. A receiver has at most one lock not yet accounted to its end, so the lock's
+running state lives in the row too (the copy's power, the time its error was accounted to, the
+log of its success probability so far, and log1p(−BER) at its SNR alone, ``_alone``, the chunk
+most copies only ever see); per locked copy a record of 16 bytes (its final log and flags) waits
+for the draw, in a ring that grows when full. A broadcast's copies go through one call, with
+``_alone`` of each copy's power (computed per copy on the slow path, kept per pair of static
+robots by ``radio.contention``: the same function of the same power either way).
 """
 
 from __future__ import annotations
@@ -63,13 +64,18 @@ WEAK = -2
 
 # Columns of a receiver's row ``rx`` (float; LOCK .. COUNT hold integers): its transmission,
 # the end of its lock, the lock's record (-1: none), the lock's slot among the copies on the air
-# at it, and how many of those slots are in use; then the slots from AIR on, A_WIDTH each.
-TX_START, TX_END, LOCK_END, LOCK, LOCK_SLOT, COUNT, AIR = 0, 1, 2, 3, 4, 5, 8
+# at it, how many of those slots are in use; the lock while it is on (a receiver has at most
+# one lock not yet accounted to its end): the copy's power, the time its error was accounted
+# to, the log of its success probability so far, log1p(-BER) at its SNR alone (``_alone``);
+# then the slots from AIR on, A_WIDTH each.
+TX_START, TX_END, LOCK_END, LOCK, LOCK_SLOT, COUNT = 0, 1, 2, 3, 4, 5
+L_POWER, L_TIME, L_LOG, L_ALONE, AIR = 6, 7, 8, 9, 10
 # Fields of a copy on the air at a receiver (slot k at AIR + A_WIDTH k), side by side.
 A_START, A_END, A_POWER, A_WIDTH = 0, 1, 2, 3
-# Columns of the lock records ``rec`` (float).
-R_POWER, R_TIME, R_LOG, R_RX, R_FLAGS, R_ALONE = 0, 1, 2, 3, 4, 5
-F_LIVE, F_DEAF, F_OVERLAP, F_FINAL = 1, 2, 4, 8
+# Columns of the lock records ``rec`` (float): the log of the copy's success probability once
+# accounted to its end (F_FINAL), and its flags plus its receiver times F_RX.
+R_LOG, R_TAG = 0, 1
+F_LIVE, F_DEAF, F_OVERLAP, F_FINAL, F_RX = 1, 2, 4, 8, 16
 
 
 MEMO = 1 << 14
@@ -137,13 +143,13 @@ def _interference(j, t, skip, rx):  # pragma: no cover - compiled
 
 
 @njit(cache=True, inline="always")
-def _advance(j, r, t, rec, rx, noise, bitrate, memo):  # pragma: no cover - compiled
-    """Account the locked record ``r`` at ``j`` from its time up to ``t``, chunk by chunk."""
-    u = rec[r, R_TIME]
+def _advance(j, t, rx, noise, bitrate, memo):  # pragma: no cover - compiled
+    """Account the lock at ``j`` from its time up to ``t``, chunk by chunk."""
+    u = rx[j, L_TIME]
     if t <= u:
         return
     own = int(rx[j, LOCK_SLOT])
-    signal = rec[r, R_POWER]
+    signal = rx[j, L_POWER]
     count = int(rx[j, COUNT])
     while u < t:
         # The next change of interference after u: a start or an end of another copy.
@@ -159,14 +165,22 @@ def _advance(j, r, t, rec, rx, noise, bitrate, memo):  # pragma: no cover - comp
         interference = _interference(j, u, own, rx)
         if interference == 0.0:
             # A lone chunk: the copy's own SNR, whose log1p(-BER) its record keeps (_alone).
-            gain = rec[r, R_ALONE]
+            gain = rx[j, L_ALONE]
         else:
             ber = _ber_memo(signal / (noise + interference), memo)
             gain = math.log1p(-ber) if ber > 0.0 else 0.0
         if gain != 0.0:  # log1p(-BER) < 0 for every BER > 0
-            rec[r, R_LOG] += (nxt - u) * bitrate * gain
+            rx[j, L_LOG] += (nxt - u) * bitrate * gain
         u = nxt
-    rec[r, R_TIME] = t
+    rx[j, L_TIME] = t
+
+
+@njit(cache=True, inline="always")
+def _finish(j, r, rec, rx, flags):  # pragma: no cover - compiled
+    """Record ``r``, the lock at ``j`` accounted to its end: its log and ``flags`` besides."""
+    rec[r, R_LOG] = rx[j, L_LOG]
+    rec[r, R_TAG] = float(int(rec[r, R_TAG]) | flags | F_FINAL)
+    rx[j, LOCK] = -1.0
 
 
 @njit(cache=True)
@@ -219,7 +233,7 @@ def _room(receivers, arrive, m, rx, rec, rec_next):  # pragma: no cover
         return -2
     r = rec_next[0]
     for _ in range(m):
-        if int(rec[r, R_FLAGS]) & F_LIVE:
+        if int(rec[r, R_TAG]) & F_LIVE:
             return -2
         r = r + 1 if r + 1 < capacity else 0
     return -1
@@ -239,9 +253,8 @@ def _put(
     # The sender's own transmission: a copy it is locked on is lost (half duplex).
     r = int(rx[src, LOCK])
     if r >= 0 and rx[src, LOCK_END] > t:
-        _advance(src, r, t, rec, rx, noise, bitrate, memo)
-        rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | F_DEAF | F_FINAL)
-        rx[src, LOCK] = -1.0
+        _advance(src, t, rx, noise, bitrate, memo)
+        _finish(src, r, rec, rx, F_DEAF)
     if t < rx[src, TX_END]:
         rx[src, TX_END] = max(rx[src, TX_END], end)
     else:
@@ -258,11 +271,12 @@ def _put(
             # receiver; one still on is accounted up to here. (One call site: it is inlined.)
             ended = rx[j, LOCK_END] <= s
             until = rx[j, LOCK_END] if ended else s
-            _advance(j, r, until, rec, rx, noise, bitrate, memo)
-            rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | (F_FINAL if ended else F_OVERLAP))
+            _advance(j, until, rx, noise, bitrate, memo)
             if ended:
-                rx[j, LOCK] = -1.0
+                _finish(j, r, rec, rx, 0)
                 r = -1
+            else:
+                rec[r, R_TAG] = float(int(rec[r, R_TAG]) | F_OVERLAP)
         # Drop the copies over at j by s, keeping the locked one's slot index current.
         n_live = 0
         for q in range(int(rx[j, COUNT])):
@@ -288,12 +302,12 @@ def _put(
         ):
             r = rec_next[0]
             rec_next[0] = r + 1 if r + 1 < capacity else 0
-            rec[r, R_POWER] = p
-            rec[r, R_TIME] = s
             rec[r, R_LOG] = 0.0
-            rec[r, R_RX] = j
-            rec[r, R_FLAGS] = float(F_LIVE | (F_OVERLAP if overlapped else 0))
-            rec[r, R_ALONE] = gains[k]
+            rec[r, R_TAG] = float(F_RX * j + F_LIVE + (F_OVERLAP if overlapped else 0))
+            rx[j, L_POWER] = p
+            rx[j, L_TIME] = s
+            rx[j, L_LOG] = 0.0
+            rx[j, L_ALONE] = gains[k]
             rx[j, LOCK] = r
             rx[j, LOCK_SLOT] = n_live
             rx[j, LOCK_END] = e
@@ -313,12 +327,11 @@ def _settle(codes, rec, rx, noise, bitrate, memo):  # pragma: no cover - compile
     """Account every locked copy among ``codes`` to its end (all its interferers are known)."""
     for k in range(codes.shape[0]):
         r = codes[k]
-        if r < 0 or int(rec[r, R_FLAGS]) & F_FINAL:
+        if r < 0 or int(rec[r, R_TAG]) & F_FINAL:
             continue
-        j = int(rec[r, R_RX])
-        _advance(j, r, rx[j, LOCK_END], rec, rx, noise, bitrate, memo)
-        rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | F_FINAL)
-        rx[j, LOCK] = -1.0
+        j = int(rec[r, R_TAG]) // F_RX
+        _advance(j, rx[j, LOCK_END], rx, noise, bitrate, memo)
+        _finish(j, r, rec, rx, 0)
 
 
 @njit(cache=True)
@@ -335,11 +348,11 @@ def _outcomes(codes, draws, rec, out):  # pragma: no cover - compiled
         elif r == WEAK:
             out[k] = 2
         else:
-            flags = int(rec[r, R_FLAGS])
+            flags = int(rec[r, R_TAG])
             ok = draws[used] < math.exp(rec[r, R_LOG]) and not flags & F_DEAF
             used += 1
             out[k] = 0 if ok else (1 if flags & (F_OVERLAP | F_DEAF) else 2)
-            rec[r, R_FLAGS] = 0.0
+            rec[r, R_TAG] = 0.0
 
 
 @njit(cache=True)
@@ -359,12 +372,12 @@ def _busy(i, t, rx, cca):  # pragma: no cover - compiled
 
 
 def _rows(n: int, width: int) -> np.ndarray:
-    """Fresh rows of ``n`` receivers with room for ``width`` copies each, 64-byte aligned.
+    """Fresh rows of ``n`` receivers with room for ``width`` copies or more, 64-byte aligned.
 
-    Idle: no transmission or lock (-inf), no record, no copy. Each row starts a cache line
-    when its size is a multiple of 64 bytes (8 + 3 ``width`` doubles, ``width`` a multiple of 8).
+    Idle: no transmission or lock (-inf), no record, no copy. Each row starts a cache line (its
+    size rounded up to 8 doubles).
     """
-    size = AIR + A_WIDTH * width
+    size = (AIR + A_WIDTH * width + 7) // 8 * 8
     flat = np.zeros(n * size + 8)
     skip = (-flat.ctypes.data % 64) // 8
     rows = flat[skip : skip + n * size].reshape(n, size)
@@ -412,9 +425,9 @@ class SinrMedium:
         self.cca = -1.0 if cca_threshold_dbm is None else float(dbm_to_mw(cca_threshold_dbm))
         self.rx_turnaround = float(rx_turnaround)
         self.rx = _rows(n, 8)
-        """One row per robot (``TX_START`` .. ``COUNT``), then the copies on the air at it, up
-        to ``width`` of them: start, end and power in mW (``A_*``), ``COUNT`` of them in use."""
-        self.rec = np.zeros((1024, 6))
+        """One row per robot (``TX_START`` .. ``L_ALONE``), then the copies on the air at it,
+        up to ``width`` of them: start, end and power in mW (``A_*``), ``COUNT`` in use."""
+        self.rec = np.zeros((1024, 2))
         self.rec_next = np.zeros(1, dtype=np.int64)
         self.memo = np.full((MEMO, 2), np.nan)
         """Memo of BER by SINR (``_ber_memo``): speed only, the values are ``_ber``'s."""
@@ -489,7 +502,7 @@ class SinrMedium:
         prob = np.zeros(len(codes))
         locked = codes >= 0
         rows = self.rec[codes[locked]]
-        deaf = (rows[:, R_FLAGS].astype(np.int64) & F_DEAF) != 0
+        deaf = (rows[:, R_TAG].astype(np.int64) & F_DEAF) != 0
         prob[locked] = np.where(deaf, 0.0, np.exp(rows[:, R_LOG]))
         return prob
 
