@@ -66,14 +66,15 @@ WEAK = -2
 # the end of its lock, the lock's record (-1: none), the lock's slot among the copies on the air
 # at it, how many of those slots are in use; the lock while it is on (a receiver has at most
 # one lock not yet accounted to its end): the copy's power, the time its error was accounted
-# to, the log of its success probability so far, log1p(-BER) at its SNR alone (``_alone``);
-# then the slots from AIR on, A_WIDTH each.
+# to, the log of its success probability so far, log1p(-BER) at its SNR alone (``_alone``),
+# its record's tag (R_TAG); then the slots from AIR on, A_WIDTH each.
 TX_START, TX_END, LOCK_END, LOCK, LOCK_SLOT, COUNT = 0, 1, 2, 3, 4, 5
-L_POWER, L_TIME, L_LOG, L_ALONE, AIR = 6, 7, 8, 9, 10
+L_POWER, L_TIME, L_LOG, L_ALONE, L_TAG, AIR = 6, 7, 8, 9, 10, 11
 # Fields of a copy on the air at a receiver (slot k at AIR + A_WIDTH k), side by side.
 A_START, A_END, A_POWER, A_WIDTH = 0, 1, 2, 3
 # Columns of the lock records ``rec`` (float): the log of the copy's success probability once
-# accounted to its end (F_FINAL), and its flags plus its receiver times F_RX.
+# accounted to its end (F_FINAL), and its flags plus its receiver times F_RX (as the lock
+# started, then as it ended: the flags in between are the row's).
 R_LOG, R_TAG = 0, 1
 F_LIVE, F_DEAF, F_OVERLAP, F_FINAL, F_RX = 1, 2, 4, 8, 16
 
@@ -179,7 +180,7 @@ def _advance(j, t, rx, noise, bitrate, memo):  # pragma: no cover - compiled
 def _finish(j, r, rec, rx, flags):  # pragma: no cover - compiled
     """Record ``r``, the lock at ``j`` accounted to its end: its log and ``flags`` besides."""
     rec[r, R_LOG] = rx[j, L_LOG]
-    rec[r, R_TAG] = float(int(rec[r, R_TAG]) | flags | F_FINAL)
+    rec[r, R_TAG] = float(int(rx[j, L_TAG]) | flags | F_FINAL)
     rx[j, LOCK] = -1.0
 
 
@@ -276,7 +277,7 @@ def _put(
                 _finish(j, r, rec, rx, 0)
                 r = -1
             else:
-                rec[r, R_TAG] = float(int(rec[r, R_TAG]) | F_OVERLAP)
+                rx[j, L_TAG] = float(int(rx[j, L_TAG]) | F_OVERLAP)
         # Drop the copies over at j by s, keeping the locked one's slot index current.
         n_live = 0
         for q in range(int(rx[j, COUNT])):
@@ -304,6 +305,7 @@ def _put(
             rec_next[0] = r + 1 if r + 1 < capacity else 0
             rec[r, R_LOG] = 0.0
             rec[r, R_TAG] = float(F_RX * j + F_LIVE + (F_OVERLAP if overlapped else 0))
+            rx[j, L_TAG] = rec[r, R_TAG]
             rx[j, L_POWER] = p
             rx[j, L_TIME] = s
             rx[j, L_LOG] = 0.0
