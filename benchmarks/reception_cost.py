@@ -9,10 +9,14 @@ neighbours within 100 m, 10 Hz beacons, 1 ms latency, no loss); ``csma`` adds un
 CSMA-CA with 32-byte frames at 250 kbit/s. Each run is its own subprocess, the variants
 interleaved repeat by repeat (the machine may be shared: the load average is printed); the
 figures are the wall and CPU times of ``Simulation.run`` (setup apart), best of ``--repeat``,
-and their ratios to the no-MAC run of the same n.
+and their ratios to the no-MAC run of the same n. The first run in a process also loads the
+compiled kernels from numba's cache (about 0.06 s without a MAC, 0.12 s with one); ``--warm``
+runs 0.1 simulated seconds of the same scenario first, so that the timed run is the model's
+steady cost alone.
 
     python benchmarks/reception_cost.py                 # n = 1000, 10 simulated seconds
     python benchmarks/reception_cost.py --n 300 1000 --duration 5 --repeat 3
+    python benchmarks/reception_cost.py --variants none csma-sinr --repeat 5 --warm
 """
 
 from __future__ import annotations
@@ -35,8 +39,8 @@ VARIANTS = {
 }
 
 
-def measure(variant: str, n: int, duration: float) -> dict:
-    """Run one variant here; its wall time and copy counts."""
+def measure(variant: str, n: int, duration: float, warm: bool = False) -> dict:
+    """Run one variant here; its wall time and copy counts (``warm``: after a short run)."""
     from throughput import scenario
 
     from asyncmsn.config.models import ScenarioConfig
@@ -47,6 +51,8 @@ def measure(variant: str, n: int, duration: float) -> dict:
         contention.for_channel = lambda channel: None
     base = scenario("radio", n, duration).model_dump()
     base["radio"]["mac"] = VARIANTS[variant]
+    if warm:
+        Simulation(ScenarioConfig.model_validate({**base, "duration": 0.1})).run()
     cfg = ScenarioConfig.model_validate(base)
     sim = Simulation(cfg)
     start, cpu = time.perf_counter(), time.process_time()
@@ -71,12 +77,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--n", type=int, nargs="+", default=[1000])
     parser.add_argument("--duration", type=float, default=10.0)
     parser.add_argument("--repeat", type=int, default=1)
+    parser.add_argument("--warm", action="store_true", help="time a second run per process")
     parser.add_argument("--one", nargs=3, metavar=("VARIANT", "N", "DURATION"))
     parser.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
     args = parser.parse_args(argv)
     if args.one:
         variant, n, duration = args.one
-        print(json.dumps(measure(variant, int(n), float(duration))))
+        print(json.dumps(measure(variant, int(n), float(duration), args.warm)))
         return 0
     rows = []
     variants = ["none"] + [v for v in args.variants if v != "none"]
@@ -85,8 +92,9 @@ def main(argv: list[str] | None = None) -> int:
         best = {}
         for _ in range(args.repeat):
             for variant in variants:
+                command = [sys.executable, __file__, "--one", variant, str(n), str(args.duration)]
                 out = subprocess.run(
-                    [sys.executable, __file__, "--one", variant, str(n), str(args.duration)],
+                    command + (["--warm"] if args.warm else []),
                     capture_output=True,
                     text=True,
                     check=True,
