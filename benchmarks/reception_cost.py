@@ -10,7 +10,7 @@ CSMA-CA with 32-byte frames at 250 kbit/s. Each run is its own subprocess, the v
 interleaved repeat by repeat (the machine may be shared: the load average is printed); the
 figures are the wall and CPU times of ``Simulation.run`` (setup apart), best of ``--repeat``,
 and their ratios to the no-MAC run of the same n. The first run in a process also loads the
-compiled kernels from numba's cache (about 0.06 s without a MAC, 0.12 s with one); ``--warm``
+compiled kernels from numba's cache (about 0.12 s, with or without a MAC); ``--warm``
 runs 0.1 simulated seconds of the same scenario first, so that the timed run is the model's
 steady cost alone.
 
