@@ -35,12 +35,15 @@ Unlike ns-3 3.44, which evaluates a chunk at the interference present at its end
 interferer that ends mid-reception is not counted), chunks here follow every change; with
 frames of equal length the two differ only for an interferer that started before the lock.
 
-The bookkeeping is compiled (numba): per receiver, the copies on the air at it in a small
-table; per locked copy a record (its power, the time its error was accounted to, the log of
-its success probability so far, and log1p(−BER) at its SNR alone, ``_alone``, the chunk most
-copies only ever see), in a ring that grows when full. A broadcast's copies go through one
-call, with ``_alone`` of each copy's power (computed per copy on the slow path, kept per pair
-of static robots by ``radio.contention``: the same function of the same power either way).
+The bookkeeping is compiled (numba): per receiver one row (``SinrMedium.rx``) holding its
+transmission, its lock and the copies on the air at it, side by side because a copy touches
+them all together. A receiver has at most one lock not yet accounted to its end, so the lock's
+running state lives in the row too (the copy's power, the time its error was accounted to, the
+log of its success probability so far, and log1p(−BER) at its SNR alone, ``_alone``, the chunk
+most copies only ever see); per locked copy a record of 16 bytes (its final log and flags) waits
+for the draw, in a ring that grows when full. A broadcast's copies go through one call, with
+``_alone`` of each copy's power (computed per copy on the slow path, kept per pair of static
+robots by ``radio.contention``: the same function of the same power either way).
 """
 
 from __future__ import annotations
@@ -59,12 +62,21 @@ COLLIDED = -1
 WEAK = -2
 """``transmit``'s code of a copy too weak to lock against noise alone."""
 
-# Columns of the per-receiver state ``rx`` (float) and of the lock records ``rec`` (float).
-TX_START, TX_END, LOCK_END = 0, 1, 2
-R_POWER, R_TIME, R_LOG, R_RX, R_FLAGS, R_ALONE = 0, 1, 2, 3, 4, 5
-F_LIVE, F_DEAF, F_OVERLAP, F_FINAL = 1, 2, 4, 8
-# Fields of a copy on the air at a receiver (``SinrMedium.air``), side by side in memory.
-A_START, A_END, A_POWER = 0, 1, 2
+# Columns of a receiver's row ``rx`` (float; LOCK .. COUNT hold integers): its transmission,
+# the end of its lock, the lock's record (-1: none), the lock's slot among the copies on the air
+# at it, how many of those slots are in use; the lock while it is on (a receiver has at most
+# one lock not yet accounted to its end): the copy's power, the time its error was accounted
+# to, the log of its success probability so far, log1p(-BER) at its SNR alone (``_alone``),
+# its record's tag (R_TAG); then the slots from AIR on, A_WIDTH each.
+TX_START, TX_END, LOCK_END, LOCK, LOCK_SLOT, COUNT = 0, 1, 2, 3, 4, 5
+L_POWER, L_TIME, L_LOG, L_ALONE, L_TAG, AIR = 6, 7, 8, 9, 10, 11
+# Fields of a copy on the air at a receiver (slot k at AIR + A_WIDTH k), side by side.
+A_START, A_END, A_POWER, A_WIDTH = 0, 1, 2, 3
+# Columns of the lock records ``rec`` (float): the log of the copy's success probability once
+# accounted to its end (F_FINAL), and its flags plus its receiver times F_RX (as the lock
+# started, then as it ended: the flags in between are the row's).
+R_LOG, R_TAG = 0, 1
+F_LIVE, F_DEAF, F_OVERLAP, F_FINAL, F_RX = 1, 2, 4, 8, 16
 
 
 MEMO = 1 << 14
@@ -121,51 +133,61 @@ def _alone(p, noise, threshold, memo):  # pragma: no cover - compiled
 
 
 @njit(cache=True, inline="always")
-def _interference(j, t, skip, air, count):  # pragma: no cover - compiled
+def _interference(j, t, skip, rx):  # pragma: no cover - compiled
     """Power in mW on the air at receiver ``j`` at ``t`` (half-open), slot ``skip`` aside."""
     total = 0.0
-    for k in range(count[j]):
-        if k != skip and air[j, k, A_START] <= t < air[j, k, A_END]:
-            total += air[j, k, A_POWER]
+    for k in range(int(rx[j, COUNT])):
+        a = AIR + A_WIDTH * k
+        if k != skip and rx[j, a + A_START] <= t < rx[j, a + A_END]:
+            total += rx[j, a + A_POWER]
     return total
 
 
 @njit(cache=True, inline="always")
-def _advance(j, r, t, rec, slot, air, count, noise, bitrate, memo):
-    # pragma: no cover - compiled
-    """Account the locked record ``r`` at ``j`` from its time up to ``t``, chunk by chunk."""
-    u = rec[r, R_TIME]
+def _advance(j, t, rx, noise, bitrate, memo):  # pragma: no cover - compiled
+    """Account the lock at ``j`` from its time up to ``t``, chunk by chunk."""
+    u = rx[j, L_TIME]
     if t <= u:
         return
-    own = slot
-    signal = rec[r, R_POWER]
+    own = int(rx[j, LOCK_SLOT])
+    signal = rx[j, L_POWER]
+    count = int(rx[j, COUNT])
     while u < t:
         # The next change of interference after u: a start or an end of another copy.
         nxt = t
-        for k in range(count[j]):
+        for k in range(count):
             if k == own:
                 continue
-            if u < air[j, k, A_START] < nxt:
-                nxt = air[j, k, A_START]
-            if u < air[j, k, A_END] < nxt:
-                nxt = air[j, k, A_END]
-        interference = _interference(j, u, own, air, count)
+            a = AIR + A_WIDTH * k
+            if u < rx[j, a + A_START] < nxt:
+                nxt = rx[j, a + A_START]
+            if u < rx[j, a + A_END] < nxt:
+                nxt = rx[j, a + A_END]
+        interference = _interference(j, u, own, rx)
         if interference == 0.0:
             # A lone chunk: the copy's own SNR, whose log1p(-BER) its record keeps (_alone).
-            gain = rec[r, R_ALONE]
+            gain = rx[j, L_ALONE]
         else:
             ber = _ber_memo(signal / (noise + interference), memo)
             gain = math.log1p(-ber) if ber > 0.0 else 0.0
         if gain != 0.0:  # log1p(-BER) < 0 for every BER > 0
-            rec[r, R_LOG] += (nxt - u) * bitrate * gain
+            rx[j, L_LOG] += (nxt - u) * bitrate * gain
         u = nxt
-    rec[r, R_TIME] = t
+    rx[j, L_TIME] = t
+
+
+@njit(cache=True, inline="always")
+def _finish(j, r, rec, rx, flags):  # pragma: no cover - compiled
+    """Record ``r``, the lock at ``j`` accounted to its end: its log and ``flags`` besides."""
+    rec[r, R_LOG] = rx[j, L_LOG]
+    rec[r, R_TAG] = float(int(rx[j, L_TAG]) | flags | F_FINAL)
+    rx[j, LOCK] = -1.0
 
 
 @njit(cache=True)
 def _transmit(
-    src, t, airtime, receivers, arrive, powers, codes, rx, lock, lock_slot, air, count, rec,
-    rec_next, noise, threshold, turnaround, bitrate, memo,
+    src, t, airtime, receivers, arrive, powers, codes, rx, rec, rec_next, noise, threshold,
+    turnaround, bitrate, memo,
 ):  # pragma: no cover - compiled  # fmt: skip
     """Put one broadcast on the air; ``codes[k]`` gets the record of copy k or a failure code.
 
@@ -174,7 +196,7 @@ def _transmit(
     """
     # Check room first, so that a retry after growth sees an untouched state.
     m = receivers.shape[0]
-    full = _room(receivers, arrive, m, air, count, rec, rec_next)
+    full = _room(receivers, arrive, m, rx, rec, rec_next)
     if full != -1:
         return full
     gains = np.empty(m)
@@ -182,28 +204,29 @@ def _transmit(
     for k in range(m):
         gains[k], locks[k] = _alone(powers[k], noise, threshold, memo)
     _put(
-        src, t, airtime, receivers, arrive, powers, gains, locks, codes, m, rx, lock,
-        lock_slot, air, count, rec, rec_next, noise, threshold, turnaround, bitrate, memo,
+        src, t, airtime, receivers, arrive, powers, gains, locks, codes, m, rx, rec, rec_next,
+        noise, threshold, turnaround, bitrate, memo,
     )  # fmt: skip
     return -1
 
 
 @njit(cache=True)
-def _room(receivers, arrive, m, air, count, rec, rec_next):  # pragma: no cover
+def _room(receivers, arrive, m, rx, rec, rec_next):  # pragma: no cover
     """Whether the copies ``receivers[:m]`` starting at ``arrive[:m]`` fit (``_transmit``'s codes).
 
     Returns -1 if they do, else the receiver whose table is full, or -2 when the ring of
     lock records is.
     """
     capacity = rec.shape[0]
-    width = air.shape[1]
+    width = (rx.shape[1] - AIR) // A_WIDTH
     for k in range(m):
         j = receivers[k]
-        if count[j] < width:
+        count = int(rx[j, COUNT])
+        if count < width:
             continue  # the copies still in its table include the live ones
         live = 0
-        for q in range(count[j]):
-            if air[j, q, A_END] > arrive[k]:
+        for q in range(count):
+            if rx[j, AIR + A_WIDTH * q + A_END] > arrive[k]:
                 live += 1
         if live + 1 > width:
             return j
@@ -211,7 +234,7 @@ def _room(receivers, arrive, m, air, count, rec, rec_next):  # pragma: no cover
         return -2
     r = rec_next[0]
     for _ in range(m):
-        if int(rec[r, R_FLAGS]) & F_LIVE:
+        if int(rec[r, R_TAG]) & F_LIVE:
             return -2
         r = r + 1 if r + 1 < capacity else 0
     return -1
@@ -219,8 +242,8 @@ def _room(receivers, arrive, m, air, count, rec, rec_next):  # pragma: no cover
 
 @njit(cache=True)
 def _put(
-    src, t, airtime, receivers, arrive, powers, gains, locks, codes, m, rx, lock, lock_slot,
-    air, count, rec, rec_next, noise, threshold, turnaround, bitrate, memo,
+    src, t, airtime, receivers, arrive, powers, gains, locks, codes, m, rx, rec, rec_next, noise,
+    threshold, turnaround, bitrate, memo,
 ):  # pragma: no cover - compiled  # fmt: skip
     """``_transmit`` of the copies ``[:m]`` once ``_room`` has found room for them.
 
@@ -229,11 +252,10 @@ def _put(
     capacity = rec.shape[0]
     end = t + airtime
     # The sender's own transmission: a copy it is locked on is lost (half duplex).
-    r = lock[src]
+    r = int(rx[src, LOCK])
     if r >= 0 and rx[src, LOCK_END] > t:
-        _advance(src, r, t, rec, lock_slot[src], air, count, noise, bitrate, memo)
-        rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | F_DEAF | F_FINAL)
-        lock[src] = -1
+        _advance(src, t, rx, noise, bitrate, memo)
+        _finish(src, r, rec, rx, F_DEAF)
     if t < rx[src, TX_END]:
         rx[src, TX_END] = max(rx[src, TX_END], end)
     else:
@@ -244,29 +266,32 @@ def _put(
         s = arrive[k]
         e = s + airtime
         p = powers[k]
-        r = lock[j]
+        r = int(rx[j, LOCK])
         if r >= 0:
             # A lock that ended before this copy is accounted to its end and frees the
             # receiver; one still on is accounted up to here. (One call site: it is inlined.)
             ended = rx[j, LOCK_END] <= s
             until = rx[j, LOCK_END] if ended else s
-            _advance(j, r, until, rec, lock_slot[j], air, count, noise, bitrate, memo)
-            rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | (F_FINAL if ended else F_OVERLAP))
+            _advance(j, until, rx, noise, bitrate, memo)
             if ended:
-                lock[j] = -1
+                _finish(j, r, rec, rx, 0)
                 r = -1
+            else:
+                rx[j, L_TAG] = float(int(rx[j, L_TAG]) | F_OVERLAP)
         # Drop the copies over at j by s, keeping the locked one's slot index current.
         n_live = 0
-        for q in range(count[j]):
-            if air[j, q, A_END] > s:
-                if r >= 0 and q == lock_slot[j]:
-                    lock_slot[j] = n_live
-                air[j, n_live, A_START] = air[j, q, A_START]
-                air[j, n_live, A_END] = air[j, q, A_END]
-                air[j, n_live, A_POWER] = air[j, q, A_POWER]
+        for q in range(int(rx[j, COUNT])):
+            a = AIR + A_WIDTH * q
+            if rx[j, a + A_END] > s:
+                if r >= 0 and q == int(rx[j, LOCK_SLOT]):
+                    rx[j, LOCK_SLOT] = n_live
+                b = AIR + A_WIDTH * n_live
+                rx[j, b + A_START] = rx[j, a + A_START]
+                rx[j, b + A_END] = rx[j, a + A_END]
+                rx[j, b + A_POWER] = rx[j, a + A_POWER]
                 n_live += 1
-        count[j] = n_live
-        interference = _interference(j, s, -1, air, count)
+        rx[j, COUNT] = n_live
+        interference = _interference(j, s, -1, rx)
         overlapped = interference > 0.0 or n_live > 0
         deaf = rx[j, TX_START] < e and s < rx[j, TX_END] + turnaround
         if r >= 0 or deaf:
@@ -278,37 +303,37 @@ def _put(
         ):
             r = rec_next[0]
             rec_next[0] = r + 1 if r + 1 < capacity else 0
-            rec[r, R_POWER] = p
-            rec[r, R_TIME] = s
             rec[r, R_LOG] = 0.0
-            rec[r, R_RX] = j
-            rec[r, R_FLAGS] = float(F_LIVE | (F_OVERLAP if overlapped else 0))
-            rec[r, R_ALONE] = gains[k]
-            lock[j] = r
-            lock_slot[j] = n_live
+            rec[r, R_TAG] = float(F_RX * j + F_LIVE + (F_OVERLAP if overlapped else 0))
+            rx[j, L_TAG] = rec[r, R_TAG]
+            rx[j, L_POWER] = p
+            rx[j, L_TIME] = s
+            rx[j, L_LOG] = 0.0
+            rx[j, L_ALONE] = gains[k]
+            rx[j, LOCK] = r
+            rx[j, LOCK_SLOT] = n_live
             rx[j, LOCK_END] = e
             codes[k] = r
         else:
             # Too weak against noise alone: 10 log10(p / noise) <= threshold.
             codes[k] = COLLIDED if locks[k] else WEAK
-        air[j, n_live, A_START] = s
-        air[j, n_live, A_END] = e
-        air[j, n_live, A_POWER] = p
-        count[j] = n_live + 1
+        b = AIR + A_WIDTH * n_live
+        rx[j, b + A_START] = s
+        rx[j, b + A_END] = e
+        rx[j, b + A_POWER] = p
+        rx[j, COUNT] = n_live + 1
 
 
 @njit(cache=True)
-def _settle(codes, rec, lock, lock_slot, rx, air, count, noise, bitrate, memo):
-    # pragma: no cover - compiled
+def _settle(codes, rec, rx, noise, bitrate, memo):  # pragma: no cover - compiled
     """Account every locked copy among ``codes`` to its end (all its interferers are known)."""
     for k in range(codes.shape[0]):
         r = codes[k]
-        if r < 0 or int(rec[r, R_FLAGS]) & F_FINAL:
+        if r < 0 or int(rec[r, R_TAG]) & F_FINAL:
             continue
-        j = int(rec[r, R_RX])
-        _advance(j, r, rx[j, LOCK_END], rec, lock_slot[j], air, count, noise, bitrate, memo)
-        rec[r, R_FLAGS] = float(int(rec[r, R_FLAGS]) | F_FINAL)
-        lock[j] = -1
+        j = int(rec[r, R_TAG]) // F_RX
+        _advance(j, rx[j, LOCK_END], rx, noise, bitrate, memo)
+        _finish(j, r, rec, rx, 0)
 
 
 @njit(cache=True)
@@ -325,26 +350,42 @@ def _outcomes(codes, draws, rec, out):  # pragma: no cover - compiled
         elif r == WEAK:
             out[k] = 2
         else:
-            flags = int(rec[r, R_FLAGS])
+            flags = int(rec[r, R_TAG])
             ok = draws[used] < math.exp(rec[r, R_LOG]) and not flags & F_DEAF
             used += 1
             out[k] = 0 if ok else (1 if flags & (F_OVERLAP | F_DEAF) else 2)
-            rec[r, R_FLAGS] = 0.0
+            rec[r, R_TAG] = 0.0
 
 
 @njit(cache=True)
-def _busy(i, t, rx, lock, air, count, cca):  # pragma: no cover - compiled
+def _busy(i, t, rx, cca):  # pragma: no cover - compiled
     if rx[i, TX_START] <= t < rx[i, TX_END]:
         return True
-    if lock[i] >= 0 and rx[i, LOCK_END] > t:
+    if rx[i, LOCK] >= 0.0 and rx[i, LOCK_END] > t:
         return True
     total = 0.0
-    for k in range(count[i]):
-        if air[i, k, A_START] <= t < air[i, k, A_END]:
+    for k in range(int(rx[i, COUNT])):
+        a = AIR + A_WIDTH * k
+        if rx[i, a + A_START] <= t < rx[i, a + A_END]:
             if cca < 0.0:
                 return True
-            total += air[i, k, A_POWER]
+            total += rx[i, a + A_POWER]
     return cca >= 0.0 and total >= cca
+
+
+def _rows(n: int, width: int) -> np.ndarray:
+    """Fresh rows of ``n`` receivers with room for ``width`` copies or more, 64-byte aligned.
+
+    Idle: no transmission or lock (-inf), no record, no copy. Each row starts a cache line (its
+    size rounded up to 8 doubles).
+    """
+    size = (AIR + A_WIDTH * width + 7) // 8 * 8
+    flat = np.zeros(n * size + 8)
+    skip = (-flat.ctypes.data % 64) // 8
+    rows = flat[skip : skip + n * size].reshape(n, size)
+    rows[:, TX_START] = rows[:, TX_END] = rows[:, LOCK_END] = -np.inf
+    rows[:, LOCK] = -1.0
+    return rows
 
 
 def dbm_to_mw(dbm: np.ndarray | float) -> np.ndarray:
@@ -385,23 +426,24 @@ class SinrMedium:
         self.lock_threshold_db = float(lock_threshold_db)
         self.cca = -1.0 if cca_threshold_dbm is None else float(dbm_to_mw(cca_threshold_dbm))
         self.rx_turnaround = float(rx_turnaround)
-        self.rx = np.full((n, 3), -np.inf)
-        self.lock = np.full(n, -1, dtype=np.int64)
-        self.lock_slot = np.zeros(n, dtype=np.int64)
-        self.count = np.zeros(n, dtype=np.int64)
-        self.air = np.zeros((n, 8, 3))
-        """The copies on the air at each robot, up to ``air.shape[1]`` of them: start, end and
-        power in mW (``A_*``); ``count`` of them in use."""
-        self.rec = np.zeros((1024, 6))
+        self.rx = _rows(n, 8)
+        """One row per robot (``TX_START`` .. ``L_ALONE``), then the copies on the air at it,
+        up to ``width`` of them: start, end and power in mW (``A_*``), ``COUNT`` in use."""
+        self.rec = np.zeros((1024, 2))
         self.rec_next = np.zeros(1, dtype=np.int64)
         self.memo = np.full((MEMO, 2), np.nan)
         """Memo of BER by SINR (``_ber_memo``): speed only, the values are ``_ber``'s."""
 
+    @property
+    def width(self) -> int:
+        """Copies on the air a receiver's row has room for."""
+        return (self.rx.shape[1] - AIR) // A_WIDTH
+
     def _widen(self) -> None:
         """Double the room for copies on the air at one receiver."""
-        old = self.air
-        self.air = np.zeros((old.shape[0], 2 * old.shape[1], old.shape[2]))
-        self.air[:, : old.shape[1]] = old
+        old = self.rx
+        self.rx = _rows(len(old), 2 * self.width)
+        self.rx[:, : old.shape[1]] = old
 
     def _grow_records(self) -> None:
         """Double the ring of lock records; live records keep their index."""
@@ -412,7 +454,7 @@ class SinrMedium:
 
     def busy(self, i: int, t: float) -> bool:
         """Whether robot ``i`` senses the medium busy at time ``t`` in seconds."""
-        return bool(_busy(i, t, self.rx, self.lock, self.air, self.count, self.cca))
+        return bool(_busy(i, t, self.rx, self.cca))
 
     def transmit(
         self,
@@ -442,9 +484,8 @@ class SinrMedium:
         codes = np.empty(len(receivers), dtype=np.int64)
         while True:
             code = _transmit(
-                src, t, airtime, receivers, arrive, mw, codes, self.rx, self.lock,
-                self.lock_slot, self.air, self.count, self.rec, self.rec_next, self.noise,
-                self.lock_threshold_db, self.rx_turnaround, self.bitrate, self.memo,
+                src, t, airtime, receivers, arrive, mw, codes, self.rx, self.rec, self.rec_next,
+                self.noise, self.lock_threshold_db, self.rx_turnaround, self.bitrate, self.memo,
             )  # fmt: skip
             if code == -1:
                 return codes
@@ -459,14 +500,11 @@ class SinrMedium:
         Copies must have ended at their receivers (every copy overlapping them is known).
         """
         codes = np.asarray(copies, dtype=np.int64)
-        _settle(
-            codes, self.rec, self.lock, self.lock_slot, self.rx, self.air, self.count, self.noise,
-            self.bitrate, self.memo,
-        )  # fmt: skip
+        _settle(codes, self.rec, self.rx, self.noise, self.bitrate, self.memo)
         prob = np.zeros(len(codes))
         locked = codes >= 0
         rows = self.rec[codes[locked]]
-        deaf = (rows[:, R_FLAGS].astype(np.int64) & F_DEAF) != 0
+        deaf = (rows[:, R_TAG].astype(np.int64) & F_DEAF) != 0
         prob[locked] = np.where(deaf, 0.0, np.exp(rows[:, R_LOG]))
         return prob
 
@@ -476,10 +514,7 @@ class SinrMedium:
         Draws one uniform per copy that locked its receiver, in order, and frees its record.
         """
         codes = np.asarray(copies, dtype=np.int64)
-        _settle(
-            codes, self.rec, self.lock, self.lock_slot, self.rx, self.air, self.count, self.noise,
-            self.bitrate, self.memo,
-        )  # fmt: skip
+        _settle(codes, self.rec, self.rx, self.noise, self.bitrate, self.memo)
         draws = self.rng.random(int(np.count_nonzero(codes >= 0)))
         out = np.empty(len(codes), dtype=np.int64)
         _outcomes(codes, draws, self.rec, out)
