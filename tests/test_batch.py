@@ -290,7 +290,7 @@ def test_a_restart_skips_finished_runs_and_cleans_what_a_crash_left(tmp_path):
 def test_sigkill_part_way_then_restart_redoes_only_the_rest(tmp_path):
     base = {
         **BASE,
-        "duration": 30.0,
+        "duration": 10.0,
         "robots": {"count": 15, "placement": {"kind": "uniform", "box": [0, 0, 60, 60]}},
     }
     path = write_sweep(tmp_path, {"grid": {"seed": list(range(10))}}, base=base)

@@ -57,6 +57,9 @@ def run_one(case: str) -> dict:
     return last_json_line(THROUGHPUT, "--one", case, "60", "0.5")
 
 
+# The default suite runs both cases through ``throughput.py --one`` in the scaling smoke below;
+# this checks every field of the rows, one subprocess per case.
+@pytest.mark.slow
 @pytest.mark.parametrize("case", ["radio", "mobile"])
 def test_throughput_one(case):
     row = run_one(case)

@@ -41,6 +41,7 @@ print(json.dumps(reached))
 """
 
 
+@pytest.mark.slow  # 10 s: every scenario again, in a process of its own
 def test_the_scenarios_reach_every_file_of_kernels():
     done = subprocess.run(
         [sys.executable, "-c", SCRIPT],
