@@ -75,16 +75,9 @@ class Keys:
             deque(itertools.islice(self._ids, count), maxlen=0)
 
     def next_key(self) -> tuple[float, int, int]:
-        """``(time, priority, eid)`` of the engine's next event, ``NO_EVENT`` if none.
-
-        The time is a float even when the event was scheduled at an int (``env.run(until=5)``):
-        the compiled paths take it as an argument, and an int would compile them a second time.
-        """
+        """``(time, priority, eid)`` of the engine's next event, ``NO_EVENT`` if none."""
         queue = self._queue
-        if not queue:
-            return NO_EVENT
-        time, priority, eid = queue[0][:3]
-        return float(time), priority, eid
+        return queue[0][:3] if queue else NO_EVENT
 
     def head(self) -> simpy.Event | None:
         """The engine's next event (None if the queue is empty)."""
