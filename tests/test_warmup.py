@@ -15,7 +15,6 @@ from asyncmsn import warmup
 # caller stands for them. ``jit._libm_hypot`` is the C library's, bound at import.
 REACHED_THROUGH = {
     "asyncmsn.radio.contention": "asyncmsn.robot.beacons.run_contended",
-    "asyncmsn.recording.topology": "asyncmsn.robot.mobile.run_mobile",
     "asyncmsn.jit": None,
 }
 

@@ -7,55 +7,23 @@ flat, typed record set that becomes a DataFrame in one call.
 from __future__ import annotations
 
 import math
-import sys
 
 import numpy as np
 import pandas as pd
 
-from asyncmsn import kernel_cache
-from asyncmsn.jit import njit
 from asyncmsn.radio.packetlog import STATUS_NAMES, PacketLog
-from asyncmsn.recording import columns, topology
-from asyncmsn.recording.columns import COUNT, ON, ColumnLog
-from asyncmsn.recording.topology import EVENT, EVENTS, NEIGHBOUR, ROBOT, T, differences
+from asyncmsn.recording.columns import ON, ColumnLog
+from asyncmsn.recording.topology import (
+    EVENT,
+    EVENTS,
+    NEIGHBOUR,
+    ROBOT,
+    T,
+    record_change,
+    record_changes,
+)
 
 FAULT_EVENTS = ["injected", "ended", "detected", "rejected"]
-
-
-@njit(cache=True)
-def record_changes(values, meta, on, times, robots, sizes, sets, count):  # pragma: no cover
-    """Log ``count`` neighbour set changes (``Recorder.topology_changes``' arguments) in order.
-
-    Returns the rows they make (the topological events), or -1 without writing anything if
-    the chunk may lack room for them (at most ``sizes[:, :count].sum()`` rows).
-    """
-    start = meta[COUNT]
-    if on:
-        bound = 0
-        for q in range(count):
-            bound += sizes[0, q] + sizes[1, q]
-        if start + bound > values.shape[1]:
-            return -1
-    at = start
-    for q in range(count):
-        old = sets[0, q, : sizes[0, q]]
-        new = sets[1, q, : sizes[1, q]]
-        at = differences(values, at, on, times[q], robots[q], old, new)
-    if on:
-        meta[COUNT] = at
-    return at - start
-
-
-@njit(cache=True)
-def record_change(values, meta, on, t, robot, old, new):  # pragma: no cover - compiled
-    """``record_changes`` of one change (room checked the same way)."""
-    start = meta[COUNT]
-    if on and start + old.shape[0] + new.shape[0] > values.shape[1]:
-        return -1
-    at = differences(values, start, on, t, robot, old, new)
-    if on:
-        meta[COUNT] = at
-    return at - start
 
 
 class Recorder:
@@ -86,7 +54,7 @@ class Recorder:
         """The topology log (``recording.topology`` rows; ``meta[ON]`` 0 when not kept).
 
         Compiled writers (``robot.mobile``) write rows into it with
-        ``recording.topology.differences`` and add the events they make to
+        ``recording.topology.record_change`` and add the events they make to
         ``topology_events`` themselves.
         """
         return self._topology
@@ -132,11 +100,10 @@ class Recorder:
         Both arrays are sorted int64 ids without repeats.
         """
         log = self._topology
-        on = self.log_topology
-        rows = record_change(log.values, log.meta, on, t, robot, old, new)
+        rows = record_change(log.values, log.meta, t, robot, old, new)
         if rows < 0:
             log.reserve(len(old) + len(new))
-            rows = record_change(log.values, log.meta, on, t, robot, old, new)
+            rows = record_change(log.values, log.meta, t, robot, old, new)
         self.topology_events += rows
 
     def topology_changes(
@@ -154,11 +121,10 @@ class Recorder:
         log = self._topology
         times = np.asarray(times, dtype=float)
         robots = np.asarray(robots, dtype=np.int64)
-        on = self.log_topology
-        rows = record_changes(log.values, log.meta, on, times, robots, sizes, sets, count)
+        rows = record_changes(log.values, log.meta, times, robots, sizes, sets, count)
         if rows < 0:
             log.reserve(int(sizes[:, :count].sum()))
-            rows = record_changes(log.values, log.meta, on, times, robots, sizes, sets, count)
+            rows = record_changes(log.values, log.meta, times, robots, sizes, sets, count)
         self.topology_events += rows
 
     def fault(
@@ -232,6 +198,3 @@ class Recorder:
         frame = pd.DataFrame(columns, copy=False)
         frame["status"] = pd.Categorical.from_codes(codes, categories=STATUS_NAMES)
         return frame
-
-
-kernel_cache.follow(sys.modules[__name__], columns, topology)

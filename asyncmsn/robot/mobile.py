@@ -20,7 +20,7 @@ A copy is stored and its receiver updated at its own arrival time as
 goes out as ``Beacons`` sends it (``beacons._beacon_state``, ``radio.compiled.broadcast``) and
 its robot updates after it when ``t - last_update > timeout``, as ``Robot.run`` does. Changes
 of neighbour set are written, row by row, straight into the recorder's topology log
-(``Recorder.topology_log``, through ``recording.topology.differences`` as
+(``Recorder.topology_log``, through ``recording.topology.record_change`` as
 ``Recorder.topology_change`` writes them) and counted as its events; stale senders dropped are
 noted with their times and reported to ``Fleet.on_drop`` in order after the call (its one
 user, failure detection, reads only what foreign events change). The engine's counter and
@@ -143,18 +143,13 @@ def _note_topology(i, t, chosen, m, nbr, nbr_count, topo, topo_meta, stats):  # 
     """Hold ``chosen[:m]`` as robot ``i``'s set; log its gains, then losses, at ``t``.
 
     The rows and events ``Recorder.topology_change`` makes of the change (``note_set``'s
-    comparison), written into the topology log's chunk ``topo`` (room for ``2 * capacity``
-    rows checked by the caller).
+    comparison), written into the topology log's chunk ``topo`` by the same writer; the caller
+    made room for ``2 * capacity`` rows, so it never refuses.
     """
     before = nbr_count[i]
     if kernels.same_ids(chosen[:m], nbr[i, :before]):
         return
-    on = topo_meta[columns.ON] != 0
-    start = topo_meta[columns.COUNT]
-    at = topology.differences(topo, start, on, t, i, nbr[i, :before], chosen[:m])
-    if on:
-        topo_meta[columns.COUNT] = at
-    stats[S_TOPOLOGY] += at - start
+    stats[S_TOPOLOGY] += topology.record_change(topo, topo_meta, t, i, nbr[i, :before], chosen[:m])
     nbr[i, :m] = chosen[:m]
     nbr_count[i] = m
 
@@ -580,5 +575,6 @@ kernel_cache.follow(
     calendar,
     compiled,
     beacons,
+    topology,
     *([sys.modules["asyncmsn.robot.prefetch"]] if jit.compiled() else []),
 )
