@@ -83,7 +83,8 @@ GROUPS: tuple[tuple[str, ...], ...] = (
     ("csma_sinr", "csma_moving", "radio_only", "radio_packet_log", "formation"),
 )
 """The :data:`SCENARIOS` one process each compiles: the mobile path and the controllers in
-one, the compiled MAC in the other, the two largest compilations (about 60 and 45 s of CPU)."""
+one, the compiled MAC and the radio-only calendar in the other: 66–69 s of CPU each on an
+empty cache."""
 
 
 def run_scenario(name: str):
