@@ -10,7 +10,11 @@ only while the log is kept (``meta[ON]``); the events are counted either way.
 
 from __future__ import annotations
 
+import sys
+
+from asyncmsn import kernel_cache
 from asyncmsn.jit import njit
+from asyncmsn.recording import columns
 from asyncmsn.recording.columns import COUNT, ON
 
 T, ROBOT, NEIGHBOUR, EVENT = range(4)
@@ -78,3 +82,7 @@ def record_change(values, meta, t, robot, old, new):  # pragma: no cover - compi
     if on:
         meta[COUNT] = at
     return at - start
+
+
+# The chunk fields (COUNT, ON) are compiled into the writers as constants.
+kernel_cache.follow(sys.modules[__name__], columns)

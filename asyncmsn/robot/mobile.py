@@ -574,6 +574,8 @@ kernel_cache.follow(
     kernels,
     calendar,
     compiled,
+    packetlog,
+    columns,
     beacons,
     topology,
     *([sys.modules["asyncmsn.robot.prefetch"]] if jit.compiled() else []),
