@@ -294,18 +294,30 @@ def _run(args: argparse.Namespace) -> int:
 
     if estimate(cfg).copies_bound <= jit.INTERPRET_AT_MOST:
         jit.interpret()
-    # Imported here so that 'validate' works without the simulation stack; the plotting stack
-    # too, as every run draws its picture, while the cyclic collector is paused.
-    with _collector_paused():
-        import asyncmsn.plots  # noqa: F401
-        from asyncmsn.progress import RunProgress
-        from asyncmsn.simulation import run_to_folder
+    from asyncmsn.picture import PictureProcess
 
-    progress = RunProgress(cfg.duration, label)
+    # Forked before the simulation stack is imported: the child imports the plotting stack
+    # on another core meanwhile.
+    painter = PictureProcess.start(cfg)
     try:
-        result = run_to_folder(cfg, out_dir, progress=progress)
+        # Imported here so that 'validate' works without the simulation stack; the plotting
+        # stack too, unless the painter has it, as every run draws its picture.
+        with _collector_paused():
+            if painter is None:
+                import asyncmsn.plots  # noqa: F401
+            from asyncmsn.progress import RunProgress
+            from asyncmsn.simulation import run_to_folder
+
+        progress = RunProgress(cfg.duration, label)
+        try:
+            result = run_to_folder(
+                cfg, out_dir, progress=progress, picture=painter.draw if painter else True
+            )
+        finally:
+            progress.close()
     finally:
-        progress.close()
+        if painter is not None:
+            painter.close()
     print(f"{label}: done")
     for line in _summary_lines(getattr(result, "summary", None) or {}):
         print(f"  {line}")

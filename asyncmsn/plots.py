@@ -303,17 +303,48 @@ def edge_legend(fig, edges: str | None = "used", **kwargs) -> None:
 
 def save_final_deployment(result: Result, path: Path) -> None:
     """The final deployment of a run with the graph in use and the Voronoi diagram."""
+    save_deployment_at_end(
+        path,
+        result.config,
+        last_sample(result.tables["states"]),
+        result.tables.get("topology"),
+        result.final_positions,
+    )
+
+
+def last_sample(states: pd.DataFrame) -> pd.DataFrame:
+    """The rows of a ``states`` table at its last sample time (all that the picture needs)."""
+    times = states["t"].to_numpy()
+    return states[times == times.max()] if len(times) else states
+
+
+def save_deployment_at_end(
+    path: Path,
+    cfg: ScenarioConfig,
+    states: pd.DataFrame,
+    topology: pd.DataFrame | None,
+    final_positions: np.ndarray,
+) -> None:
+    """:func:`save_final_deployment` from the parts of a run it draws.
+
+    Args:
+        path: The PNG file to write.
+        cfg: The run's scenario.
+        states: The run's ``states`` table, or its :func:`last_sample` (the same picture).
+        topology: The run's ``topology`` table, or ``None`` if it has none.
+        final_positions: True positions at the end, (n, 2), metres (the axes' extent when the
+            world has no arena).
+    """
     fig = new_figure(figsize=(6, 6.3), dpi=110)
     ax = fig.subplots()
-    states = result.tables["states"]
-    graph = UsedGraph.of_run(result.config, result.tables.get("topology"))
+    graph = UsedGraph.of_run(cfg, topology)
     draw_snapshot(
         ax,
         states,
         float(states["t"].max()),
-        world=result.config.world,
+        world=cfg.world,
         graph=graph,
-        box=world_box(result.config.world) or extent(result.final_positions, minimum=20.0),
+        box=world_box(cfg.world) or extent(final_positions, minimum=20.0),
     )
     ax.set_title(f"final deployment, {ax.get_title()}")
     edge_legend(fig, graph.drawn)

@@ -672,7 +672,10 @@ def run(
 
 
 def run_to_folder(
-    cfg: ScenarioConfig, out_dir: str | Path, progress: Callable[[float], object] | None = None
+    cfg: ScenarioConfig,
+    out_dir: str | Path,
+    progress: Callable[[float], object] | None = None,
+    picture: bool | Callable[[Result, Path], None] = True,
 ) -> Result:
     """Run a scenario and write its results folder (tables, summary, manifest, picture).
 
@@ -680,6 +683,8 @@ def run_to_folder(
         cfg: The validated scenario.
         out_dir: The results folder.
         progress: Called with the simulated time (s) at every state sample. Default none.
+        picture: How to draw the picture, as for
+            :func:`asyncmsn.recording.writer.write_run`. Default in this process.
 
     Returns:
         The run's result.
@@ -687,5 +692,5 @@ def run_to_folder(
     from asyncmsn.recording.writer import write_run
 
     result = run(cfg, progress=progress)
-    write_run(result, Path(out_dir))
+    write_run(result, Path(out_dir), picture=picture)
     return result

@@ -110,13 +110,17 @@ def manifest(result: Result) -> dict:
     )
 
 
-def write_run(result: Result, out_dir: Path, picture: bool = True) -> None:
+def write_run(
+    result: Result, out_dir: Path, picture: bool | Callable[[Result, Path], None] = True
+) -> None:
     """Write ``result`` into ``out_dir``: Parquet tables, manifest, picture, then summary.
 
     Args:
         result: A finished run.
         out_dir: The results folder; created if missing, reused if present.
-        picture: Also draw ``final_deployment.png`` (matplotlib, Agg).
+        picture: Also draw ``final_deployment.png``: ``True`` draws it in this process
+            (matplotlib, Agg), a callable ``draw(result, path)`` draws it so (as
+            :class:`asyncmsn.picture.PictureProcess` does), ``False`` leaves it out.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "summary.json").unlink(missing_ok=True)
@@ -125,11 +129,10 @@ def write_run(result: Result, out_dir: Path, picture: bool = True) -> None:
         write_parquet(frame, out_dir / f"{name}.parquet")
     if "packets" not in result.tables:
         (out_dir / "packets.parquet").unlink(missing_ok=True)
-    if picture:
+    if picture is True:
         from asyncmsn.plots import save_final_deployment
 
-        atomic_write(
-            out_dir / "final_deployment.png",
-            lambda tmp: save_final_deployment(result, tmp),
-        )
+        picture = save_final_deployment
+    if picture:
+        atomic_write(out_dir / "final_deployment.png", lambda tmp: picture(result, tmp))
     write_json(result.summary, out_dir / "summary.json")
