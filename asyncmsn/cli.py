@@ -296,13 +296,13 @@ def _run(args: argparse.Namespace) -> int:
         jit.interpret()
     from asyncmsn.picture import PictureProcess
 
-    # Forked before the simulation stack is imported: the child imports the plotting stack
-    # on another core meanwhile.
-    painter = PictureProcess.start(cfg)
+    painter = None
     try:
         # Imported here so that 'validate' works without the simulation stack; the plotting
-        # stack too, unless the painter has it, as every run draws its picture.
+        # stack too, as every run draws its picture: in a child forked before the simulation
+        # stack is imported, which imports it on another core meanwhile, or else here.
         with _collector_paused():
+            painter = PictureProcess.start(cfg)
             if painter is None:
                 import asyncmsn.plots  # noqa: F401
             from asyncmsn.progress import RunProgress

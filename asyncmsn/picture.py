@@ -19,6 +19,7 @@ drawn in process, so an error in drawing is raised where and as it always was.
 from __future__ import annotations
 
 import gc
+import importlib
 import os
 import pickle
 import signal
@@ -31,7 +32,12 @@ if TYPE_CHECKING:
     from asyncmsn.config.models import ScenarioConfig
     from asyncmsn.result import Result
 
-__all__ = ["PictureProcess"]
+__all__ = ["SHARED", "PictureProcess"]
+
+#: What the run and the picture both import, imported before the fork so that neither process
+#: spends its time on it twice (pandas alone is about 0.2 s). After the fork, the child imports
+#: matplotlib and the plotting module only.
+SHARED = ("pandas", "asyncmsn.geometry", "asyncmsn.metrics", "asyncmsn.recording.replay")
 
 _DONE = b"drawn"
 
@@ -65,10 +71,12 @@ class PictureProcess:
 
         Call it before the simulation stack is imported (the child gets a copy of this
         process) and after :func:`asyncmsn.jit.interpret`, if the run calls it (the plotting
-        stack imports kernel modules).
+        stack imports kernel modules). It imports :data:`SHARED` first.
         """
         if not _worth_forking():
             return None
+        for name in SHARED:
+            importlib.import_module(name)
         request_read, request_write = os.pipe()
         reply_read, reply_write = os.pipe()
         # Buffered output would otherwise be written twice, once by each process.
@@ -90,11 +98,12 @@ class PictureProcess:
         stopped); :func:`asyncmsn.plots.save_final_deployment` then raises whatever error
         drawing meets.
         """
-        from asyncmsn.plots import last_sample
-
+        states = result.tables["states"]
+        times = states["t"].to_numpy()
         job = {
             "path": Path(path),
-            "states": last_sample(result.tables["states"]),
+            # The picture's sample only: the child need not be sent the whole table.
+            "states": states[times == times.max()] if len(times) else states,
             "topology": result.tables.get("topology"),
             "final_positions": result.final_positions,
         }

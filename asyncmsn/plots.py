@@ -306,16 +306,10 @@ def save_final_deployment(result: Result, path: Path) -> None:
     save_deployment_at_end(
         path,
         result.config,
-        last_sample(result.tables["states"]),
+        result.tables["states"],
         result.tables.get("topology"),
         result.final_positions,
     )
-
-
-def last_sample(states: pd.DataFrame) -> pd.DataFrame:
-    """The rows of a ``states`` table at its last sample time (all that the picture needs)."""
-    times = states["t"].to_numpy()
-    return states[times == times.max()] if len(times) else states
 
 
 def save_deployment_at_end(
@@ -330,7 +324,8 @@ def save_deployment_at_end(
     Args:
         path: The PNG file to write.
         cfg: The run's scenario.
-        states: The run's ``states`` table, or its :func:`last_sample` (the same picture).
+        states: The run's ``states`` table, or only its rows at the last sample time (the
+            same picture).
         topology: The run's ``topology`` table, or ``None`` if it has none.
         final_positions: True positions at the end, (n, 2), metres (the axes' extent when the
             world has no arena).

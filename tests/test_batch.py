@@ -9,7 +9,7 @@ import signal
 import subprocess
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
 
 import pandas as pd
@@ -287,6 +287,33 @@ def test_a_restart_skips_finished_runs_and_cleans_what_a_crash_left(tmp_path):
     assert len(load_batch(out).table("metrics").groupby("run")) == 8
 
 
+def test_the_summary_catches_up_while_no_other_run_ends(tmp_path, monkeypatch):
+    # The first run ends within TABLES_INTERVAL (made 3 s) of the batch's start, so its row is
+    # held back; the second waits until the summary shows the first done, which only a write
+    # that no run's end triggers can do (else it gives up after 30 s and the test fails).
+    monkeypatch.setattr(batch, "TABLES_INTERVAL", 3.0)
+    sweep = load_sweep(write_sweep(tmp_path, {"grid": {"seed": [1, 2]}}))
+    first, second = (point.id for point in sweep.points)
+    out = tmp_path / "out"
+    seen = []
+
+    def simulate(cfg):
+        if run_id(cfg) == second:
+            deadline = time.monotonic() + 30
+            while time.monotonic() < deadline and not seen:
+                summary = out / "summary.parquet"
+                table = pd.read_parquet(summary)
+                if (table.loc[table["id"] == first, "status"] == "done").all():
+                    seen.append(time.monotonic())
+                time.sleep(0.02)
+        return REAL_SIMULATE(cfg)
+
+    monkeypatch.setattr(batch, "simulate", simulate)
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        report = run_batch(sweep, out, pool, progress=False)
+    assert report.ok and seen
+
+
 def test_sigkill_part_way_then_restart_redoes_only_the_rest(tmp_path):
     base = {
         **BASE,
@@ -300,19 +327,30 @@ def test_sigkill_part_way_then_restart_redoes_only_the_rest(tmp_path):
         stderr=subprocess.DEVNULL,
     )  # fmt: skip
     out = tmp_path / "out"
+
+    def summary_done() -> int:
+        try:
+            return int((pd.read_parquet(out / "summary.parquet")["status"] == "done").sum())
+        except OSError:  # not written yet
+            return 0
+
+    # Killed once two runs have ended and the summary has caught up with one of them (it is
+    # rewritten at most once per batch.TABLES_INTERVAL, runs ending or not).
     deadline = time.monotonic() + 90
-    while len(finished_stamps(out)) < 2 and time.monotonic() < deadline and proc.poll() is None:
+    while time.monotonic() < deadline and proc.poll() is None:
+        if len(finished_stamps(out)) >= 2 and summary_done() >= 1:
+            break
         time.sleep(0.02)
     os.killpg(proc.pid, signal.SIGKILL)  # the parent and its pool worker, mid-run
     proc.wait()
     before = finished_stamps(out)
     assert 2 <= len(before) < 10, "the batch must be killed part-way"
     # The killed batch left a true partial summary: every 'done' row is a finished run (the
-    # run that ended as the batch was killed may still read 'pending'), the rest pending.
+    # runs that ended in the last second may still read 'pending'), the rest pending.
     partial = pd.read_parquet(out / "summary.parquet")
     assert len(partial) == 10
     done_rows = set(partial.loc[partial["status"] == "done", "id"])
-    assert done_rows <= set(before) and len(done_rows) >= len(before) - 1
+    assert done_rows and done_rows <= set(before)
     assert set(partial["status"]) <= {"done", "pending"}
     assert partial.loc[partial["status"] == "done", "verdict"].notna().all()
     # Every final-named folder is complete: its tables read.

@@ -188,7 +188,7 @@ def test_run_calls_simulation_and_prints_summary(workdir, monkeypatch, capsys):
         "verdict_reason": "energy decayed",
     }
 
-    def run_to_folder(cfg, out_dir, progress=None):
+    def run_to_folder(cfg, out_dir, progress=None, picture=True):
         calls.append((cfg, Path(out_dir)))
         return types.SimpleNamespace(summary=summary)
 
@@ -217,7 +217,7 @@ def test_run_calls_simulation_and_prints_summary(workdir, monkeypatch, capsys):
 
 def test_run_prints_every_entry_of_an_unfamiliar_summary(monkeypatch, capsys):
     fake = types.ModuleType("asyncmsn.simulation")
-    fake.run_to_folder = lambda cfg, out_dir, progress=None: types.SimpleNamespace(
+    fake.run_to_folder = lambda cfg, out_dir, progress=None, picture=True: types.SimpleNamespace(
         summary={"a": 1.5, "b": True}
     )
     monkeypatch.setitem(sys.modules, "asyncmsn.simulation", fake)

@@ -62,7 +62,9 @@ LOG_INTERVAL = 10.0
 """Seconds between progress lines when stderr is not a terminal."""
 TABLES_INTERVAL = 1.0
 """Least seconds between two rewrites of ``summary.parquet`` while runs end (one small
-file each time); a run that ended in the last second may still read ``pending``."""
+file each time). A run that ended in the last second or so may still read ``pending``; with
+runs in this process (no executor), one that ended less than a second before the run in
+progress began may too."""
 
 
 # --- one run, in a worker -----------------------------------------------------------------
@@ -241,9 +243,13 @@ def _failed(root: Path, point: Point) -> bool:
 
 
 def _outcomes(
-    todo: list[Point], root: Path, executor: Executor | None, window: int
-) -> Iterator[tuple[Point, bool]]:
-    """Run ``todo`` and yield each point as it ends; at most ``window`` are in flight."""
+    todo: list[Point], root: Path, executor: Executor | None, window: int, heartbeat: float
+) -> Iterator[tuple[Point | None, bool]]:
+    """Run ``todo`` and yield each point as it ends; at most ``window`` are in flight.
+
+    With an executor, ``(None, False)`` comes every ``heartbeat`` seconds in which no run
+    ended, for the caller's progress lines and its throttled table writes.
+    """
     if executor is None:
         for point in todo:
             yield point, execute_run(point.config, point.id, point.params, str(root))[1]
@@ -262,9 +268,9 @@ def _outcomes(
     submit()
     try:
         while running:
-            ended, _ = wait(running, timeout=LOG_INTERVAL, return_when=FIRST_COMPLETED)
+            ended, _ = wait(running, timeout=heartbeat, return_when=FIRST_COMPLETED)
             if not ended:
-                yield None, False  # a heartbeat, so that progress lines keep coming
+                yield None, False
             for future in ended:
                 point = running.pop(future)
                 try:
@@ -340,9 +346,11 @@ def run_batch(
     tables = _Tables(sweep, root)
     tables.write()
     try:
-        for point, ok in _outcomes(todo, root, executor, window):
+        for point, ok in _outcomes(todo, root, executor, window, heartbeat=TABLES_INTERVAL):
             if point is None:
                 bar.tick()
+                # Rows held back by the throttle are written once it allows, runs ending or not.
+                tables.write(every=TABLES_INTERVAL)
                 continue
             report.done += ok
             report.failed += not ok
@@ -399,6 +407,7 @@ class _Tables:
         self.numbers = {point.id: number for number, point in enumerate(sweep.points)}
         self.rows = [self._row(number, point) for number, point in enumerate(sweep.points)]
         self.last = -math.inf
+        self.unwritten = True
 
     def _row(self, number: int, point: Point) -> tuple[dict[str, Any], dict | None]:
         row: dict[str, Any] = {"id": point.id}
@@ -424,18 +433,23 @@ class _Tables:
         """Read the row of a point that has just finished or failed."""
         number = self.numbers[point.id]
         self.rows[number] = self._row(number, point)
+        self.unwritten = True
 
     def write(self, every: float = 0.0) -> int:
-        """Rewrite both tables atomically, unless they were written less than ``every`` s ago.
+        """Rewrite both tables atomically.
+
+        Args:
+            every: If positive, write only rows not yet written, and only if the tables were
+                last written at least ``every`` s ago.
 
         Returns:
             How many points have failed.
         """
         errors = [error for _, error in self.rows if error is not None]
         now = time.monotonic()
-        if now - self.last < every:
+        if every > 0 and (not self.unwritten or now - self.last < every):
             return len(errors)
-        self.last = now
+        self.last, self.unwritten = now, False
         write_parquet(pd.DataFrame([row for row, _ in self.rows]), self.root / "summary.parquet")
         frame = pd.DataFrame(errors, columns=list(ERROR_COLUMNS)).astype(
             {"id": str, "parameters": str, "error": str, "traceback": str, "seconds": float}
