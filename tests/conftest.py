@@ -80,7 +80,13 @@ def hex_stability(hex_stability_text) -> dict:
 
 
 def pytest_configure(config):
-    """Compile the kernels before xdist starts its workers, so that they load them cached.
+    """One BLAS thread per worker; compile the kernels before xdist starts its workers.
+
+    The suite's workers already fill the cores, and OpenBLAS's own threads, spinning while
+    they wait for a core, starved the other worker: the mean-square stability analysis of the
+    hexagonal patch took 14-17 s with them against 1.7 s without, and the default suite 232 s
+    against 159 s. The variables are set before xdist starts its workers and the warm-up its
+    processes, which inherit them (numpy reads them as it loads OpenBLAS).
 
     Workers that start on a cold cache each compile the same kernels side by side; two warm-up
     processes (``asyncmsn.warmup``) share that work instead. On a warm cache this only loads
@@ -89,6 +95,8 @@ def pytest_configure(config):
     workers = config.getoption("numprocesses", default=None)
     if getattr(config, "workerinput", None) is not None or not workers or workers == 1:
         return  # an xdist worker, or no workers to come
+    for variable in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS"):
+        os.environ.setdefault(variable, "1")
     if os.environ.get("ASYNCMSN_JIT") == "0" or config.getoption("collectonly"):
         return
     from asyncmsn.warmup import warm_in_parallel
