@@ -16,7 +16,8 @@ from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from asyncmsn import __version__
+# First, before numpy loads: it reads the BLAS thread counts once.
+from asyncmsn import __version__, blas  # noqa: F401
 from asyncmsn.config import ConfigError, load_config
 from asyncmsn.config.loader import top_level_keys
 
