@@ -114,7 +114,9 @@ class PictureProcess:
                     self._requests = None
                     pickle.dump(job, requests, protocol=pickle.HIGHEST_PROTOCOL)
                 drawn = _read_all(self._replies) == _DONE
-            except OSError:  # the child has ended: a broken pipe
+            except Exception:
+                # The child has ended (a broken pipe) or the job did not reach it: whatever
+                # the reason, the picture is drawn here, and an error in drawing raised here.
                 drawn = False
         self.close()
         if not drawn:
