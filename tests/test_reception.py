@@ -19,6 +19,7 @@ from asyncmsn.radio.reception import (
     SinrMedium,
     _ber,
     _ber_memo,
+    _survives,
     dbm_to_mw,
 )
 from asyncmsn.simulation import Simulation
@@ -185,6 +186,69 @@ def test_tables_and_records_grow_without_changing_outcomes():
         codes = [send(m, src, t, {0: -80.0 - src % 7}) for src, t in events]
         probs.append(np.concatenate([m.success_probability(c) for c in codes]))
     np.testing.assert_array_equal(probs[0], probs[1])
+
+
+def test_the_survival_bounds_decide_as_exp_does():
+    """``_survives(u, x)`` is ``u < exp(x)``: draws far from exp(x), at it and next to it."""
+    rng = np.random.default_rng(8)
+    logs = np.concatenate(
+        [
+            -(10.0 ** rng.uniform(-300, 3, 4000)),  # as a lock's log: −1e-300 .. −1000
+            -rng.uniform(0, 2, 2000),
+            [0.0, -0.0, -1e-320, -5e-324, -1e-17, -1e-16, -1.0, -2.0, -745.0, -746.0, -1e300],
+        ]
+    )
+    cases = []
+    for x in logs.tolist():
+        e = math.exp(x)
+        near = [e, math.nextafter(e, 0.0), math.nextafter(e, 1.0), 1.0 + x, 1.0 + x + x * x / 2]
+        near += [e + k * 2.0**-45 for k in (-3, -1, 1, 3)] + rng.uniform(0, 1, 4).tolist()
+        cases += [(u, x) for u in near if 0.0 <= u < 1.0]
+    cases += [(float(u), -float(rng.exponential(0.05))) for u in rng.uniform(0, 1, 20000)]
+    assert [_survives(u, x) for u, x in cases] == [u < math.exp(x) for u, x in cases]
+
+
+def test_deliveries_are_the_fates_masks():
+    """``deliveries`` of groups gives ``fates``' outcomes, draw for draw, and their receivers."""
+    rng = np.random.default_rng(9)
+    n = 12
+    times = np.sort(rng.uniform(0, 0.03, 80))
+    transmissions = [(int(rng.integers(n)), float(t)) for t in times]
+    powers = rng.uniform(-115, -80, (n, n))
+    listening = rng.uniform(size=n) < 0.7
+    heard = [
+        np.array([j for j in range(n) if j != s and rng.uniform() < 0.8]) for s, _ in transmissions
+    ]
+    results = []
+    for batched in (False, True):
+        m = medium(n=n)
+        groups = []
+        for (src, t), receivers in zip(transmissions, heard, strict=True):
+            if len(receivers):
+                codes = m.transmit(src, t, AIRTIME, receivers, [t] * len(receivers),
+                                   powers[src, receivers])  # fmt: skip
+                groups.append((receivers, codes))
+        for everyone in (True, False):
+            picked = groups[: len(groups) // 2] if everyone else groups[len(groups) // 2 :]
+            receivers = np.concatenate([r for r, _ in picked])
+            codes = np.concatenate([c for _, c in picked])
+            sizes = np.array([len(r) for r, _ in picked])
+            if batched:
+                kept, offsets, counts = m.deliveries(
+                    codes, receivers, sizes, None if everyone else listening
+                )
+                results.append((kept.tolist(), offsets.tolist(), counts.tolist()))
+                continue
+            spoiled, faded = m.fates(codes)
+            keep = ~(spoiled | faded)
+            down = keep & ~listening[receivers] if not everyone else np.zeros_like(keep)
+            keep &= ~down
+            ends = np.cumsum(sizes)
+            offsets = [0] + [int(np.count_nonzero(keep[:e])) for e in ends]
+            counts = [int(np.count_nonzero(x)) for x in (spoiled, faded, down, keep)]
+            results.append((receivers[keep].tolist(), offsets, counts))
+    assert results[:2] == results[2:]
+    assert all(c > 0 for c in results[0][2][:2] + results[1][2][:3])  # every outcome occurs
 
 
 # --- against a brute-force implementation of the same rule --------------------------------

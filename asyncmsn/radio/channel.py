@@ -365,22 +365,17 @@ class Channel:
         and medium ``codes``. Copies to a robot that does not listen, among those the medium
         lets through, end ``receiver_down`` (as ``_deliver``).
         """
-        spoiled, faded = self.medium.fates(codes)
+        listening = None if self._all_listening else self.listening
+        kept, offsets, (collided, lost, down, delivered) = self.medium.deliveries(
+            codes, receivers, sizes, listening
+        )
         counts = self.counts
         counts[CopyStatus.IN_FLIGHT] -= len(receivers)
-        counts[CopyStatus.COLLIDED] += int(np.count_nonzero(spoiled))
-        counts[CopyStatus.LOST] += int(np.count_nonzero(faded))
-        keep = ~(spoiled | faded)
-        if not self._all_listening:
-            listening = self.listening[receivers]
-            counts[CopyStatus.RECEIVER_DOWN] += int(np.count_nonzero(keep & ~listening))
-            keep &= listening
-        counts[CopyStatus.DELIVERED] += int(np.count_nonzero(keep))
-        per_group = np.add.reduceat(
-            keep.astype(np.int64), np.concatenate(([0], np.cumsum(sizes)[:-1]))
-        )
-        offsets = np.concatenate(([0], np.cumsum(per_group)))
-        self._sink_many(fields, receivers[keep], offsets)
+        counts[CopyStatus.COLLIDED] += int(collided)
+        counts[CopyStatus.LOST] += int(lost)
+        counts[CopyStatus.RECEIVER_DOWN] += int(down)
+        counts[CopyStatus.DELIVERED] += int(delivered)
+        self._sink_many(fields, kept, offsets)
 
     def _flush_calendar(self, t: float, inclusive: bool) -> None:
         calendar = self._calendar

@@ -324,16 +324,29 @@ def _put(
         rx[j, COUNT] = n_live + 1
 
 
-@njit(cache=True)
-def _settle(codes, rec, rx, noise, bitrate, memo):  # pragma: no cover - compiled
-    """Account every locked copy among ``codes`` to its end (all its interferers are known)."""
-    for k in range(codes.shape[0]):
-        r = codes[k]
-        if r < 0 or int(rec[r, R_TAG]) & F_FINAL:
-            continue
-        j = int(rec[r, R_TAG]) // F_RX
-        _advance(j, rx[j, LOCK_END], rx, noise, bitrate, memo)
-        _finish(j, r, rec, rx, 0)
+SURE = 2.0**-40
+"""Margin of ``_survives``' bounds: about 9e-13, thousands of times the error of the C
+library's ``exp`` on (0, 1] (glibc's is below one unit in the last place, at most 2^-52)."""
+
+
+@njit(cache=True, inline="always")
+def _survives(u, log):  # pragma: no cover - compiled
+    """``u < exp(log)`` for ``log <= 0`` (a locked copy's draw against its success probability).
+
+    For x <= 0, exp(x) lies in [1 + x, 1 + x + x²/2] (the Taylor series alternates), so a draw
+    below 1 + x − ``SURE`` is below the library's exp(x) and one at or above
+    1 + x + x²/2 + ``SURE`` is not, whatever the last bits of that exp and of the rounding of
+    the bounds; ``exp`` decides only between the two, as ``u < exp(log)`` did. Most copies are
+    nearly sure (log about −1e-10): exp was most of a flush's compiled time.
+    ``tests/test_reception.py::test_the_survival_bounds_decide_as_exp_does`` checks draws at and
+    next to exp(x) itself.
+    """
+    low = 1.0 + log
+    if u < low - SURE:
+        return True
+    if u >= low + 0.5 * log * log + SURE:
+        return False
+    return u < math.exp(log)
 
 
 @njit(cache=True)
@@ -344,17 +357,91 @@ def _outcomes(codes, draws, rec, out):  # pragma: no cover - compiled
     """
     used = 0
     for k in range(codes.shape[0]):
-        r = codes[k]
-        if r == COLLIDED:
-            out[k] = 1
-        elif r == WEAK:
-            out[k] = 2
-        else:
-            flags = int(rec[r, R_TAG])
-            ok = draws[used] < math.exp(rec[r, R_LOG]) and not flags & F_DEAF
+        out[k] = _outcome(codes[k], draws, used, rec)
+        if codes[k] >= 0:
             used += 1
-            out[k] = 0 if ok else (1 if flags & (F_OVERLAP | F_DEAF) else 2)
-            rec[r, R_TAG] = 0.0
+
+
+@njit(cache=True, inline="always")
+def _outcome(r, draws, used, rec):  # pragma: no cover - compiled
+    """The outcome (0 received, 1 collided, 2 lost) of settled code ``r``; frees its record.
+
+    A locked copy takes the draw ``draws[used]``.
+    """
+    if r == COLLIDED:
+        return 1
+    if r == WEAK:
+        return 2
+    flags = int(rec[r, R_TAG])
+    ok = _survives(draws[used], rec[r, R_LOG]) and not flags & F_DEAF
+    rec[r, R_TAG] = 0.0
+    return 0 if ok else (1 if flags & (F_OVERLAP | F_DEAF) else 2)
+
+
+@njit(cache=True)
+def _settle(codes, rec, rx, noise, bitrate, memo):  # pragma: no cover - compiled
+    """Account every locked copy among ``codes`` to its end (all its interferers are known).
+
+    Returns:
+        How many of ``codes`` locked: the draws their outcomes take.
+    """
+    locked = 0
+    for k in range(codes.shape[0]):
+        r = codes[k]
+        if r < 0:
+            continue
+        locked += 1
+        if int(rec[r, R_TAG]) & F_FINAL:
+            continue
+        j = int(rec[r, R_TAG]) // F_RX
+        _advance(j, rx[j, LOCK_END], rx, noise, bitrate, memo)
+        _finish(j, r, rec, rx, 0)
+    return locked
+
+
+@njit(cache=True)
+def _deliveries(
+    codes, draws, rec, receivers, sizes, listening, everyone, kept, offsets, counts
+):  # pragma: no cover - compiled  # fmt: skip
+    """The outcomes of settled groups of copies, and the receivers of those delivered.
+
+    Group g holds the next ``sizes[g]`` (>= 1) copies: ``receivers`` and medium ``codes``.
+    A received copy is delivered if its receiver listens (``everyone``, or ``listening`` of
+    it); those receivers go to ``kept[offsets[g]:offsets[g + 1]]``, group by group.
+    ``counts`` gets ``(collided, lost, receiver down, delivered)``. The outcomes are
+    ``_outcomes``' with ``draws`` (one uniform per locked copy, in order), whose records it
+    frees.
+
+    Returns:
+        The number of receivers delivered to.
+    """
+    collided = lost = down = 0
+    used = 0
+    q = 0
+    n = 0
+    offsets[0] = 0
+    for g in range(sizes.shape[0]):
+        for _ in range(sizes[g]):
+            r = codes[q]
+            outcome = _outcome(r, draws, used, rec)
+            if r >= 0:
+                used += 1
+            if outcome == 1:
+                collided += 1
+            elif outcome == 2:
+                lost += 1
+            elif everyone or listening[receivers[q]]:
+                kept[n] = receivers[q]
+                n += 1
+            else:
+                down += 1
+            q += 1
+        offsets[g + 1] = n
+    counts[0] = collided
+    counts[1] = lost
+    counts[2] = down
+    counts[3] = n
+    return n
 
 
 @njit(cache=True)
@@ -514,11 +601,44 @@ class SinrMedium:
         Draws one uniform per copy that locked its receiver, in order, and frees its record.
         """
         codes = np.asarray(copies, dtype=np.int64)
-        _settle(codes, self.rec, self.rx, self.noise, self.bitrate, self.memo)
-        draws = self.rng.random(int(np.count_nonzero(codes >= 0)))
+        locked = _settle(codes, self.rec, self.rx, self.noise, self.bitrate, self.memo)
+        draws = self.rng.random(locked)
         out = np.empty(len(codes), dtype=np.int64)
         _outcomes(codes, draws, self.rec, out)
         return out == 1, out == 2
+
+    def deliveries(
+        self,
+        codes: np.ndarray,
+        receivers: np.ndarray,
+        sizes: np.ndarray,
+        listening: np.ndarray | None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``fates`` of groups of copies, and the receivers each group is delivered to.
+
+        Args:
+            codes: Medium codes of the copies (``transmit``'s), every one ended.
+            receivers: Their receivers, group after group.
+            sizes: Copies per group, each >= 1.
+            listening: Which robots listen; ``None``: all of them.
+
+        Returns:
+            ``(kept, offsets, counts)``: group g's receivers that take their copy,
+            ``kept[offsets[g]:offsets[g + 1]]`` in order; ``counts`` of copies collided,
+            lost, to a robot not listening and delivered. The same draws and outcomes as
+            ``fates(codes)`` (``tests/test_reception.py::test_deliveries_are_the_fates_masks``).
+        """
+        locked = _settle(codes, self.rec, self.rx, self.noise, self.bitrate, self.memo)
+        draws = self.rng.random(locked)
+        kept = np.empty(len(codes), dtype=np.int64)
+        offsets = np.empty(len(sizes) + 1, dtype=np.int64)
+        counts = np.zeros(4, dtype=np.int64)
+        everyone = listening is None
+        listening = np.zeros(0, dtype=np.bool_) if everyone else listening
+        n = _deliveries(
+            codes, draws, self.rec, receivers, sizes, listening, everyone, kept, offsets, counts
+        )
+        return kept[:n], offsets, counts
 
 
 class SinrReception:
