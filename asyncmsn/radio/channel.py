@@ -97,6 +97,13 @@ from asyncmsn.radio.packetlog import OFF, STATUS_NAMES, CopyStatus, PacketLog
 EARLY_FLUSH = 1 << 21
 """Deferred copies held before those already due are applied without waiting for a reader
 (large batches let ``TableStore.deliver_many`` apply them robot by robot)."""
+CONTENDED_EARLY_FLUSH = 1 << 15
+"""``EARLY_FLUSH`` under the compiled MAC (``radio.contention``), or four copies per robot if
+more. There every copy held keeps a calendar entry and a lock record, which a simulated second
+of copies (2 MB of each at n = 1000) made a stream that pushed the medium's rows, the pair
+cache and the BER memo out of the CPU's cache; in batches of this size the tables still take
+the copies robot by robot (``robot.table.SORTED_FROM``). When copies are applied does not
+change what they do (``flush_early``)."""
 
 
 class Impairment(Protocol):
@@ -197,6 +204,8 @@ class Channel:
         self.contention = contention.for_channel(self) if mac is not None else None
         """The MAC in compiled code (``radio.contention``) while robots only beacon from a
         calendar (``robot.beacons``), else None; any beacon through ``broadcast`` ends it."""
+        if self.contention is not None:
+            self.early_flush = max(CONTENDED_EARLY_FLUSH, 4 * n)
 
     def next_order(self) -> int:
         """The scheduling order the next deferred arrival takes (not consumed)."""
