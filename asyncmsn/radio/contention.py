@@ -71,11 +71,23 @@ S_ABANDONED, S_ROBOT = 7, 8
 jitter block is used up."""
 FREE, ORDER = 0, 1
 """Fields of the step slots' ``meta``: free slots, the channel's next scheduling order."""
-PAIR_X, PAIR_Y, PAIR_MW, PAIR_GAIN, PAIR_LOCKS = range(5)
+PAIR_TAG, PAIR_MW, PAIR_GAIN = range(3)
 """Columns of the pair cache, one row per candidate pair of the range index (``indices``):
-the receiver's position it holds for (NaN: none), the power in mW, and ``reception._alone``
-of that power. Its rows for a sender hold for the sender's position kept beside it (the
-``senders`` rows); it clears them when the sender is elsewhere."""
+which position of the receiver it holds for (below; NaN: none), the power in mW, and the
+gain of ``reception._alone`` of that power. Its rows for a sender hold for the sender's
+position kept beside it (the ``senders`` rows); it clears them when the sender is elsewhere.
+A receiver's position is kept where it was last seen (``seen``: x, y and how many times it
+was seen somewhere new); a row holds for the receiver seen ``c`` times as tag ``c + 1``,
+``+`` if the copy locks alone (``_alone``'s second value) and ``-`` if not. Only a position
+the receiver has not left since the row was filled has the row's count, so a row that
+holds is one the same two positions filled, as when each row kept the receiver's position
+itself (40 bytes a row then, 24 now: the rows a beacon reads were its most missed lines).
+While the range index's motion bounds are all 0 no robot has moved since its snapshot (the
+index's own soundness rests on it: ``radio.index``), so nobody is looked up in ``seen``:
+rows filled then have tag ±1 and still hold; the first time robots move, every receiver is
+seen somewhere new (its count goes from 0 to 1, its tags to ±2). A new snapshot brings new
+rows (``Contention.pairs_for``).
+``tests/test_fast_paths.py::test_compiled_mac_pair_cache_follows_a_robot_that_moves``."""
 CODE_SHIFT = 32
 """Bits of a packed calendar entry below the medium code (``pack``)."""
 
@@ -138,11 +150,11 @@ def ready(kind, src, t, mac, params, medium, index, kin, draws, cal, slots):  # 
 def transmit(fields, t, m, mac, params, medium, index, kin, draws, cal, slots, scratch, stats):
     # pragma: no cover - compiled
     """``Channel.transmit`` of the packet ``fields`` at ``t``, ``m`` robots in range (``ready``)."""
-    indptr, indices, ids, pos, arrive = index[3], index[4], index[6], index[7], index[8]
+    bounds, indptr, indices, ids, pos, arrive = index[2:5] + index[6:9]
     p, v, u, tstamp, alive = kin
     rx, rec, rec_next, memo = medium
     loss_u, loss_at, delay_u, delay_at = draws[0], draws[1], draws[2], draws[3]
-    codes, mw, delays, packed, work, gains, locks, pairs, senders = scratch
+    codes, mw, delays, packed, work, gains, locks, pairs, senders, seen = scratch
     src = int(fields[0])
     if not alive[src]:
         stats[S_ABANDONED] += 1
@@ -168,15 +180,23 @@ def transmit(fields, t, m, mac, params, medium, index, kin, draws, cal, slots, s
     # (``pairs``), so robots that do not move compute it once.
     if not (senders[src, 0] == x and senders[src, 1] == y):
         for q in range(indptr[src], indptr[src + 1]):
-            pairs[q, PAIR_X] = np.nan
+            pairs[q, PAIR_TAG] = np.nan
         senders[src, 0] = x
         senders[src, 1] = y
+    # No robot has moved since the range index's snapshot while its motion bounds are 0.
+    still = bounds[0] == 0.0 and bounds[1] == 0.0 and bounds[2] == 0.0
     # The copies' slots among the sender's candidates (the range query keeps their order).
     slot = indptr[src]
     for k in range(kept):
-        while indices[slot] != ids[k]:
+        j = ids[k]
+        if not still and not (seen[j, 0] == pos[k, 0] and seen[j, 1] == pos[k, 1]):
+            seen[j, 0] = pos[k, 0]
+            seen[j, 1] = pos[k, 1]
+            seen[j, 2] += 1.0
+        while indices[slot] != j:
             slot += 1
-        cached = pairs[slot, PAIR_X] == pos[k, 0] and pairs[slot, PAIR_Y] == pos[k, 1]
+        tag = seen[j, 2] + 1.0
+        cached = abs(pairs[slot, PAIR_TAG]) == tag
         d = hypot(pos[k, 0] - x, pos[k, 1] - y) if propagation or not cached else 0.0
         if not cached:
             if mac[M_FIXED] != 0.0:
@@ -186,14 +206,12 @@ def transmit(fields, t, m, mac, params, medium, index, kin, draws, cal, slots, s
                 dbm = mac[M_TX] - mac[M_REF_LOSS] - 10.0 * mac[M_EXPONENT] * math.log10(ratio)
             power = 10.0 ** (dbm / 10.0)  # reception.dbm_to_mw
             gain, alone = _alone(power, mac[M_NOISE], mac[M_LOCK], memo)
-            pairs[slot, PAIR_X] = pos[k, 0]
-            pairs[slot, PAIR_Y] = pos[k, 1]
+            pairs[slot, PAIR_TAG] = tag if alone else -tag
             pairs[slot, PAIR_MW] = power
             pairs[slot, PAIR_GAIN] = gain
-            pairs[slot, PAIR_LOCKS] = 1.0 if alone else 0.0
         mw[k] = pairs[slot, PAIR_MW]
         gains[k] = pairs[slot, PAIR_GAIN]
-        locks[k] = pairs[slot, PAIR_LOCKS] != 0.0
+        locks[k] = pairs[slot, PAIR_TAG] > 0.0
         prop = d / SPEED_OF_LIGHT if propagation else 0.0
         arrive[k] = t + prop
         delays[k] = prop + airtime
@@ -380,10 +398,12 @@ class Contention:
             np.zeros(n, dtype=np.bool_),  # and whether the copies lock alone
         )
         self._pairs_of = None
-        self.pairs = np.zeros((0, 5))
+        self.pairs = np.zeros((0, 3))
         """The pair cache (``PAIR_*``), rows as the range index's candidates (``pairs_for``)."""
         self.senders = np.zeros((0, 2))
         """The sender position each robot's rows of ``pairs`` hold for."""
+        self.seen = np.zeros((0, 3))
+        """Where each robot was last seen as a receiver, and how many times somewhere new."""
         self.arrive = np.zeros(n)
         self.stats = np.zeros(9, dtype=np.int64)
         self.sched = np.zeros(4)
@@ -399,13 +419,15 @@ class Contention:
         """Step slots (free or not)."""
         return len(self.fields)
 
-    def pairs_for(self, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(pairs, senders)`` for the range index's candidates ``indices`` (new when they do)."""
+    def pairs_for(self, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(pairs, senders, seen)`` for the range index's candidates ``indices`` (new ones)."""
         if self._pairs_of is not indices:
             self._pairs_of = indices
-            self.pairs = np.full((len(indices), 5), np.nan)
+            self.pairs = np.full((len(indices), 3), np.nan)
             self.senders = np.full((self.channel.n, 2), np.nan)
-        return self.pairs, self.senders
+            self.seen = np.full((self.channel.n, 3), np.nan)
+            self.seen[:, 2] = 0.0
+        return self.pairs, self.senders, self.seen
 
     def args(self) -> tuple:
         """``step``'s arguments from ``mac`` to ``scratch``, current arrays."""
