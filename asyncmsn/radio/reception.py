@@ -222,7 +222,10 @@ def _room(receivers, arrive, m, rx, rec, rec_next):  # pragma: no cover
     for k in range(m):
         j = receivers[k]
         count = int(rx[j, COUNT])
-        if count < width:
+        # The tag (always >= 0) is read only to fetch the row's second cache line (the lock's
+        # log, the first copies on the air), which _put needs next: here the misses of all
+        # the receivers' rows overlap. Either way the test below is a sufficient one.
+        if count < width and rx[j, L_TAG] >= 0.0:
             continue  # the copies still in its table include the live ones
         live = 0
         for q in range(count):
