@@ -447,8 +447,9 @@ def _deliveries(
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _busy(i, t, rx, cca):  # pragma: no cover - compiled
+    # Inlined: the compiled MAC senses at every backoff's end (radio.contention._contend).
     if rx[i, TX_START] <= t < rx[i, TX_END]:
         return True
     if rx[i, LOCK] >= 0.0 and rx[i, LOCK_END] > t:

@@ -92,7 +92,10 @@ def _sift_down(at, eid, heap, where, held, j):  # pragma: no cover - compiled
     where[i] = j
 
 
-@njit(cache=True)
+# hold, release and _sift_up are inlined where they are compiled in: run_contended keeps the
+# MAC's waiting steps in a heap of its own through them, at every step (as calls, their
+# arguments went through the stack each time; 3-8 % of the csma run, interleaved A/B).
+@njit(cache=True, inline="always")
 def _sift_up(at, eid, heap, where, j):  # pragma: no cover - compiled
     i = heap[j]
     while j > 0:
@@ -106,7 +109,7 @@ def _sift_up(at, eid, heap, where, j):  # pragma: no cover - compiled
     where[i] = j
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def hold(at, eid, heap, where, meta, i):  # pragma: no cover - compiled
     """Put robot ``i`` (its instant ``at[i]``, ``eid[i]`` set) into the heap."""
     j = meta[HELD]
@@ -115,7 +118,7 @@ def hold(at, eid, heap, where, meta, i):  # pragma: no cover - compiled
     _sift_up(at, eid, heap, where, j)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def release(at, eid, heap, where, meta, i):  # pragma: no cover - compiled
     """Take robot ``i`` out of the heap."""
     j = where[i]
