@@ -274,12 +274,22 @@ def limit_input(i, v, u, amax, vmax):  # pragma: no cover - compiled
 def nearest(ox, oy, pos, ids, count):  # pragma: no cover - compiled
     """Rows of the ``count`` candidates closest to ``(ox, oy)`` (ties by id), in row order."""
     m = pos.shape[0]
-    dist2 = np.empty(m)
+    taken = np.empty(m, dtype=np.bool_)
+    nearest_into(ox, oy, pos, ids, m, count, np.empty(m), taken)
+    return np.flatnonzero(taken)
+
+
+@njit(cache=True)
+def nearest_into(ox, oy, pos, ids, m, count, dist2, taken):  # pragma: no cover - compiled
+    """``nearest`` of the first ``m`` rows as a mask ``taken[:m]``; ``dist2`` is work room.
+
+    It allocates nothing (``robot.mobile.run_mobile`` runs without numba's reference counting).
+    """
     for r in range(m):
         dx = pos[r, 0] - ox
         dy = pos[r, 1] - oy
         dist2[r] = dx * dx + dy * dy
-    taken = np.zeros(m, dtype=np.bool_)
+        taken[r] = False
     for _ in range(min(count, m)):
         best = -1
         for r in range(m):
@@ -292,7 +302,6 @@ def nearest(ox, oy, pos, ids, count):  # pragma: no cover - compiled
             ):
                 best = r
         taken[best] = True
-    return np.flatnonzero(taken)
 
 
 @njit(cache=True)
@@ -466,7 +475,7 @@ def remove_rows(i, rows, ids, seq, data, size):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def update_scratch(data):  # pragma: no cover - compiled
-    """Work arrays ``(pos, chosen, rows, keep)`` of ``spring_update`` for ``data``'s tables.
+    """Work arrays ``(pos, chosen, rows, keep, dist2)`` of ``spring_update`` for ``data``'s tables.
 
     One set serves any number of updates (an update allocates nothing).
     """
@@ -476,6 +485,7 @@ def update_scratch(data):  # pragma: no cover - compiled
         np.empty(capacity, dtype=np.int64),
         np.empty(capacity, dtype=np.int64),
         np.empty(capacity, dtype=np.bool_),
+        np.empty(capacity),
     )
 
 
@@ -483,6 +493,7 @@ def update_scratch(data):  # pragma: no cover - compiled
 def spring_update(
     i, t, p, v, u, stamp, odometer, snapshot, bounds, ids, seq, data, size, clock, drops,
     times, timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax, pos, chosen, rows, keep,
+    dist2,
 ):  # pragma: no cover - compiled  # fmt: skip
     """One whole robot update of the spring law over a (partial) Delaunay neighbourhood.
 
@@ -492,8 +503,9 @@ def spring_update(
     Gabriel-tests them (``gabriel``), sets the held input ``u_i`` of eq. 4, raises the range
     index's motion bounds and drops the stale rows, noting each dropped sender in ``drops``
     (see ``note_drops``). It composes the kernels above in the order of the generic path of
-    ``Fleet.update``, so both give the same numbers; ``pos, chosen, rows, keep`` are work
-    arrays of the table capacity (``update_scratch``), so an update allocates nothing.
+    ``Fleet.update``, so both give the same numbers; ``pos, chosen, rows, keep, dist2`` are
+    work arrays of the table capacity (``update_scratch``), so an update allocates nothing (and
+    runs without numba's reference counting in ``robot.mobile.run_mobile``).
 
     Returns:
         ``m``: the chosen neighbour ids are ``chosen[:m]``, sorted.
@@ -520,10 +532,13 @@ def spring_update(
             rows[stale] = r
             stale += 1
     if knn > 0 and used > knn:
-        pick = nearest(ox, oy, pos[:used], chosen[:used], knn)
-        for a in range(pick.shape[0]):  # pick is ascending: moving rows down is safe
-            pos[a, 0], pos[a, 1], chosen[a] = pos[pick[a], 0], pos[pick[a], 1], chosen[pick[a]]
-        used = pick.shape[0]
+        nearest_into(ox, oy, pos, chosen, used, knn, dist2, keep)
+        picked = 0
+        for a in range(used):  # in row order, as nearest's rows: moving rows down is safe
+            if keep[a]:
+                pos[picked, 0], pos[picked, 1], chosen[picked] = pos[a, 0], pos[a, 1], chosen[a]
+                picked += 1
+        used = picked
     if gabriel and used > 1:
         gabriel_keep_into(ox, oy, pos, used, keep)
         kept = 0
@@ -539,9 +554,14 @@ def spring_update(
     times[i, 1] = limit_input(i, v, u, amax, vmax)
     note_change(i, p, v, u, snapshot, bounds)
     if stale:
-        gone = rows[:stale]
-        note_drops(i, ids[i, gone], table[gone, 0], drops)
-        remove_rows(i, gone, ids, seq, data, size)
+        # note_drops(i, ids[i, gone], table[gone, 0], drops), without the two new arrays.
+        for q in range(stale):
+            row = np.int64(drops[0, 0]) + 1
+            drops[row, 0] = i
+            drops[row, 1] = ids[i, rows[q]]
+            drops[row, 2] = table[rows[q], 0]
+            drops[0, 0] += 1
+        remove_rows(i, rows[:stale], ids, seq, data, size)
     sort_ids(chosen, used)
     return used
 
@@ -618,14 +638,14 @@ def update_robots(
         The number of robots whose neighbour set changed.
     """
     timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax = update_params(params)
-    pos, chosen, rows, keep = update_scratch(data)
+    pos, chosen, rows, keep, dist2 = update_scratch(data)
     count = 0
     for q in range(robots.shape[0]):
         i = robots[q]
         m = spring_update(
             i, t, p, v, u, stamp, odometer, snapshot, bounds, ids, seq, data, size, clock,
             drops, times, timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax, pos,
-            chosen, rows, keep,
+            chosen, rows, keep, dist2,
         )  # fmt: skip
         count += note_set(i, chosen[:m], nbr, nbr_count, out_int, out_sets, count)
     return count

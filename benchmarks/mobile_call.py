@@ -75,15 +75,38 @@ def _copy(value):
     return value.copy() if isinstance(value, np.ndarray) else value
 
 
+def _compact(args: list) -> None:
+    """What ``Channel.prepare`` does for ``GROW``: room in the calendar, compacted or grown."""
+    from asyncmsn.radio.calendar import Calendar
+    from asyncmsn.robot import mobile
+
+    names = mobile.run_mobile.py_func.__code__.co_varnames
+    fields = ("rows", "ints", "links", "arena", "meta")
+    at = [names.index(name) for name in ("rows", "ints", "links", "arena", "cmeta")]
+    cal = Calendar.__new__(Calendar)
+    for field, q in zip(fields, at, strict=True):
+        setattr(cal, field, args[q])
+    wanted = int(args[names.index("out")][0])
+    cal.reserve(wanted, wanted)
+    for field, q in zip(fields, at, strict=True):
+        args[q] = getattr(cal, field)
+
+
 def replay(args: tuple, repeat: int) -> dict:
-    """Call ``run_mobile`` ``repeat`` times from ``args``; microseconds per update."""
+    """Call ``run_mobile`` ``repeat`` times from ``args``; microseconds per update.
+
+    A call that asks for room in the calendar (``GROW``) gets it as the channel gives it and
+    goes on; the time of that is counted.
+    """
+    from asyncmsn.radio import compiled
     from asyncmsn.robot import mobile
 
     costs, updates = [], 0
     for _ in range(repeat + 1):  # the first loads the compiled call: not counted
-        fresh = tuple(_copy(a) for a in args)
+        fresh = [_copy(a) for a in args]
         start = time.process_time()
-        mobile.run_mobile(*fresh)
+        while mobile.run_mobile(*fresh) == compiled.GROW:
+            _compact(fresh)
         cpu = time.process_time() - start
         updates = int(fresh[-1][mobile.S_UPDATES])
         costs.append(cpu / max(updates, 1) * 1e6)

@@ -83,7 +83,9 @@ def fits(arena, meta, groups, copies):  # pragma: no cover - compiled
     """Whether ``groups`` more groups of ``copies`` receivers in all fit as things are.
 
     ``room`` without compacting the arena: it allocates nothing, so compiled code that runs
-    without numba's reference counting may call it (``robot.beacons.run_contended``).
+    without numba's reference counting may call it (``robot.beacons.run_contended``, and
+    ``radio.compiled.broadcast`` for ``robot.mobile.run_mobile``: the caller's ``reserve``
+    compacts or grows).
     """
     return meta[FREE] >= groups and meta[TOP] + copies <= arena.shape[0]
 

@@ -26,7 +26,7 @@ import numpy as np
 from asyncmsn import kernel_cache, kernels
 from asyncmsn.jit import njit
 from asyncmsn.radio import calendar, packetlog
-from asyncmsn.radio.calendar import GROUP_BITS, GROUPS, first, push, room
+from asyncmsn.radio.calendar import GROUP_BITS, GROUPS, first, fits, push
 from asyncmsn.radio.delay import ConstantDelay, UniformDelay
 from asyncmsn.radio.loss import IndependentLoss, NoLoss
 from asyncmsn.recording import columns
@@ -38,8 +38,9 @@ P_THRESHOLD, P_KIND, P_LOW, P_SPAN = range(4)
 threshold (above 1: no loss, no draw); the delay is ``low`` (constant) or ``low + span u``."""
 REBUILD, GROW, MORE_LOSS_DRAWS, MORE_DELAY_DRAWS, MORE_LOG = -1, -2, -3, -4, -5
 """What ``broadcast`` returns when it did nothing and needs the caller first: a fresh range
-index snapshot, room in the calendar, a fresh block of draws, or room in the packet log for
-``out[0]`` rows."""
+index snapshot, room in the calendar for ``out[0]`` copies (``Calendar.reserve``, which
+compacts the arena or grows it: the broadcast itself allocates nothing, see
+``calendar.fits``), a fresh block of draws, or room in the packet log for ``out[0]`` rows."""
 LOST = float(packetlog.CopyStatus.LOST)
 NO_LOSS = 2.0
 """``params[P_THRESHOLD]`` of a channel that loses nothing."""
@@ -77,7 +78,7 @@ def broadcast(
     out[2] = 0
     if m == 0:
         return 0
-    if not room(ints, links, arena, meta, m, m):
+    if not fits(arena, meta, m, m):
         return GROW
     threshold = params[P_THRESHOLD]
     lossy = threshold <= 1.0

@@ -42,7 +42,7 @@ def receive_copies(
         store and call again from ``stop``).
     """
     timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax = kernels.update_params(params)
-    pos, chosen, rows, keep = kernels.update_scratch(data)  # one set for the whole batch
+    pos, chosen, rows, keep, dist2 = kernels.update_scratch(data)  # one set for the whole batch
     count = 0
     for q in range(start, receivers.shape[0]):
         if count == out_int.shape[1]:
@@ -57,7 +57,7 @@ def receive_copies(
         m = kernels.spring_update(
             i, t, p, v, u, stamp, odometer, snapshot, bounds, ids, seq, data, size, clock,
             drops, tms, timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax, pos,
-            chosen, rows, keep,
+            chosen, rows, keep, dist2,
         )  # fmt: skip
         if kernels.note_set(i, chosen[:m], nbr, nbr_count, out_int, out_sets, count):
             out_time[count] = t

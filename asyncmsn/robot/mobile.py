@@ -40,7 +40,14 @@ unicycles, periodic updates and the other uncovered cases never start here.
 Speed. Besides the engine's work per event, the call saves what a big fleet's memory costs:
 a copy's receiver is a random robot, its rows far from the last one's, so as soon as a copy
 is taken the next one's receiver is fetched into the cache (``_prefetch``, a hint that reads
-and writes nothing) while this one updates.
+and writes nothing) while this one updates. And it runs without numba's reference counting
+(``_nrt=False``, as ``robot.beacons.run_contended``): with it, every array view the inlined
+steps take (a table row, a slice of a neighbour set, a robot's candidates) was counted up and
+down, atomically, and the call took 2.1-2.6 µs per update at n = 10 000 against 1.1-1.3
+without (``benchmarks/mobile_call.py``). So nothing reachable from it allocates: the update's
+work arrays are the caller's (``MobileBeacons._work``), the ``knn`` selection writes a mask
+(``kernels.nearest_into``) and the broadcast leaves compacting the calendar to the caller
+(``radio.compiled.GROW``).
 
 Reproduces: a SimPy process per robot (``Robot.run``, ``Robot.beacon``,
 ``Channel.broadcast``) with the channel's wakes delivering copies (``Channel._woken``,
@@ -150,7 +157,8 @@ def _note_topology(i, t, chosen, m, nbr, nbr_count, topo, topo_meta, stats):  # 
     if kernels.same_ids(chosen[:m], nbr[i, :before]):
         return
     stats[S_TOPOLOGY] += topology.record_change(topo, topo_meta, t, i, nbr[i, :before], chosen[:m])
-    nbr[i, :m] = chosen[:m]
+    for r in range(m):  # a slice assignment would allocate (it may copy an overlapping source)
+        nbr[i, r] = chosen[r]
     nbr_count[i] = m
 
 
@@ -181,25 +189,25 @@ def _update(
 ):  # pragma: no cover - compiled  # fmt: skip
     """Robot ``i``'s whole update at ``t`` (``spring_update``), its drops and changes noted."""
     timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax = up
-    pos, chosen, rows, keep = work
+    pos, chosen, rows, keep, dist2 = work
     dropped = np.int64(drops[0, 0])
     m = kernels.spring_update(
         i, t, p, v, u, tstamp, odometer, snapshot, bounds, ids, tseq, data, size, clock, drops,
         times, timeout, range2, k, c, kv, knn, gabriel, predict, amax, vmax, pos, chosen, rows,
-        keep,
+        keep, dist2,
     )  # fmt: skip
     for d in range(dropped + 1, np.int64(drops[0, 0]) + 1):
         drop_times[d] = t
     _note_topology(i, t, chosen, m, nbr, nbr_count, topo, topo_meta, stats)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def run_mobile(
     at, eid, heap, where, meta, seq, ju, jat, base_period, jitter, clock, ideal, limit_t,
     limit_p, limit_e, extra, bparams, t_ref, margin, bounds, indptr, indices, p, v, u, tstamp,
     odometer, range2, qids, qpos, qwork, rows, ints, links, arena, cmeta, loss_u, loss_at,
     delay_u, delay_at, out, log, log_meta, snapshot, ids, tseq, data, size, drops, drop_times,
-    nbr, nbr_count, times, uparams, topo, topo_meta, stats,
+    nbr, nbr_count, times, uparams, work, topo, topo_meta, stats,
 ):  # pragma: no cover - compiled  # fmt: skip
     """Run, in key order, every beacon instant and copy whose key precedes the limit.
 
@@ -218,7 +226,6 @@ def run_mobile(
         ``DONE`` the first item has not run: call again after seeing to it.
     """
     up = kernels.update_params(uparams)
-    work = kernels.update_scratch(data)
     timeout = up[0]
     cap = data.shape[1]
     code = DONE
@@ -352,6 +359,7 @@ class MobileBeacons(Beacons):
         self._wake_priority = NORMAL
         self._mstats = np.zeros(S_AUX + 1, dtype=np.int64)
         self._drop_times = np.zeros(len(fleet._drops))
+        self._work: tuple[np.ndarray, ...] | None = None
         self._drawn = np.zeros(self.n, dtype=bool)
         """Robots whose first block of jitter draws ``_start`` took without its object."""
 
@@ -497,6 +505,9 @@ class MobileBeacons(Beacons):
         index, cal, kin, tables = channel.index, channel._calendar, fleet.kin, fleet.tables
         loss, delay = channel._loss_draws, channel._delay_draws
         settings = fleet.settings
+        if self._work is None or len(self._work[1]) != tables.data.shape[1]:
+            # The update's work arrays, of the tables' capacity: run_mobile allocates nothing.
+            self._work = kernels.update_scratch(tables.data)
         return run_mobile(
             self.at, self.eid, self.heap, self.where, self.meta, self.seq, self.jitter_draws,
             self.jitter_used, settings.period, settings.jitter, fleet.clock, fleet.ideal_clocks,
@@ -507,7 +518,7 @@ class MobileBeacons(Beacons):
             loss.values, loss.position, delay.values, delay.position, channel._out,
             *channel.log_arrays, index.snapshot, tables.ids, tables.seq, tables.data, tables.size,
             fleet._drops, self._drop_times, fleet._nbr, fleet._nbr_count, fleet._times,
-            fleet._params, *fleet.recorder.topology_log.arrays, self._mstats,
+            fleet._params, self._work, *fleet.recorder.topology_log.arrays, self._mstats,
         )  # fmt: skip
 
     def _account(self) -> None:
