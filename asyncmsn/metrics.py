@@ -24,55 +24,87 @@ from scipy.sparse.csgraph import connected_components
 from asyncmsn.control.spring import edge_lengths
 from asyncmsn.geometry.coverage import Region, coverage
 
+NeighbourSets = list[np.ndarray] | tuple[np.ndarray, np.ndarray]
+"""Each robot's current neighbour ids: one array per robot, or ``(ids, counts)``, robot i's
+being ``ids[i, :counts[i]]`` (``Fleet.neighbour_rows``: no array per robot)."""
 
-def _listed_keys(neighbour_sets: list[np.ndarray], alive: np.ndarray) -> np.ndarray:
+
+def _listed_keys(neighbour_sets: NeighbourSets, alive: np.ndarray) -> tuple[np.ndarray, int]:
     """Every listing of a neighbour as the key ``min id * n + max id``, once per end listing it.
 
-    One integer per pair, so that sorting and counting them is a 1-D ``np.unique`` (many
-    times faster than ``np.unique(pairs, axis=0)``) in the same lexicographic order.
+    One integer per pair, so that sorting and counting them is a 1-D sort (many times faster
+    than ``np.unique(pairs, axis=0)``) in the same lexicographic order. The listings come in
+    robot order, each robot's in its set's order, whichever form the sets take.
+
+    Returns:
+        The keys and ``n``, the number of robots.
     """
-    sizes = np.array([len(ids) for ids in neighbour_sets], dtype=np.intp)
-    if sizes.sum() == 0:
-        return np.zeros(0, dtype=np.int64)
-    src = np.repeat(np.arange(len(neighbour_sets), dtype=np.int64), sizes)
-    dst = np.concatenate(neighbour_sets).astype(np.int64)
+    if isinstance(neighbour_sets, tuple):
+        ids, counts = neighbour_sets
+        n = len(counts)
+        held = np.arange(ids.shape[1]) < counts[:, None]
+        src = np.broadcast_to(np.arange(n, dtype=np.int64)[:, None], ids.shape)[held]
+        dst = ids[held].astype(np.int64)
+    else:
+        n = len(neighbour_sets)
+        sizes = np.array([len(ids) for ids in neighbour_sets], dtype=np.intp)
+        if sizes.sum() == 0:
+            return np.zeros(0, dtype=np.int64), n
+        src = np.repeat(np.arange(n, dtype=np.int64), sizes)
+        dst = np.concatenate(neighbour_sets).astype(np.int64)
     keep = alive[src] & alive[dst] & (src != dst)
     src, dst = src[keep], dst[keep]
-    return np.minimum(src, dst) * len(neighbour_sets) + np.maximum(src, dst)
+    return np.minimum(src, dst) * n + np.maximum(src, dst), n
+
+
+def _runs(keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.unique(keys, return_counts=True)`` of int64 keys, by a sort and its runs.
+
+    The same arrays, faster: numpy 2.4's ``unique`` took 3.5 ms for the 38 000 keys of a
+    10 000-robot graph, this 0.3 ms.
+    """
+    if len(keys) == 0:
+        return keys, np.zeros(0, dtype=np.intp)
+    keys = np.sort(keys)
+    starts = np.flatnonzero(np.concatenate(([True], keys[1:] != keys[:-1])))
+    return keys[starts], np.diff(np.append(starts, len(keys)))
 
 
 def _pairs(keys: np.ndarray, n: int) -> np.ndarray:
     return np.column_stack([keys // n, keys % n]).astype(np.int64).reshape(-1, 2)
 
 
-def used_edges(neighbour_sets: list[np.ndarray], alive: np.ndarray) -> np.ndarray:
+def used_edges(neighbour_sets: NeighbourSets, alive: np.ndarray) -> np.ndarray:
     """Undirected edges ``(i, j)``, ``i < j``, that some running robot is using.
 
     Args:
-        neighbour_sets: Each robot's current neighbour ids.
+        neighbour_sets: Each robot's current neighbour ids (``NeighbourSets``).
         alive: Running robots; edges touching a stopped robot are left out.
 
     Returns:
         Unique sorted rows, shape (m, 2), int64.
     """
-    return _pairs(np.unique(_listed_keys(neighbour_sets, alive)), len(neighbour_sets))
+    keys, n = _listed_keys(neighbour_sets, alive)
+    return _pairs(_runs(keys)[0], n)
 
 
-def mutual_edges(neighbour_sets: list[np.ndarray], alive: np.ndarray) -> np.ndarray:
+def mutual_edges(neighbour_sets: NeighbourSets, alive: np.ndarray) -> np.ndarray:
     """Undirected edges ``(i, j)``, ``i < j``, that both running ends are using.
 
     The graph connectivity is judged on: a one-sided edge (``j`` in ``i``'s set but not ``i``
     in ``j``'s, as after one end timed the other out) carries information one way only.
 
     Args:
-        neighbour_sets: Each robot's current neighbour ids (each id at most once per set).
+        neighbour_sets: Each robot's current neighbour ids (``NeighbourSets``; each id at
+            most once per set).
         alive: Running robots; edges touching a stopped robot are left out.
 
     Returns:
         Unique sorted rows, shape (m, 2), int64.
     """
-    keys, counts = np.unique(_listed_keys(neighbour_sets, alive), return_counts=True)
-    return _pairs(keys[counts == 2], len(neighbour_sets))
+    keys, n = _listed_keys(neighbour_sets, alive)
+    keys, counts = _runs(keys)
+    return _pairs(keys[counts == 2], n)
 
 
 def components(alive: np.ndarray, edges: np.ndarray) -> int:

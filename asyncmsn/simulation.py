@@ -406,7 +406,7 @@ class Simulation:
 
     def edges_in_use(self) -> np.ndarray:
         """Undirected edges some running robot uses now, shape (m, 2)."""
-        return used_edges(self.fleet.neighbours, self.kin.alive)
+        return used_edges(self.fleet.neighbour_rows, self.kin.alive)
 
     def table_ages(self, t: float) -> np.ndarray:
         """Ages in seconds of every fresh table entry of every running robot.
@@ -433,7 +433,7 @@ class Simulation:
         row = network_metrics(
             t, positions, velocities, kin.alive, edges, degrees, self.table_ages(t), ctl.k, ctl.c,
             potential=self.law.potential_energy(positions, edges),
-            mutual=mutual_edges(self.fleet.neighbours, kin.alive),
+            mutual=mutual_edges(self.fleet.neighbour_rows, kin.alive),
         )  # fmt: skip
         if self.coverage_region is not None:
             radius = self.cfg.coverage.sensing_radius

@@ -98,3 +98,27 @@ def test_mutual_edges_are_the_pairs_each_end_lists():
     assert [tuple(e) for e in mutual_edges(sets, alive).tolist()] == expected
     union = sorted({(min(a, b), max(a, b)) for a, b in listed})
     assert [tuple(e) for e in used_edges(sets, alive).tolist()] == union
+
+
+def test_edges_from_padded_rows_equal_those_from_one_array_per_robot():
+    from asyncmsn.metrics import _runs
+
+    rng = np.random.default_rng(7)
+    for n in (1, 30, 300):
+        counts = rng.integers(0, 9, size=n)
+        counts[0] = 0
+        ids = np.zeros((n, 12), dtype=np.int64)
+        for i in range(n):
+            ids[i, : counts[i]] = np.sort(rng.choice(n, size=min(counts[i], n), replace=False))
+        counts = np.minimum(counts, n)
+        sets = [ids[i, : counts[i]] for i in range(n)]
+        alive = rng.random(n) > 0.1
+        for edges in (used_edges, mutual_edges):
+            listed, padded = edges(sets, alive), edges((ids, counts), alive)
+            assert padded.dtype == listed.dtype and padded.shape == listed.shape
+            assert np.array_equal(padded, listed)
+        keys = rng.integers(0, 50, size=rng.integers(0, 200))
+        for got, expected in zip(_runs(keys), np.unique(keys, return_counts=True), strict=True):
+            assert np.array_equal(got, expected) and got.dtype == expected.dtype
+    empty = np.zeros((3, 4), dtype=np.int64), np.zeros(3, dtype=np.int64)
+    assert used_edges(empty, np.ones(3, dtype=bool)).shape == (0, 2)

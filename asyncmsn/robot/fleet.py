@@ -199,6 +199,11 @@ class Fleet:
         return [nbr[i, :count] for i, count in enumerate(self._nbr_count.tolist())]
 
     @property
+    def neighbour_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """``neighbours`` as ``(ids, counts)`` (``metrics.NeighbourSets``): no array per robot."""
+        return self._nbr, self._nbr_count
+
+    @property
     def degrees(self) -> np.ndarray:
         """Every robot's current number of neighbours (a copy)."""
         return self._nbr_count.copy()
