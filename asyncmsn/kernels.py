@@ -211,14 +211,31 @@ def advance(i, t, p, v, u, stamp, odometer):  # pragma: no cover - compiled
 def note_change(i, p, v, u, snapshot, bounds):  # pragma: no cover - compiled
     """Raise the range index's motion bounds ``(max_disp, max_speed, max_accel)`` for robot i.
 
-    Twin of ``RangeIndex.note_change``; ``p, v, u`` must be at the robot's current stamp.
+    Twin of ``RangeIndex.note_change``; ``p, v, u`` must be at the robot's current stamp. Each
+    bound is ``max(bound, hypot(x, y))`` (``jit.hypot``), its ``hypot`` left out when it
+    cannot raise the bound (``_raise_bound``); so most updates, a robot's being rarely the
+    fleet's largest, take no ``hypot`` here.
     """
-    disp = hypot(p[i, 0] - snapshot[i, 0], p[i, 1] - snapshot[i, 1])
-    speed = hypot(v[i, 0], v[i, 1])
-    accel = hypot(u[i, 0], u[i, 1])
-    bounds[0] = max(bounds[0], disp)
-    bounds[1] = max(bounds[1], speed)
-    bounds[2] = max(bounds[2], accel)
+    _raise_bound(bounds, 0, p[i, 0] - snapshot[i, 0], p[i, 1] - snapshot[i, 1])
+    _raise_bound(bounds, 1, v[i, 0], v[i, 1])
+    _raise_bound(bounds, 2, u[i, 0], u[i, 1])
+
+
+@njit(cache=True)
+def _raise_bound(bounds, k, x, y):  # pragma: no cover - compiled
+    """``bounds[k] = max(bounds[k], hypot(x, y))``, skipping ``hypot`` when it is below.
+
+    With ``s = x * x + y * y`` (each operation within half an ulp, ``ε = 2^-53``) and ``b =
+    bounds[k]``, ``s < b * b * (1 - 1e-12)`` gives ``x² + y² < b² (1 - 1e-12 + 5ε)``, so the
+    exact ``hypot`` is below ``b (1 - 4e-13)`` and the library's (within an ulp; any within a
+    thousand would do) below ``b``: the maximum is ``b`` either way. The test asks for
+    ``1e-100 < b < 1e100``, so that ``b * b`` is far from underflow and overflow (else, and for
+    NaN, ``hypot`` is taken).
+    """
+    b = bounds[k]
+    if 1e-100 < b < 1e100 and x * x + y * y < b * b * (1.0 - 1e-12):
+        return
+    bounds[k] = max(b, hypot(x, y))
 
 
 @njit(cache=True)

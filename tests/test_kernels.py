@@ -66,3 +66,24 @@ def test_sort_ids_sorts_a_prefix_in_place_as_numpy_does(seed):
     expected = np.concatenate([np.sort(ids[:m]), ids[m:]])
     kernels.sort_ids(ids, m)
     np.testing.assert_array_equal(ids, expected)
+
+
+def test_note_change_raises_each_bound_to_the_max_of_it_and_the_hypot():
+    from asyncmsn.jit import hypot
+
+    rng = np.random.default_rng(11)
+    edges = [0.0, -0.0, 1e-320, 1e-150, 1e-100, 1e-99, 1e99, 1e100, 1e160, np.inf, np.nan]
+    for _ in range(4000):
+        b = rng.choice(edges) if rng.random() < 0.2 else rng.random() * 10.0 ** rng.integers(-3, 4)
+        # Vectors at, just inside and just outside the bound, and random ones.
+        angle = rng.random() * 2 * np.pi
+        scale = b * (1.0 + rng.choice([0.0, 1e-16, -1e-16, 1e-13, -1e-13, 4e-13, -4e-13]))
+        if rng.random() < 0.3:
+            scale = rng.random() * 10.0 ** rng.integers(-3, 4)
+        x, y = scale * np.cos(angle), scale * np.sin(angle)
+        p, v, u = np.array([[x, y]]), np.array([[y, x]]), np.array([[-x, y]])
+        bounds = np.array([b, b, b])
+        kernels.note_change(0, p, v, u, np.zeros((1, 2)), bounds)
+        for k, (a, c) in enumerate([(x, y), (y, x), (-x, y)]):
+            expected = max(b, hypot(a, c))
+            assert np.array_equal(bounds[k], expected, equal_nan=True), (b, a, c)
