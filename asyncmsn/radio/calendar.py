@@ -9,6 +9,10 @@ a run of slots in that order (``links[2]``, a ring), which takes every group tha
 the run's last (with a constant delay, all of them: pushing and taking are then O(1) and walk
 memory in order), and a binary heap of slots (``links[0]``) for the others; the first group
 is the earlier of the run's first and the heap's top. ``links[1]`` is the stack of free slots.
+Beside each heap position its slot's key: the arrival in ``links[3]`` (the float64's bits, read
+through a float view) and the order in ``links[4]``, so that sifting compares keys that lie
+together rather than rows scattered over the slots (a pop and a push in a heap of 1100 groups:
+about 125 ns against 155; ``robot.mobile.run_mobile`` 2-7 % less per update at n = 10 000).
 
 ``order`` is ``eid << GROUP_BITS | rank``: ``eid`` is an id taken from the SimPy engine's event
 counter when the broadcast is sent, exactly as scheduling an engine event for it would take
@@ -54,6 +58,14 @@ def _before(rows, ints, a, b):  # pragma: no cover - compiled
     if rows[a, 0] != rows[b, 0]:
         return rows[a, 0] < rows[b, 0]
     return ints[a, 0] < ints[b, 0]
+
+
+@njit(cache=True)
+def _key_before(times, orders, a, b):  # pragma: no cover - compiled
+    """Whether heap position ``a`` comes before position ``b`` (``_before`` of their slots)."""
+    if times[a] != times[b]:
+        return times[a] < times[b]
+    return orders[a] < orders[b]
 
 
 @njit(cache=True)
@@ -161,16 +173,24 @@ def push(
         links[2, (meta[RUN_START] + run) % capacity] = s
         meta[RUN] = run + 1
         return
-    heap = links[0]
+    heap, orders, times = links[0], links[4], links[3].view(np.float64)
     j = meta[HEAPED]
     meta[HEAPED] = j + 1
     while j > 0:
         parent = (j - 1) // 2
-        if not _before(rows, ints, s, heap[parent]):
+        # _before(rows, ints, s, heap[parent]), from the keys beside the heap.
+        if times[parent] != arrival:
+            if not arrival < times[parent]:
+                break
+        elif not order < orders[parent]:
             break
         heap[j] = heap[parent]
+        times[j] = times[parent]
+        orders[j] = orders[parent]
         j = parent
     heap[j] = s
+    times[j] = arrival
+    orders[j] = order
 
 
 @njit(cache=True)
@@ -187,24 +207,31 @@ def pop(rows, ints, links, meta):  # pragma: no cover - compiled
         meta[RUN_START] = (meta[RUN_START] + 1) % links.shape[1]
         meta[RUN] -= 1
         return
-    heap = links[0]
+    heap, orders, times = links[0], links[4], links[3].view(np.float64)
     last = meta[HEAPED] - 1
     meta[HEAPED] = last
     if last == 0:
         return
-    moved = heap[last]
+    moved, moved_t, moved_o = heap[last], times[last], orders[last]
     j = 0
     while True:
         child = 2 * j + 1
         if child >= last:
             break
-        if child + 1 < last and _before(rows, ints, heap[child + 1], heap[child]):
+        if child + 1 < last and _key_before(times, orders, child + 1, child):
             child += 1
-        if not _before(rows, ints, heap[child], moved):
+        if times[child] != moved_t:
+            if not times[child] < moved_t:
+                break
+        elif not orders[child] < moved_o:
             break
         heap[j] = heap[child]
+        times[j] = times[child]
+        orders[j] = orders[child]
         j = child
     heap[j] = moved
+    times[j] = moved_t
+    orders[j] = moved_o
 
 
 @njit(cache=True)
@@ -326,7 +353,7 @@ class Calendar:
     def __init__(self, capacity: int = 256):
         self.rows = np.zeros((capacity, WIDTH))
         self.ints = np.zeros((capacity, 3), dtype=np.int64)
-        self.links = np.zeros((3, capacity), dtype=np.int64)
+        self.links = np.zeros((5, capacity), dtype=np.int64)
         self.links[1] = np.arange(capacity)[::-1]
         self.arena = np.zeros(capacity, dtype=np.int64)
         self.meta = np.array([0, capacity, 0, 0, 0, 0, 0], dtype=np.int64)
@@ -354,11 +381,12 @@ class Calendar:
         old = len(self.rows)
         rows = np.zeros((2 * old, WIDTH))
         ints = np.zeros((2 * old, 3), dtype=np.int64)
-        links = np.zeros((3, 2 * old), dtype=np.int64)
+        links = np.zeros((5, 2 * old), dtype=np.int64)
         rows[:old], ints[:old] = self.rows, self.ints
         heaped, free = int(self.meta[HEAPED]), int(self.meta[FREE])
         run, start = int(self.meta[RUN]), int(self.meta[RUN_START])
         links[0, :heaped] = self.links[0, :heaped]
+        links[3:, :heaped] = self.links[3:, :heaped]
         links[1, :free] = self.links[1, :free]
         links[1, free : free + old] = np.arange(2 * old - 1, old - 1, -1)
         links[2, :run] = np.roll(self.links[2], -start)[:run]
