@@ -507,7 +507,9 @@ class MobileBeacons(Beacons):
         settings = fleet.settings
         if self._work is None or len(self._work[1]) != tables.data.shape[1]:
             # The update's work arrays, of the tables' capacity: run_mobile allocates nothing.
-            self._work = kernels.update_scratch(tables.data)
+            # Made by the kernel's Python (numpy), which spares loading one more compiled call.
+            scratch = getattr(kernels.update_scratch, "py_func", kernels.update_scratch)
+            self._work = scratch(tables.data)
         return run_mobile(
             self.at, self.eid, self.heap, self.where, self.meta, self.seq, self.jitter_draws,
             self.jitter_used, settings.period, settings.jitter, fleet.clock, fleet.ideal_clocks,
