@@ -5,7 +5,12 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 # --no-compile: byte-compiling every installed package costs more than half of the install;
-# Python compiles the modules a run imports on first use.
+# Python compiles the modules a run imports on first use, and keeps them. Not where the
+# environment sets PYTHONDONTWRITEBYTECODE: every process would compile numpy, scipy, pandas
+# and the rest from source again (in such a venv a 10-robot `asyncmsn run` took 5.5 s, the bare
+# import of numpy, scipy, pandas and simpy 2.8 s). The targets below run without it, so the
+# first run writes the bytecode that later ones, in or out of make, read.
+unexport PYTHONDONTWRITEBYTECODE
 PIP := $(BIN)/python -m pip install -q --disable-pip-version-check --no-compile
 
 .PHONY: demo gif test test-all lint bench docs validate clean
