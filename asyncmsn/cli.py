@@ -303,7 +303,7 @@ def _run(args: argparse.Namespace) -> int:
         # stack too, as every run draws its picture: in a child forked before the simulation
         # stack is imported, which imports it on another core meanwhile, or else here.
         with _collector_paused():
-            painter = PictureProcess.start(cfg)
+            painter = PictureProcess.start()
             if painter is None:
                 import asyncmsn.plots  # noqa: F401
             from asyncmsn.progress import RunProgress

@@ -1,11 +1,13 @@
 """A run's picture drawn by a forked process, which imports matplotlib while the run goes on.
 
 A 10-robot ``asyncmsn run`` spends about a third of its wall time on its picture: importing
-matplotlib (about 0.24 s) and drawing (0.1 s), against 0.06 s of simulating. On a machine
+matplotlib (about 0.27 s) and drawing (0.12 s), against 0.08 s of simulating. On a machine
 with a second core, :meth:`PictureProcess.start` forks before the simulation stack is
-imported. The child imports the plotting stack while the parent simulates and writes the
-tables, then draws ``final_deployment.png`` from what the parent sends it through a pipe:
-the last state sample, the topology table and the final positions. The file's bytes are those
+imported. The child imports :mod:`asyncmsn.render` (numpy and matplotlib, nothing else) while
+the parent imports pandas and scipy, simulates and writes the tables; the parent then works
+out what the picture shows (:func:`asyncmsn.scene.final_deployment`: the last sample's
+positions, the edges in use, the Voronoi cells, the walls) and sends it through a pipe, and
+the child draws ``final_deployment.png``. The file's bytes are those
 :func:`asyncmsn.plots.save_final_deployment` writes in process (``tests/test_picture.py``).
 
 Where forking is unavailable or would not help, :meth:`PictureProcess.start` returns
@@ -19,7 +21,6 @@ drawn in process, so an error in drawing is raised where and as it always was.
 from __future__ import annotations
 
 import gc
-import importlib
 import os
 import pickle
 import signal
@@ -29,15 +30,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
 if TYPE_CHECKING:
-    from asyncmsn.config.models import ScenarioConfig
     from asyncmsn.result import Result
 
-__all__ = ["SHARED", "PictureProcess"]
-
-#: What the run and the picture both import, imported before the fork so that neither process
-#: spends its time on it twice (pandas alone is about 0.2 s). After the fork, the child imports
-#: matplotlib and the plotting module only.
-SHARED = ("pandas", "asyncmsn.geometry", "asyncmsn.metrics", "asyncmsn.recording.replay")
+__all__ = ["PictureProcess"]
 
 _DONE = b"drawn"
 
@@ -49,7 +44,7 @@ def _worth_forking() -> bool:
         and hasattr(os, "fork")
         and len(os.sched_getaffinity(0)) >= 2
         and threading.active_count() == 1
-        and "asyncmsn.plots" not in sys.modules
+        and "matplotlib.figure" not in sys.modules
     )
 
 
@@ -66,17 +61,14 @@ class PictureProcess:
         self._replies: int | None = replies
 
     @classmethod
-    def start(cls, cfg: ScenarioConfig) -> PictureProcess | None:
-        """Fork the child for a run of ``cfg``, or return ``None`` where it would not help.
+    def start(cls) -> PictureProcess | None:
+        """Fork the child for a run's picture, or return ``None`` where it would not help.
 
-        Call it before the simulation stack is imported (the child gets a copy of this
-        process) and after :func:`asyncmsn.jit.interpret`, if the run calls it (the plotting
-        stack imports kernel modules). It imports :data:`SHARED` first.
+        Call it before the simulation stack is imported: the child gets a copy of this
+        process, and imports only numpy and matplotlib itself.
         """
         if not _worth_forking():
             return None
-        for name in SHARED:
-            importlib.import_module(name)
         request_read, request_write = os.pipe()
         reply_read, reply_write = os.pipe()
         # Buffered output would otherwise be written twice, once by each process.
@@ -86,7 +78,7 @@ class PictureProcess:
         if pid == 0:
             os.close(request_write)
             os.close(reply_read)
-            _serve(cfg, request_read, reply_write)
+            _serve(request_read, reply_write)
         os.close(request_read)
         os.close(reply_write)
         return cls(pid, request_write, reply_read)
@@ -98,25 +90,24 @@ class PictureProcess:
         stopped); :func:`asyncmsn.plots.save_final_deployment` then raises whatever error
         drawing meets.
         """
-        states = result.tables["states"]
-        times = states["t"].to_numpy()
-        job = {
-            "path": Path(path),
-            # The picture's sample only: the child need not be sent the whole table.
-            "states": states[times == times.max()] if len(times) else states,
-            "topology": result.tables.get("topology"),
-            "final_positions": result.final_positions,
-        }
         drawn = False
         if self._requests is not None:
             try:
+                from asyncmsn.scene import final_deployment
+
+                tables = result.tables
+                picture = final_deployment(
+                    result.config, tables["states"], tables.get("topology"), result.final_positions
+                )
+                job = {"path": Path(path), "picture": picture}
                 with os.fdopen(self._requests, "wb") as requests:
                     self._requests = None
                     pickle.dump(job, requests, protocol=pickle.HIGHEST_PROTOCOL)
                 drawn = _read_all(self._replies) == _DONE
             except Exception:
-                # The child has ended (a broken pipe) or the job did not reach it: whatever
-                # the reason, the picture is drawn here, and an error in drawing raised here.
+                # The child has ended (a broken pipe), or working out or handing over the
+                # picture failed: whatever the reason, the picture is drawn here, and an error
+                # in drawing raised here.
                 drawn = False
         self.close()
         if not drawn:
@@ -152,7 +143,7 @@ def _read_all(descriptor: int | None) -> bytes:
     return b"".join(chunks)
 
 
-def _serve(cfg: ScenarioConfig, requests: int, replies: int) -> NoReturn:
+def _serve(requests: int, replies: int) -> NoReturn:
     """The child: import the plotting stack, draw the one job it is sent, and exit."""
     status = 1
     try:
@@ -160,13 +151,13 @@ def _serve(cfg: ScenarioConfig, requests: int, replies: int) -> NoReturn:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         # As `asyncmsn run` imports its stacks (see cli._collector_paused).
         gc.disable()
-        from asyncmsn import plots
+        from asyncmsn import render
 
         gc.freeze()
         gc.enable()
         with os.fdopen(requests, "rb") as pipe:
             job = pickle.load(pipe)
-        plots.save_deployment_at_end(cfg=cfg, **job)
+        render.save_final_deployment(job["path"], job["picture"])
         os.write(replies, _DONE)
         status = 0
     except BaseException:

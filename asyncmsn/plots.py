@@ -14,23 +14,38 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import matplotlib
-
-matplotlib.use("Agg")
-
 import numpy as np
 import pandas as pd
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.collections import LineCollection, PolyCollection
-from matplotlib.figure import Figure
+from matplotlib.collections import LineCollection
 
-from asyncmsn.geometry import delaunay_edges, voronoi_cells
+from asyncmsn.geometry import delaunay_edges
 from asyncmsn.metrics import time_to_converge
-from asyncmsn.recording.replay import neighbour_graphs, split_edges
+from asyncmsn.render import (
+    EDGE_STYLE,
+    ONE_SIDED_STYLE,
+    RUNNING_STYLE,
+    STOPPED_STYLE,
+    draw_outline,
+    edge_legend,
+    edge_segments,
+    map_axes,
+    new_figure,
+    render_deployment,
+)
+from asyncmsn.render import save_final_deployment as save_final_picture
+from asyncmsn.scene import (
+    UsedGraph,
+    deployment,
+    extent,
+    final_deployment,
+    snapshot,
+    world_box,
+    world_outline,
+)
+from asyncmsn.scene import frame_at as _frame_at
 
 if TYPE_CHECKING:
     from asyncmsn.config.models import ScenarioConfig
@@ -39,40 +54,10 @@ if TYPE_CHECKING:
     from asyncmsn.world.world import World
 
 
-RUNNING_STYLE = dict(linestyle="none", marker="o", color="tab:red", markersize=3.5, zorder=3)
-"""How a running robot is drawn (``Axes.plot`` keywords)."""
-STOPPED_STYLE = dict(linestyle="none", marker="x", color="black", markersize=5, zorder=3)
-"""How a stopped (crashed) robot is drawn (``Axes.plot`` keywords)."""
-EDGE_STYLE = dict(colors="tab:blue", linewidths=0.9)
-"""How an edge both its ends use is drawn (``LineCollection`` keywords)."""
-ONE_SIDED_STYLE = dict(colors="tab:orange", linewidths=0.8, linestyles=(0, (2, 2)))
-"""How an edge only one of its ends uses is drawn (``LineCollection`` keywords)."""
 FAULT_COLOUR = "tab:red"
 """Colour of the fault marks on time series."""
 ENERGY_FLOOR = 1e-12
 """Smallest energy drawn on the log axis, m²/s² (an exact 0 is drawn there)."""
-WALL_COLOUR = "0.25"
-"""Colour of walls and obstacles."""
-
-
-def new_figure(**kwargs) -> Figure:
-    """A figure drawn by Agg, outside pyplot (``Figure`` keywords: ``figsize``, ``dpi``, ...).
-
-    pyplot is not needed to draw into files, and importing it is part of every run's start-up;
-    nothing keeps the figure alive but the caller, so it needs no ``close``.
-    """
-    figure = Figure(**kwargs)
-    FigureCanvasAgg(figure)
-    return figure
-
-
-def as_world(world: World | WorldConfig | None) -> World | None:
-    """The walls of a ``world`` config section (or a built world), ``None`` for open space."""
-    if world is None or hasattr(world, "seg_a"):
-        return world
-    from asyncmsn.world.world import World
-
-    return World.from_config(world)
 
 
 def draw_world(ax, world: World | WorldConfig | None) -> None:
@@ -82,269 +67,28 @@ def draw_world(ax, world: World | WorldConfig | None) -> None:
         ax: Matplotlib axes in metres.
         world: A ``world`` config section or a built ``World``; ``None`` draws nothing.
     """
-    world = as_world(world)
-    if world is None:
-        return
-    from matplotlib.patches import Circle, Polygon
-
-    for kind, shape in world.obstacle_outline():
-        if kind == "arena":
-            ax.add_patch(Polygon(shape, closed=True, fill=False, ec=WALL_COLOUR, lw=1.6))
-        elif kind == "polygon":
-            ax.add_patch(Polygon(shape, closed=True, fc="0.75", ec=WALL_COLOUR, lw=1.0))
-        elif kind == "segment":
-            ax.plot(*shape.T, color=WALL_COLOUR, lw=2.0, solid_capstyle="butt")
-        else:
-            ax.add_patch(Circle(shape[:2], shape[2], fc="0.75", ec=WALL_COLOUR, lw=1.0))
+    draw_outline(ax, world_outline(world))
 
 
-def world_box(world: World | WorldConfig | None) -> tuple[float, float, float, float] | None:
-    """Bounding box of the arena in metres, ``None`` without one."""
-    world = as_world(world)
-    if world is None or world.arena is None:
-        return None
-    low, high = world.arena.min(axis=0), world.arena.max(axis=0)
-    return (float(low[0]), float(low[1]), float(high[0]), float(high[1]))
-
-
-def padded_box(positions: np.ndarray, pad: float) -> tuple[float, float, float, float]:
-    """Bounding box of ``positions`` grown by ``pad`` metres on every side."""
-    low = positions.min(axis=0) - pad
-    high = positions.max(axis=0) + pad
-    return (float(low[0]), float(low[1]), float(high[0]), float(high[1]))
-
-
-def extent(points: np.ndarray, margin: float = 0.05, minimum: float = 1.0) -> tuple:
-    """A box holding every finite point, grown by ``margin`` of its span (at least ``minimum``).
-
-    Args:
-        points: Positions of any shape ending in 2 (e.g. a whole run, (T, n, 2)), metres.
-        margin: Fraction of the larger side added on every side. Default 0.05.
-        minimum: Smallest margin in metres. Default 1.
-
-    Returns:
-        ``(xmin, ymin, xmax, ymax)``; ``(-1, -1, 1, 1)`` without a finite point.
-    """
-    points = np.asarray(points, dtype=float).reshape(-1, 2)
-    points = points[np.isfinite(points).all(axis=1)]
-    if not len(points):
-        return (-1.0, -1.0, 1.0, 1.0)
-    span = float(np.ptp(points, axis=0).max())
-    return padded_box(points, max(margin * span, minimum))
-
-
-def edge_segments(positions: np.ndarray, edges: np.ndarray) -> np.ndarray:
-    """The segments of a graph's edges for a ``LineCollection``.
-
-    Args:
-        positions: Robot positions (n, 2), metres.
-        edges: Pairs of robot ids (m, 2); any shape that reshapes to it (an empty list too).
-
-    Returns:
-        Shape (m, 2, 2): for each edge, the positions of its two ends.
-    """
-    edges = np.asarray(edges, dtype=int).reshape(-1, 2)
-    return np.stack([positions[edges[:, 0]], positions[edges[:, 1]]], axis=1)
-
-
-def map_axes(ax, title: str | None = None) -> None:
-    """Set up axes that show positions: equal scales, axes labelled in metres, a title."""
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    if title:
-        ax.set_title(title)
-
-
-@dataclass(frozen=True)
-class UsedGraph:
-    """The graph a run's robots used, at any instant, and how it is drawn.
-
-    Attributes:
-        topology: The run's ``topology`` table (``t, robot, neighbour, event``); ``None``
-            when the run did not log it.
-        kind: ``neighbourhood.kind`` of the run; without a topology table the global
-            Delaunay triangulation stands in for ``dt`` only (it is that oracle's graph).
-        settle: Seconds after the start from which the graph is complete enough to judge:
-            one beacon period (``1 / radio.rate``), by when every robot has beaconed once.
-            Before it the tables are still filling (at t = 0 they are empty). Default 0.
-    """
-
-    topology: pd.DataFrame | None
-    kind: str = "dt"
-    settle: float = 0.0
-
-    @classmethod
-    def of_run(cls, cfg: ScenarioConfig, topology: pd.DataFrame | None) -> UsedGraph:
-        """The graph of a run of ``cfg`` whose topology table is ``topology`` (or ``None``)."""
-        return cls(topology, cfg.neighbourhood.kind, 1.0 / cfg.radio.rate)
-
-    @property
-    def known(self) -> bool:
-        """Whether the edges can be drawn (a topology table, or the ``dt`` oracle)."""
-        return self.topology is not None or self.kind == "dt"
-
-    def edges(
-        self, t: float, positions: np.ndarray, alive: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """``(mutual, one_sided)`` edges in use at time ``t`` (s), each (m, 2) int64.
-
-        Replayed from the topology table (events at exactly ``t`` not yet applied, as the
-        ``states`` row of that instant saw them, see ``neighbour_graphs``); without one, the
-        Delaunay triangulation of the running robots for ``dt`` and no edges otherwise.
-        """
-        alive = np.asarray(alive, dtype=bool)
-        if self.topology is not None:
-            (adjacency,) = neighbour_graphs(self.topology, len(alive), [t])
-            return split_edges(adjacency, alive)
-        none = np.zeros((0, 2), dtype=np.int64)
-        if self.kind == "dt" and alive.sum() >= 2:
-            ids = np.flatnonzero(alive)
-            return ids[np.asarray(delaunay_edges(positions[alive]), int).reshape(-1, 2)], none
-        return none, none
-
-    def start(self, times: np.ndarray) -> float:
-        """The first sample time at or after ``settle`` (the last sample if none is)."""
-        times = np.sort(np.asarray(times, dtype=float))
-        later = times[times >= times[0] + self.settle - 1e-9]
-        return float(later[0] if len(later) else times[-1])
-
-    @property
-    def drawn(self) -> str | None:
-        """``"used"`` (replayed), ``"dt"`` (the oracle's triangulation) or ``None`` (no edges)."""
-        if self.topology is not None:
-            return "used"
-        return "dt" if self.kind == "dt" else None
-
-    def label(self) -> str:
-        """What the edges of a panel are, for its title."""
-        return {"used": "graph in use", "dt": "DT"}.get(self.drawn, "graph not logged")
-
-
-def draw_deployment(
-    ax,
-    positions: np.ndarray,
-    edges: np.ndarray | None = None,
-    alive: np.ndarray | None = None,
-    pad: float = 20.0,
-    title: str | None = None,
-    world: World | WorldConfig | None = None,
-    one_sided: np.ndarray | None = None,
-    box: tuple[float, float, float, float] | None = None,
-) -> None:
+def draw_deployment(ax, positions: np.ndarray, **panel) -> None:
     """Draw robots, the Voronoi diagram (clipped to a box) and a graph.
 
     Args:
         ax: Matplotlib axes.
         positions: Robot positions (n, 2), metres.
-        edges: Edges to draw solid (both ends use them); the Delaunay triangulation of the
-            running robots if omitted (the ``dt`` oracle's graph).
-        alive: Running robots; stopped ones are drawn as crosses and left out of the cells.
-        pad: Margin in metres around the robots for the Voronoi box when neither ``box``
-            nor an arena is given. Default 20.
-        title: Axes title.
-        world: Arena and obstacles to draw. Default none.
-        one_sided: Edges only one end uses, drawn dashed. Default none.
-        box: ``(xmin, ymin, xmax, ymax)`` in metres: the axes' limits and the Voronoi box
-            (panels that are compared pass the same). Default the arena's bounding box, else
-            the running robots padded by ``pad``.
+        **panel: The keywords of :func:`asyncmsn.scene.deployment` (``edges``, ``alive``,
+            ``pad``, ``title``, ``world``, ``one_sided``, ``box``), with its defaults.
     """
-    alive = np.ones(len(positions), dtype=bool) if alive is None else np.asarray(alive, bool)
-    running = positions[alive]
-    if edges is None:
-        edges = np.flatnonzero(alive)[delaunay_edges(running)] if len(running) else np.zeros((0, 2))
-    draw_world(ax, world)
-    if len(running):
-        box = box or world_box(world) or padded_box(running, pad)
-        cells = [cell for cell in voronoi_cells(running, box) if len(cell) >= 3]
-        ax.add_collection(
-            PolyCollection(cells, facecolors="none", edgecolors="0.6", linewidths=0.6)
-        )
-    if box is not None:
-        ax.set_xlim(box[0], box[2])
-        ax.set_ylim(box[1], box[3])
-    ax.add_collection(LineCollection(edge_segments(positions, edges), **EDGE_STYLE))
-    if one_sided is not None and len(one_sided):
-        ax.add_collection(LineCollection(edge_segments(positions, one_sided), **ONE_SIDED_STYLE))
-    ax.plot(*running.T, **RUNNING_STYLE)
-    if (~alive).any():
-        ax.plot(*positions[~alive].T, **STOPPED_STYLE)
-    map_axes(ax, title)
-
-
-def edge_legend(fig, edges: str | None = "used", **kwargs) -> None:
-    """A figure legend for deployment panels: running and down robots, and their edges.
-
-    Args:
-        fig: The figure.
-        edges: ``"used"`` (mutual solid, one-sided dashed), ``"dt"`` (Delaunay) or ``None``
-            (no edges drawn), as :attr:`UsedGraph.drawn` says.
-        **kwargs: ``Figure.legend`` keywords; default one row at the bottom centre.
-    """
-    from matplotlib.lines import Line2D
-
-    def edge(style: dict, label: str) -> Line2D:
-        return Line2D(
-            [], [], color=style["colors"], lw=style["linewidths"], label=label,
-            linestyle=style.get("linestyles", "solid"),
-        )  # fmt: skip
-
-    handles = [
-        Line2D([], [], **RUNNING_STYLE, label="running"),
-        Line2D([], [], **STOPPED_STYLE, label="down"),
-    ]
-    if edges == "used":
-        handles += [edge(EDGE_STYLE, "mutual neighbours"), edge(ONE_SIDED_STYLE, "one-sided")]
-    elif edges == "dt":
-        handles.append(edge(EDGE_STYLE, "Delaunay (dt)"))
-    kwargs = dict(loc="lower center", ncol=len(handles), fontsize=7, frameon=False) | kwargs
-    fig.legend(handles=handles, **kwargs)
+    render_deployment(ax, **deployment(positions, **panel))
 
 
 def save_final_deployment(result: Result, path: Path) -> None:
     """The final deployment of a run with the graph in use and the Voronoi diagram."""
-    save_deployment_at_end(
-        path,
-        result.config,
-        result.tables["states"],
-        result.tables.get("topology"),
-        result.final_positions,
+    tables = result.tables
+    picture = final_deployment(
+        result.config, tables["states"], tables.get("topology"), result.final_positions
     )
-
-
-def save_deployment_at_end(
-    path: Path,
-    cfg: ScenarioConfig,
-    states: pd.DataFrame,
-    topology: pd.DataFrame | None,
-    final_positions: np.ndarray,
-) -> None:
-    """:func:`save_final_deployment` from the parts of a run it draws.
-
-    Args:
-        path: The PNG file to write.
-        cfg: The run's scenario.
-        states: The run's ``states`` table, or only its rows at the last sample time (the
-            same picture).
-        topology: The run's ``topology`` table, or ``None`` if it has none.
-        final_positions: True positions at the end, (n, 2), metres (the axes' extent when the
-            world has no arena).
-    """
-    fig = new_figure(figsize=(6, 6.3), dpi=110)
-    ax = fig.subplots()
-    graph = UsedGraph.of_run(cfg, topology)
-    draw_snapshot(
-        ax,
-        states,
-        float(states["t"].max()),
-        world=cfg.world,
-        graph=graph,
-        box=world_box(cfg.world) or extent(final_positions, minimum=20.0),
-    )
-    ax.set_title(f"final deployment, {ax.get_title()}")
-    edge_legend(fig, graph.drawn)
-    fig.tight_layout(rect=(0.0, 0.04, 1.0, 0.96))
-    fig.savefig(path, format="png")
+    save_final_picture(path, picture)
 
 
 def informative(metrics: pd.DataFrame) -> pd.DataFrame:
@@ -596,52 +340,17 @@ def formation_figure(
 # --- analysis figures (analysis/ notebooks) -----------------------------------------------
 
 
-def _frame_at(states: pd.DataFrame, t: float) -> pd.DataFrame:
-    """The state sample closest to ``t``, one row per robot, sorted by robot."""
-    times = states["t"].unique()
-    nearest = times[np.argmin(np.abs(times - t))]
-    return states[states["t"] == nearest].sort_values("robot")
-
-
-def draw_snapshot(
-    ax,
-    states: pd.DataFrame,
-    t: float,
-    title: str | None = None,
-    world: World | WorldConfig | None = None,
-    graph: UsedGraph | None = None,
-    box: tuple[float, float, float, float] | None = None,
-) -> None:
+def draw_snapshot(ax, states: pd.DataFrame, t: float, **panel) -> None:
     """The deployment at the sample closest to ``t``, with a graph and the Voronoi diagram.
 
     Args:
         ax: Matplotlib axes.
         states: A run's ``states`` table (``t``, ``robot``, ``x``, ``y``, ``alive``).
         t: Time in seconds.
-        title: Axes title; default ``t = ... s`` and what the edges are.
-        world: Arena and obstacles to draw. Default none.
-        graph: The graph in use (:class:`UsedGraph`); default the Delaunay triangulation of
-            the sample (right for ``dt`` runs only).
-        box: Axes limits and Voronoi box, as for :func:`draw_deployment`.
+        **panel: The keywords of :func:`asyncmsn.scene.snapshot` (``title``, ``world``,
+            ``graph``, ``box``), with its defaults.
     """
-    frame = _frame_at(states, t)
-    sample = float(frame["t"].iloc[0])
-    positions, alive = frame[["x", "y"]].to_numpy(), frame["alive"].to_numpy(bool)
-    mutual = one_sided = None
-    what = "DT"
-    if graph is not None:
-        mutual, one_sided = graph.edges(sample, positions, alive)
-        what = graph.label()
-    draw_deployment(
-        ax,
-        positions,
-        edges=mutual,
-        alive=alive,
-        title=title or f"t = {sample:g} s, {what}",
-        world=world,
-        one_sided=one_sided,
-        box=box,
-    )
+    render_deployment(ax, **snapshot(states, t, **panel))
 
 
 def draw_trajectories(

@@ -57,7 +57,7 @@ def reaped(pid: int) -> bool:
 
 
 def test_the_child_draws_the_same_bytes(result, in_process, forking, monkeypatch, tmp_path):
-    painter = PictureProcess.start(result.config)
+    painter = PictureProcess.start()
     assert painter is not None
     pid = painter._pid
     # Only the parent's copy is replaced: a picture drawn here would fail.
@@ -68,14 +68,14 @@ def test_the_child_draws_the_same_bytes(result, in_process, forking, monkeypatch
 
 
 def test_a_dead_child_is_replaced_by_drawing_in_process(result, in_process, forking, tmp_path):
-    painter = PictureProcess.start(result.config)
+    painter = PictureProcess.start()
     os.kill(painter._pid, signal.SIGKILL)
     painter.draw(result, tmp_path / "fallback.png")
     assert (tmp_path / "fallback.png").read_bytes() == in_process
 
 
 def test_an_error_in_drawing_is_raised_in_process(result, forking, tmp_path):
-    painter = PictureProcess.start(result.config)
+    painter = PictureProcess.start()
     # The child fails to write there, then the parent does, raising the error itself.
     with pytest.raises(FileNotFoundError):
         painter.draw(result, tmp_path / "missing" / "final_deployment.png")
@@ -83,14 +83,14 @@ def test_an_error_in_drawing_is_raised_in_process(result, forking, tmp_path):
 
 
 def test_closing_without_a_picture_ends_the_child(result, forking):
-    with PictureProcess.start(result.config) as painter:
+    with PictureProcess.start() as painter:
         pid = painter._pid
     assert reaped(pid)
     painter.close()  # idempotent
 
 
 def test_no_fork_beside_other_threads(monkeypatch):
-    monkeypatch.delitem(sys.modules, "asyncmsn.plots")
+    monkeypatch.delitem(sys.modules, "matplotlib.figure")
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1})
     assert picture._worth_forking() == (threading.active_count() == 1)
     stop = threading.Event()
@@ -107,7 +107,7 @@ def test_no_fork_on_one_core_or_with_matplotlib_imported(monkeypatch):
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0})
     assert not picture._worth_forking()
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1})
-    monkeypatch.setitem(sys.modules, "asyncmsn.plots", plots)
+    monkeypatch.setitem(sys.modules, "matplotlib.figure", plots)
     assert not picture._worth_forking()
 
 
