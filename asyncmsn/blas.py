@@ -16,5 +16,11 @@ import os
 VARIABLES = ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS")
 """The thread counts of OpenBLAS, MKL and OpenMP, each set to 1 if unset."""
 
-for _variable in VARIABLES:
-    os.environ.setdefault(_variable, "1")
+
+def use_one_thread() -> None:
+    """Set each of :data:`VARIABLES` to 1 where unset (before numpy loads, to take effect)."""
+    for variable in VARIABLES:
+        os.environ.setdefault(variable, "1")
+
+
+use_one_thread()

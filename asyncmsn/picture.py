@@ -95,11 +95,7 @@ class PictureProcess:
             try:
                 from asyncmsn.scene import final_deployment
 
-                tables = result.tables
-                picture = final_deployment(
-                    result.config, tables["states"], tables.get("topology"), result.final_positions
-                )
-                job = {"path": Path(path), "picture": picture}
+                job = {"path": Path(path), "picture": final_deployment(result)}
                 with os.fdopen(self._requests, "wb") as requests:
                     self._requests = None
                     pickle.dump(job, requests, protocol=pickle.HIGHEST_PROTOCOL)

@@ -84,11 +84,7 @@ def draw_deployment(ax, positions: np.ndarray, **panel) -> None:
 
 def save_final_deployment(result: Result, path: Path) -> None:
     """The final deployment of a run with the graph in use and the Voronoi diagram."""
-    tables = result.tables
-    picture = final_deployment(
-        result.config, tables["states"], tables.get("topology"), result.final_positions
-    )
-    save_final_picture(path, picture)
+    save_final_picture(path, final_deployment(result))
 
 
 def informative(metrics: pd.DataFrame) -> pd.DataFrame:

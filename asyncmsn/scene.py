@@ -21,6 +21,7 @@ from asyncmsn.recording.replay import neighbour_graphs, split_edges
 if TYPE_CHECKING:
     from asyncmsn.config.models import ScenarioConfig
     from asyncmsn.config.world_models import WorldConfig
+    from asyncmsn.result import Result
     from asyncmsn.world.world import World
 
 
@@ -236,32 +237,24 @@ def snapshot(
     )
 
 
-def final_deployment(
-    cfg: ScenarioConfig,
-    states: pd.DataFrame,
-    topology: pd.DataFrame | None,
-    final_positions: np.ndarray,
-) -> dict:
+def final_deployment(result: Result) -> dict:
     """A run's picture: its last sample with the graph in use and the Voronoi diagram.
 
     Args:
-        cfg: The run's scenario.
-        states: The run's ``states`` table, or only its rows at the last sample time (the
-            same picture).
-        topology: The run's ``topology`` table, or ``None`` if it has none.
-        final_positions: True positions at the end, (n, 2), metres (the axes' extent when the
-            world has no arena).
+        result: A finished run (its config, ``states`` and ``topology`` tables, and final
+            positions: the axes' extent when the world has no arena).
 
     Returns:
         What :func:`asyncmsn.render.save_final_deployment` draws.
     """
+    cfg, states, topology = result.config, result.tables["states"], result.tables.get("topology")
     graph = UsedGraph.of_run(cfg, topology)
     panel = snapshot(
         states,
         float(states["t"].max()),
         world=cfg.world,
         graph=graph,
-        box=world_box(cfg.world) or extent(final_positions, minimum=20.0),
+        box=world_box(cfg.world) or extent(result.final_positions, minimum=20.0),
     )
     return {
         "deployment": panel,

@@ -95,8 +95,9 @@ def pytest_configure(config):
     workers = config.getoption("numprocesses", default=None)
     if getattr(config, "workerinput", None) is not None or not workers or workers == 1:
         return  # an xdist worker, or no workers to come
-    for variable in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS"):
-        os.environ.setdefault(variable, "1")
+    from asyncmsn.blas import use_one_thread
+
+    use_one_thread()
     if os.environ.get("ASYNCMSN_JIT") == "0" or config.getoption("collectonly"):
         return
     from asyncmsn.warmup import warm_in_parallel
